@@ -1,0 +1,23 @@
+"""The `hotcold` command line."""
+
+from __future__ import annotations
+
+import typer
+
+from hotcold.cli.analyze import app as analyze_app
+from hotcold.cli.simulate import simulate
+
+app = typer.Typer(
+    name="hotcold",
+    help="Hot-Cold RSSI-only target following: simulator, analyses and tools.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.command("simulate")(simulate)
+app.add_typer(analyze_app, name="analyze")
+
+
+def main() -> None:
+    """Console entry point."""
+    app()
