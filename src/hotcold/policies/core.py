@@ -1,0 +1,76 @@
+"""Dispatch from a policy code to its decision function, for one robot or a batch.
+
+``policy_step`` is what the simulator kernel calls for every robot and cycle;
+``policy_step_batch`` is the same call looped over a batch, used by the Python-facing
+controllers (and so by the robot runtime with a batch of one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hotcold.policies.hotcold import hotcold_step
+from hotcold.policies.layout import (
+    PI_POLICY,
+    POLICY_HOTCOLD,
+    POLICY_STATIC,
+    POLICY_TRILATERATION,
+)
+from hotcold.policies.static import static_step
+from hotcold.policies.trilateration import trilateration_step
+
+__all__ = ["policy_step", "policy_step_batch"]
+
+
+@njit(cache=True, nogil=True)
+def policy_step(
+    params_f: np.ndarray,
+    params_i: np.ndarray,
+    state_f: np.ndarray,
+    state_i: np.ndarray,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    heading: float,
+) -> tuple[bool, float, bool]:
+    """One decision of one robot: ``(move, new_heading, halted)``."""
+    code = params_i[PI_POLICY]
+    if code == POLICY_HOTCOLD:
+        return hotcold_step(params_f, params_i, state_f, state_i, buf, reading, valid, heading)
+    if code == POLICY_TRILATERATION:
+        return trilateration_step(
+            params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading
+        )
+    if code == POLICY_STATIC:
+        return static_step(params_f, state_i, reading, valid, heading)
+    return False, heading, False
+
+
+@njit(cache=True, nogil=True)
+def policy_step_batch(
+    params_f: np.ndarray,
+    params_i: np.ndarray,
+    state_f: np.ndarray,
+    state_i: np.ndarray,
+    buf: np.ndarray,
+    readings: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    out_move: np.ndarray,
+    out_heading: np.ndarray,
+    out_halted: np.ndarray,
+) -> None:
+    """``policy_step`` for every robot of a batch; NaN readings are missing readings."""
+    for r in range(readings.shape[0]):
+        z = readings[r]
+        move, new_heading, halted = policy_step(
+            params_f[r], params_i[r], state_f[r], state_i[r], buf[r], z, not np.isnan(z),
+            x[r], y[r], heading[r],
+        )
+        out_move[r] = move
+        out_heading[r] = new_heading
+        out_halted[r] = halted

@@ -1,0 +1,144 @@
+"""Simulation configuration: typed, frozen, validated, with the paper's parameter table as
+defaults (Table 1 of the paper) and a preset for the reference-compatible mode.
+
+Units: cycles of ``cycle_s`` seconds (0.5 s, one RSSI broadcast per cycle); speeds in km/h
+(step per cycle = speed / 3.6 · cycle_s metres); angles in degrees; distances in metres.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from hotcold.errors import ConfigError
+from hotcold.mobility import MobilityConfig
+from hotcold.policies.config import PolicyConfig
+from hotcold.radio import RadioConfig
+
+__all__ = ["ArenaConfig", "RobotConfig", "SimConfig", "load_config"]
+
+
+class ArenaConfig(BaseModel):
+    """The rectangle the target is kept in (the robot may leave it)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    width_m: float = Field(100.0, gt=0, le=1e6, allow_inf_nan=False)
+    height_m: float = Field(100.0, gt=0, le=1e6, allow_inf_nan=False)
+
+
+class RobotConfig(BaseModel):
+    """The tracking robot's motion."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    speed_kmh: float = Field(7.2, gt=0, le=200, allow_inf_nan=False)
+    turn_cycles: int = Field(
+        2, ge=0, le=1000, description="cycles a direction change takes (the robot stands)"
+    )
+    free_turn_deg: float = Field(
+        90.0, ge=0, le=180, allow_inf_nan=False,
+        description="heading corrections up to this are made while driving, at no time cost",
+    )
+    start: tuple[float, float] | None = Field(
+        None, description="absolute start [m]; None = target start + start_offset"
+    )
+    start_offset: tuple[float, float] | None = Field(
+        None, description="offset from the target's start [m]; None = (0, range/2)"
+    )
+    start_heading_deg: float = Field(0.0, ge=-360, le=360, allow_inf_nan=False)
+
+
+class SimConfig(BaseModel):
+    """Everything that defines one simulated setting (the seed is separate)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    cycles: int = Field(2000, ge=1, le=100_000_000)
+    cycle_s: float = Field(0.5, gt=0, le=3600, allow_inf_nan=False)
+    arena: ArenaConfig = ArenaConfig()
+    radio: RadioConfig = RadioConfig()
+    mobility: MobilityConfig = MobilityConfig()
+    robot: RobotConfig = RobotConfig()
+    policy: PolicyConfig = PolicyConfig()
+
+    @classmethod
+    def paper(cls, **overrides: Any) -> SimConfig:
+        """The paper's equation and Algorithm 1, turns taking two cycles (section 5.1)."""
+        return cls.model_validate(_merge({}, overrides))
+
+    @classmethod
+    def reference(cls, **overrides: Any) -> SimConfig:
+        """Reference-compatible mode: behaves as the published simulator (REFERENCE-SIM.md):
+        its link budget, no lost readings, its per-cycle window logic, instant turns."""
+        base = {
+            "radio": {"model": "reference", "drop_below_sensitivity": False},
+            "policy": {"variant": "reference"},
+            "robot": {"turn_cycles": 0},
+        }
+        return cls.model_validate(_merge(base, overrides))
+
+    def with_(self, **overrides: Any) -> SimConfig:
+        """A copy with nested overrides, e.g. ``cfg.with_(policy={"sws": 5})``; validated."""
+        return SimConfig.model_validate(_merge(self.model_dump(), overrides))
+
+    @property
+    def robot_step_m(self) -> float:
+        return self.robot.speed_kmh / 3.6 * self.cycle_s
+
+    @property
+    def target_step_m(self) -> float:
+        return self.mobility.speed_kmh / 3.6 * self.cycle_s
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, BaseModel):
+            value = value.model_dump()
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _explain(exc: ValidationError, model: type[BaseModel]) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"])
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            known = _field_names(model, err["loc"][:-1])
+            close = difflib.get_close_matches(str(err["loc"][-1]), known, n=1)
+            msg = "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
+        lines.append(f"{loc}: {msg}")
+    return "; ".join(lines)
+
+
+def _field_names(model: type[BaseModel], path: tuple[Any, ...]) -> list[str]:
+    for part in path:
+        field = model.model_fields.get(str(part))
+        if field is None or not isinstance(field.annotation, type):
+            return []
+        model = field.annotation  # type: ignore[assignment]
+    return list(model.model_fields)
+
+
+def load_config(path: str | Path, *, preset: str = "paper") -> SimConfig:
+    """Read a TOML or JSON file of overrides on top of a preset (``paper``/``reference``).
+
+    Unknown keys are rejected with a suggestion; bad values name the parameter.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+        data = tomllib.loads(text) if p.suffix != ".json" else json.loads(text)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"config file {p}: {exc}") from exc
+    try:
+        return SimConfig.reference(**data) if preset == "reference" else SimConfig.paper(**data)
+    except ValidationError as exc:
+        raise ConfigError(f"config file {p}: {_explain(exc, SimConfig)}") from exc
