@@ -33,7 +33,7 @@ __all__ = ["ESTIMATORS", "estimator_add", "estimator_value", "kalman_update"]
 ESTIMATORS = {"mean": ESTIMATOR_MEAN, "median": ESTIMATOR_MEDIAN, "kalman": ESTIMATOR_KALMAN}
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def kalman_update(x: float, p: float, z: float, q: float, r: float) -> tuple[float, float]:
     """One predict + update step of the scalar Kalman filter with F = H = 1.
 
@@ -45,7 +45,7 @@ def kalman_update(x: float, p: float, z: float, q: float, r: float) -> tuple[flo
     return x + gain * (z - x), (1.0 - gain) * p_prior
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def estimator_add(
     code: int,
     params_f: np.ndarray,
@@ -71,7 +71,7 @@ def estimator_add(
             state_f[SF_KF_P] = p
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def estimator_value(code: int, state_f: np.ndarray, window: np.ndarray, count: int) -> float:
     """The value of a full window of ``count`` samples."""
     if code == ESTIMATOR_MEDIAN:

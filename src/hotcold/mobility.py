@@ -76,7 +76,7 @@ class MobilityConfig(BaseModel):
         return v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _reflect(v: float, hi: float) -> float:
     # fold v back into [0, hi] across the borders
     period = 2.0 * hi
@@ -86,7 +86,7 @@ def _reflect(v: float, hi: float) -> float:
     return v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance_targets(
     code: int,
     k0: int,
@@ -147,7 +147,7 @@ def advance_targets(
         state[s, 3] = wy
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _script_position(script: np.ndarray, t: float) -> tuple[float, float]:
     p = script.shape[0]
     if t <= script[0, 0]:

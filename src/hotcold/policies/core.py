@@ -23,7 +23,7 @@ from hotcold.policies.trilateration import trilateration_step
 __all__ = ["policy_step", "policy_step_batch"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def policy_step(
     params_f: np.ndarray,
     params_i: np.ndarray,
@@ -35,11 +35,17 @@ def policy_step(
     x: float,
     y: float,
     heading: float,
+    truth: float,
 ) -> tuple[bool, float, bool]:
-    """One decision of one robot: ``(move, new_heading, halted)``."""
+    """One decision of one robot: ``(move, new_heading, halted)``.
+
+    ``truth`` is the true distance [m] (simulation only, for scoring), else NaN.
+    """
     code = params_i[PI_POLICY]
     if code == POLICY_HOTCOLD:
-        return hotcold_step(params_f, params_i, state_f, state_i, buf, reading, valid, heading)
+        return hotcold_step(
+            params_f, params_i, state_f, state_i, buf, reading, valid, heading, truth
+        )
     if code == POLICY_TRILATERATION:
         return trilateration_step(
             params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading
@@ -49,7 +55,7 @@ def policy_step(
     return False, heading, False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def policy_step_batch(
     params_f: np.ndarray,
     params_i: np.ndarray,
@@ -69,7 +75,7 @@ def policy_step_batch(
         z = readings[r]
         move, new_heading, halted = policy_step(
             params_f[r], params_i[r], state_f[r], state_i[r], buf[r], z, not np.isnan(z),
-            x[r], y[r], heading[r],
+            x[r], y[r], heading[r], np.nan,
         )
         out_move[r] = move
         out_heading[r] = new_heading

@@ -50,7 +50,10 @@ SF_KF_P = 3  # Kalman estimate variance [dB²]
 SF_EST_X = 4  # trilateration target estimate [m]
 SF_EST_Y = 5
 SF_BASE_HEADING = 6  # trilateration: heading to zig-zag around before the first fix
-SF_SIZE = 7
+SF_TRUE_SUM = 7  # scoring: sum of the true distances of the current window [m]
+SF_TRUE0 = 8  # scoring: mean true distance of the pair's first window [m]
+SF_TRUE1 = 9  # scoring: mean true distance of the pair's second window [m]
+SF_SIZE = 10
 
 # --- integer state -----------------------------------------------------------------------
 SI_COUNT = 0  # samples in the current window
@@ -64,5 +67,6 @@ SI_NANCH = 7  # trilateration: anchors stored
 SI_LEGCOUNT = 8  # trilateration: cycles into the current leg
 SI_SIGN = 9  # trilateration: side of the current leg (+1/-1)
 SI_HAS_EST = 10  # trilateration: an estimate exists
-SI_LAST_MOVE = 11  # the last command moved the robot
-SI_SIZE = 12
+SI_DECISIONS = 11  # scoring: Hot/Cold comparisons made with a known truth
+SI_CORRECT = 12  # scoring: comparisons whose indication matched the true distance change
+SI_SIZE = 13

@@ -11,7 +11,7 @@ from hotcold.policies.layout import PF_HALT_DBM, SI_HALTED
 __all__ = ["static_step"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def static_step(
     params_f: np.ndarray, state_i: np.ndarray, reading: float, valid: bool, heading: float
 ) -> tuple[bool, float, bool]:

@@ -51,7 +51,7 @@ from hotcold.policies.layout import (
 __all__ = ["lls_fix", "trilateration_step"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def lls_fix(anchors: np.ndarray, n: int, newest: int) -> tuple[bool, float, float]:
     """Least-squares position from ``n`` anchors stored as rows ``[x, y, d]`` (eq. 1).
 
@@ -82,7 +82,7 @@ def lls_fix(anchors: np.ndarray, n: int, newest: int) -> tuple[bool, float, floa
     return True, (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def trilateration_step(
     params_f: np.ndarray,
     params_i: np.ndarray,

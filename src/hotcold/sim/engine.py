@@ -82,7 +82,9 @@ def simulate(
 
     ``trajectories``: ``True`` for all runs, or ``(config_index, seed)`` pairs.
     Returns a :class:`SimResult` whose ``runs`` table has the columns ``config``, ``seed``,
-    ``avg_distance_m``, ``cycles_in_range`` and ``cycles_in_halt``.
+    ``avg_distance_m``, ``cycles_in_range``, ``cycles_in_halt``, and for Hot-Cold
+    ``decisions`` (window-pair comparisons) and ``correct_decisions`` (those whose Hot/Cold
+    indication agreed with the sign of the true change of the mean distance over the pair).
     """
     if isinstance(configs, SimConfig):
         configs = [configs]
@@ -190,6 +192,8 @@ def _simulate_world(
             "avg_distance_m": kpi[:, K.K_SUM_D] / cycles,
             "cycles_in_range": kpi[:, K.K_IN_RANGE].astype(np.int64),
             "cycles_in_halt": kpi[:, K.K_IN_HALT].astype(np.int64),
+            "decisions": si[:, L.SI_DECISIONS],
+            "correct_decisions": si[:, L.SI_CORRECT],
         }
     )
     trajs = {}

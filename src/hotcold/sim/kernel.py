@@ -49,7 +49,7 @@ TRAJ_FIELDS = (
 MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def run_chunk(
     nk: int,
     targets: np.ndarray,
@@ -70,31 +70,41 @@ def run_chunk(
     for r in prange(n):
         s = ri[r, RI_SEED]
         row = ri[r, RI_TRAJ]
+        pfr = pf[r]
+        pir = pi[r]
+        sfr = sf[r]
+        sir = si[r]
+        bufr = buf[r]
+        rob = robot[r]
+        intercept = rf[r, RF_INTERCEPT]
+        slope = rf[r, RF_SLOPE]
+        sigma = rf[r, RF_SIGMA]
+        sens = rf[r, RF_SENSITIVITY]
+        rng_m = rf[r, RF_RANGE]
+        step = rf[r, RF_STEP]
+        free_turn = rf[r, RF_FREE_TURN]
+        drop = ri[r, RI_DROP] == 1
+        turn_cycles = ri[r, RI_TURN_CYCLES]
+        sum_d = 0.0
+        in_range = 0.0
+        in_halt = 0.0
         for k in range(nk):
             tx = targets[s, k, 0]
             ty = targets[s, k, 1]
-            dx = robot[r, RB_X] - tx
-            dy = robot[r, RB_Y] - ty
+            dx = rob[RB_X] - tx
+            dy = rob[RB_Y] - ty
             d = math.sqrt(dx * dx + dy * dy)
-            kpi[r, K_SUM_D] += d
-            if d < rf[r, RF_RANGE]:
-                kpi[r, K_IN_RANGE] += 1.0
-            z = (
-                rf[r, RF_INTERCEPT]
-                - rf[r, RF_SLOPE] * math.log10(max(d, MIN_DISTANCE_M))
-                + rf[r, RF_SIGMA] * noise[s, k]
-            )
-            valid = not (ri[r, RI_DROP] == 1 and z < rf[r, RF_SENSITIVITY])
+            sum_d += d
+            if d < rng_m:
+                in_range += 1.0
+            z = intercept - slope * math.log10(max(d, MIN_DISTANCE_M)) + sigma * noise[s, k]
+            valid = not (drop and z < sens)
             move, new_heading, halted = policy_step(
-                pf[r], pi[r], sf[r], si[r], buf[r], z, valid,
-                robot[r, RB_X], robot[r, RB_Y], robot[r, RB_HEADING],
+                pfr, pir, sfr, sir, bufr, z, valid, rob[RB_X], rob[RB_Y], rob[RB_HEADING], d
             )
             if halted:
-                kpi[r, K_IN_HALT] += 1.0
-            moved = drive(
-                robot[r], move, new_heading, rf[r, RF_STEP], ri[r, RI_TURN_CYCLES],
-                rf[r, RF_FREE_TURN],
-            )
+                in_halt += 1.0
+            moved = drive(rob, move, new_heading, step, turn_cycles, free_turn)
             if row >= 0:
                 traj[row, k, 0] = tx
                 traj[row, k, 1] = ty
@@ -104,3 +114,6 @@ def run_chunk(
                 traj[row, k, 5] = z if valid else np.nan
                 traj[row, k, 6] = 1.0 if halted else 0.0
                 traj[row, k, 7] = 1.0 if moved else 0.0
+        kpi[r, K_SUM_D] += sum_d
+        kpi[r, K_IN_RANGE] += in_range
+        kpi[r, K_IN_HALT] += in_halt

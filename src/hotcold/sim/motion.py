@@ -24,13 +24,13 @@ ROBOT_SIZE = 4
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def wrap_angle(a: float) -> float:
     """Angle in [-π, π)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def drive(
     robot: np.ndarray,
     move: bool,
@@ -40,8 +40,8 @@ def drive(
     free_turn: float,
 ) -> bool:
     """Execute one cycle's command on ``robot`` in place; return whether it translated."""
-    dh = wrap_angle(new_heading - robot[RB_HEADING])
-    if dh != 0.0:
+    if new_heading != robot[RB_HEADING]:
+        dh = wrap_angle(new_heading - robot[RB_HEADING])
         if turn_cycles > 0 and abs(dh) > free_turn:
             robot[RB_TURN_LEFT] = turn_cycles
         robot[RB_HEADING] = new_heading % TWO_PI
