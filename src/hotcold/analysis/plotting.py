@@ -27,7 +27,7 @@ def heatmap(
     fmt: str = "{:.1f}",
     annotate: bool = True,
 ) -> Figure:
-    """A light-is-low heatmap of ``values`` (rows x cols); cells where ``invalid`` is True show X."""
+    """A light-is-low heatmap of ``values`` (rows x cols); X where ``invalid`` is True."""
     values = np.asarray(values, dtype=float)
     fig, ax = plt.subplots(
         figsize=(max(6.0, 0.42 * len(col_labels) + 2), 0.32 * len(row_labels) + 2)

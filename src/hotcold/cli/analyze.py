@@ -2,7 +2,254 @@
 
 from __future__ import annotations
 
-import typer
+import json
+import math
+import time
+from pathlib import Path
+from typing import Annotated, Any
 
-app = typer.Typer(help="Rotation-angle analyses (geometric, numerical, exhaustive, convergence).",
-                  no_args_is_help=True)
+import typer
+from rich.console import Console
+from rich.table import Table
+
+__all__ = ["app"]
+
+app = typer.Typer(
+    help="Rotation-angle analyses (geometric, numerical, exhaustive, convergence).",
+    no_args_is_help=True,
+)
+
+OutOpt = Annotated[Path | None, typer.Option("--out", help="Output folder for PNG and CSV files.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+
+
+def _int_range(lo_opt: str, hi_opt: str, lo: int, hi: int, minimum: int, maximum: int) -> None:
+    for opt, v in ((lo_opt, lo), (hi_opt, hi)):
+        if not minimum <= v <= maximum:
+            raise typer.BadParameter(
+                f"must be in [{minimum}, {maximum}], got {v}", param_hint=f"'{opt}'"
+            )
+    if lo > hi:
+        raise typer.BadParameter(
+            f"{lo_opt} ({lo}) must be <= {hi_opt} ({hi})", param_hint=f"'{lo_opt}'"
+        )
+
+
+def _angle(opt: str, v: float) -> float:
+    if not math.isfinite(v) or not 0.0 < v < 360.0:
+        raise typer.BadParameter(
+            f"must be a finite angle in (0, 360) degrees, got {v}", param_hint=f"'{opt}'"
+        )
+    return v
+
+
+def _emit(obj: dict[str, Any], as_json: bool, table: Table, files: list[Path]) -> None:
+    if as_json:
+        obj = {**obj, "files": [str(f) for f in files]}
+        typer.echo(json.dumps(obj))
+        return
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=160)
+    console.print(table)
+    for f in files:
+        console.print(f"wrote {f}")
+
+
+def _fmt(x: float | None, nd: int = 4) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.{nd}f}"
+
+
+@app.command("geometric")
+def geometric(
+    phi: Annotated[
+        list[float] | None, typer.Option("--phi", help="Angles to draw (deg, repeatable).")
+    ] = None,
+    step: Annotated[float, typer.Option("--step", help="Step length (distance units).")] = 10.0,
+    out: OutOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Section 4.1: the three-step construction and the interval of phi."""
+    from hotcold.analysis.geometric import geometric_json, run_geometric, write_geometric_outputs
+
+    phis = tuple(_angle("--phi", p) for p in (phi or [120.0, 144.0]))
+    if not math.isfinite(step) or step <= 0:
+        raise typer.BadParameter(f"must be a finite number > 0, got {step}", param_hint="'--step'")
+    res = run_geometric(phis, step)
+    files = write_geometric_outputs(res, out or Path("out/analysis/geometric"))
+    obj = geometric_json(res)
+    table = Table(title="Geometric analysis (section 4.1)")
+    for col in ("phi", "C", "D", "D strictly inside target area"):
+        table.add_column(col)
+    for c in obj["constructions"]:
+        table.add_row(
+            f"{c['phi']:g}",
+            f"({c['C'][0]:.3f}, {c['C'][1]:.3f})",
+            f"({c['D'][0]:.3f}, {c['D'][1]:.3f})",
+            str(c["D_in_target_area"]),
+        )
+    lo, hi = obj["interval_deg"]
+    table.caption = (
+        f"target area reached in three steps for {lo:.6f} < phi < {hi:.6f} (paper: 120-144)"
+    )
+    _emit(obj, as_json, table, files)
+
+
+@app.command("numerical")
+def numerical(
+    phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
+    phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
+    eps_min: Annotated[int, typer.Option("--eps-min", help="Lowest deviation (deg).")] = 0,
+    eps_max: Annotated[int, typer.Option("--eps-max", help="Highest deviation (deg).")] = 30,
+    theta_min: Annotated[int, typer.Option("--theta-min", help="Lowest target angle.")] = 0,
+    theta_max: Annotated[int, typer.Option("--theta-max", help="Highest target angle.")] = 359,
+    out: OutOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Section 4.2: rotations required to reach every target angle within +/- epsilon."""
+    from hotcold.analysis.numerical import numerical_json, run_numerical, write_numerical_outputs
+
+    _int_range("--phi-min", "--phi-max", phi_min, phi_max, 1, 359)
+    _int_range("--eps-min", "--eps-max", eps_min, eps_max, 0, 359)
+    _int_range("--theta-min", "--theta-max", theta_min, theta_max, 0, 359)
+    t0 = time.perf_counter()
+    res = run_numerical(phi_min, phi_max, eps_min, eps_max, theta_min, theta_max)
+    elapsed = time.perf_counter() - t0
+    files = write_numerical_outputs(res, out or Path("out/analysis/numerical"))
+    obj = numerical_json(res) | {"elapsed_s": round(elapsed, 3)}
+    table = Table(title="Numerical analysis (section 4.2): mean rotations over valid epsilon")
+    for col in ("phi", "mean rotations", "valid trials %", "valid epsilon %"):
+        table.add_column(col, justify="right")
+    for row in obj["per_phi"]:
+        mark = " *" if row["phi"] == res.best_phi else ""
+        table.add_row(
+            f"{row['phi']}{mark}",
+            _fmt(row["mean_rotations"]),
+            f"{100 * row['valid_fraction']:.2f}",
+            f"{100 * row['valid_eps_fraction']:.2f}",
+        )
+    table.caption = (
+        f"* best phi with no invalid trial: {res.best_phi} ({_fmt(res.best_mean)}); "
+        "paper: 139 (16.78)"
+    )
+    _emit(obj, as_json, table, files)
+
+
+@app.command("exhaustive")
+def exhaustive(
+    phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
+    phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
+    beta_min: Annotated[int, typer.Option("--beta-min", help="Lowest direction (deg).")] = 0,
+    beta_max: Annotated[int, typer.Option("--beta-max", help="Highest direction (deg).")] = 359,
+    rho_min: Annotated[int, typer.Option("--rho-min", help="Lowest distance (steps).")] = 10,
+    rho_max: Annotated[int, typer.Option("--rho-max", help="Highest distance (steps).")] = 100,
+    tau_min: Annotated[int, typer.Option("--tau-min", help="Lowest halt distance.")] = 1,
+    tau_max: Annotated[int, typer.Option("--tau-max", help="Highest halt distance.")] = 10,
+    max_steps: Annotated[
+        int, typer.Option("--max-steps", help="Step cap; capped walks are reported.")
+    ] = 10_000,
+    out: OutOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Section 4.3: exhaustive fading-free Hot-Cold walks; mean steps per phi and tau."""
+    from hotcold.analysis.exhaustive import (
+        exhaustive_json,
+        run_exhaustive,
+        write_exhaustive_outputs,
+    )
+
+    _int_range("--phi-min", "--phi-max", phi_min, phi_max, 1, 359)
+    _int_range("--beta-min", "--beta-max", beta_min, beta_max, 0, 359)
+    _int_range("--rho-min", "--rho-max", rho_min, rho_max, 1, 100_000)
+    _int_range("--tau-min", "--tau-max", tau_min, tau_max, 1, 100_000)
+    _int_range("--max-steps", "--max-steps", max_steps, max_steps, 1, 10**8)
+    t0 = time.perf_counter()
+    res = run_exhaustive(
+        phi_min,
+        phi_max,
+        beta_min,
+        beta_max,
+        rho_min,
+        rho_max,
+        tau_min,
+        tau_max,
+        max_steps=max_steps,
+    )
+    elapsed = time.perf_counter() - t0
+    files = write_exhaustive_outputs(res, out or Path("out/analysis/exhaustive"))
+    obj = exhaustive_json(res) | {"elapsed_s": round(elapsed, 3)}
+    table = Table(title=f"Exhaustive analysis (section 4.3): {res.runs:,} walks")
+    table.add_column("phi", justify="right")
+    for t in res.taus:
+        table.add_column(f"τ{int(t)}", justify="right")
+    table.add_column("mean", justify="right")
+    table.add_column("capped", justify="right")
+    for i, p in enumerate(res.phis):
+        mark = " *" if int(p) == res.best_phi else ""
+        table.add_row(
+            f"{int(p)}{mark}",
+            *(_fmt(float(v), 2) for v in res.mean[i]),
+            _fmt(float(res.per_phi_mean[i]), 5),
+            str(int(res.capped[i])),
+        )
+    table.caption = (
+        f"* best phi: {res.best_phi} ({res.best_mean:.5f} mean steps); paper: 135 (75.87639); "
+        f"capped walks: {int(res.capped.sum())}; {elapsed:.2f} s"
+    )
+    _emit(obj, as_json, table, files)
+
+
+@app.command("convergence")
+def convergence(
+    phi: Annotated[float, typer.Option("--phi", help="Rotation angle (deg, in (0, 360)).")] = 137.0,
+    cases: Annotated[int, typer.Option("--cases", help="Random geometries to check.")] = 100_000,
+    walks: Annotated[int, typer.Option("--walks", help="Hot-Cold walks to check.")] = 200,
+    walk_steps: Annotated[int, typer.Option("--walk-steps", help="Steps per walk.")] = 400,
+    target_step: Annotated[
+        float, typer.Option("--target-step", help="Target random-walk step (robot steps).")
+    ] = 0.3,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    out: OutOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Section 4.4: Lemma 2 thresholds derived with SymPy, Lemmas 1-2 checked by simulation."""
+    from hotcold.analysis.convergence import (
+        check_lemmas,
+        convergence_json,
+        thresholds_at,
+        write_convergence_outputs,
+    )
+
+    _angle("--phi", phi)
+    _int_range("--cases", "--cases", cases, cases, 0, 10**8)
+    _int_range("--walks", "--walks", walks, walks, 0, 10**6)
+    _int_range("--walk-steps", "--walk-steps", walk_steps, walk_steps, 1, 10**6)
+    if not math.isfinite(target_step) or target_step < 0:
+        raise typer.BadParameter(
+            f"must be a finite number >= 0, got {target_step}", param_hint="'--target-step'"
+        )
+    if seed < 0:
+        raise typer.BadParameter(f"must be >= 0, got {seed}", param_hint="'--seed'")
+    thr = thresholds_at(phi)
+    chk = check_lemmas(phi, cases, walks, walk_steps, target_step, seed)
+    files = write_convergence_outputs(thr, chk, out or Path("out/analysis/convergence"))
+    obj = convergence_json(thr, chk)
+    table = Table(title=f"Convergence analysis (section 4.4) at phi = {phi:g} deg")
+    for col in ("threshold", "computed", "paper (printed for 137)", "formula"):
+        table.add_column(col)
+    for name in ("r1", "r2", "r3"):
+        pr = obj["paper_printed_137"][name]
+        table.add_row(
+            name,
+            obj[name]["relation"],
+            f"{pr['s']:.4f}s {pr['t']:+.4f}t",
+            obj[name]["formula"],
+        )
+    fit = obj["printed_values_phi_mean"]
+    table.caption = (
+        f"r1 < r2 for t > s/2: {thr.r1_below_r2}; r1 < r3 for t > s/2: {thr.r1_below_r3}; "
+        f"Lemma 2 conclusion holds: {thr.lemma2_holds}. Simulated: {chk.checked_cases} cases, "
+        f"{chk.violations} violations. The printed coefficients correspond to phi = {fit:.2f} "
+        "deg, not 137."
+    )
+    _emit(obj, as_json, table, files)
