@@ -1,8 +1,228 @@
-"""`hotcold simulate` (placeholder until the simulator lands)."""
+"""`hotcold simulate`: run the batch simulator on one setting and print the KPIs per run."""
 
 from __future__ import annotations
 
+import json
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
 
-def simulate() -> None:
-    """Run the batch simulator and print the KPIs per run."""
-    raise SystemExit("not yet")
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from hotcold.errors import ConfigError
+from hotcold.cli.options import finite_float
+from hotcold.sim import KPI_COLUMNS, SimConfig, load_config, simulate as run_simulation
+
+__all__ = ["simulate"]
+
+
+class Policy(str, Enum):
+    hotcold = "hotcold"
+    trilateration = "trilateration"
+    static = "static"
+
+
+class Radio(str, Enum):
+    paper = "paper"
+    reference = "reference"
+
+
+class Estimator(str, Enum):
+    mean = "mean"
+    median = "median"
+    kalman = "kalman"
+
+
+class Variant(str, Enum):
+    algorithm1 = "algorithm1"
+    reference = "reference"
+
+
+class Mobility(str, Enum):
+    random_waypoint = "random_waypoint"
+    random_walk = "random_walk"
+    static = "static"
+
+
+def simulate(
+    ctx: typer.Context,
+    policy: Annotated[Policy, typer.Option(help="Tracker policy.")] = Policy.hotcold,
+    sws: Annotated[int, typer.Option(min=1, max=1000, help="Samples window size.")] = 4,
+    phi: Annotated[
+        float,
+        typer.Option(callback=finite_float(0, 360, lo_open=True, hi_open=True),
+                     help="Hot-Cold rotation angle φ [degrees], in (0, 360)."),
+    ] = 137.0,
+    sigma: Annotated[
+        float,
+        typer.Option(callback=finite_float(0, 50), help="Shadowing σ [dB], in [0, 50]."),
+    ] = 0.0,
+    robot_speed: Annotated[
+        float,
+        typer.Option(callback=finite_float(0, 200, lo_open=True),
+                     help="Robot speed [km/h], in (0, 200]."),
+    ] = 7.2,
+    target_speed: Annotated[
+        float,
+        typer.Option(callback=finite_float(0, 200, lo_open=True),
+                     help="Target speed [km/h], in (0, 200]."),
+    ] = 3.6,
+    cycles: Annotated[
+        int, typer.Option(min=1, max=100_000_000, help="Cycles per run (0.5 s each).")
+    ] = 2000,
+    runs: Annotated[int, typer.Option(min=1, max=1_000_000, help="Number of runs.")] = 5,
+    seed: Annotated[
+        int, typer.Option(min=0, help="First seed; runs use seed, seed+1, ...")
+    ] = 1,
+    radio: Annotated[
+        Radio,
+        typer.Option(help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, lost "
+                          "readings below sensitivity. reference: the published simulator "
+                          "(its link budget and per-cycle logic, instant turns)."),
+    ] = Radio.paper,
+    estimator: Annotated[Estimator, typer.Option(help="Window estimator.")] = Estimator.mean,
+    kalman_r: Annotated[
+        float,
+        typer.Option(callback=finite_float(0, 1e6, lo_open=True),
+                     help="Kalman observation-noise covariance R [dB²]."),
+    ] = 1.0,
+    variant: Annotated[
+        Variant | None,
+        typer.Option(help="Hot-Cold cycle logic (default: follows --radio)."),
+    ] = None,
+    turn_cycles: Annotated[
+        int | None,
+        typer.Option(min=0, max=1000, help="Cycles a direction change takes (default: "
+                                            "2 for paper, 0 for reference)."),
+    ] = None,
+    halt_distance: Annotated[
+        float,
+        typer.Option(callback=finite_float(0, 1e4, lo_open=True), help="Halt distance [m]."),
+    ] = 3.0,
+    mobility: Annotated[Mobility, typer.Option(help="Target mobility model.")] = (
+        Mobility.random_waypoint
+    ),
+    config: Annotated[
+        Path | None,
+        typer.Option(exists=True, dir_okay=False,
+                     help="TOML/JSON file of configuration overrides; options given on the "
+                          "command line win."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Run the batch simulator on one setting and print the KPIs of every run."""
+    given = {
+        name for name, src in ((n, ctx.get_parameter_source(n)) for n in ctx.params)
+        if src is not None and src.name != "DEFAULT"
+    }
+    overrides: dict[str, Any] = {
+        "cycles": cycles,
+        "radio": {"sigma_db": sigma},
+        "robot": {"speed_kmh": robot_speed},
+        "mobility": {"speed_kmh": target_speed, "model": mobility.value},
+        "policy": {
+            "name": policy.value, "sws": sws, "phi_deg": phi, "estimator": estimator.value,
+            "kalman_r": kalman_r, "halt_distance_m": halt_distance,
+        },
+    }
+    if variant is not None:
+        overrides["policy"]["variant"] = variant.value
+    if turn_cycles is not None:
+        overrides["robot"]["turn_cycles"] = turn_cycles
+    try:
+        if config is not None:
+            base = load_config(config, preset=radio.value)
+            overrides = _only_given(overrides, given)
+            cfg = base.with_(**overrides)
+        elif radio is Radio.reference:
+            cfg = SimConfig.reference(**overrides)
+        else:
+            cfg = SimConfig.paper(**overrides)
+    except (ConfigError, ValueError) as exc:
+        raise typer.BadParameter(str(exc)) from exc
+    result = run_simulation(cfg, range(seed, seed + runs))
+    table = result.runs
+    summary = {
+        col: {"mean": float(table[col].mean()), "std": float(np.std(table[col]))}
+        for col in KPI_COLUMNS
+    }
+    link = cfg.radio.link_budget()
+    if as_json:
+        payload = {
+            "params": {
+                **cfg.model_dump(mode="json"), "seeds": [seed, seed + runs - 1],
+                "range_m": link.range_m,
+                "halt_threshold_dbm": cfg.policy.halt_threshold_dbm(link),
+            },
+            "runs": [
+                {"seed": int(r.seed), "avg_distance_m": float(r.avg_distance_m),
+                 "cycles_in_range": int(r.cycles_in_range),
+                 "cycles_in_halt": int(r.cycles_in_halt)}
+                for r in table.itertuples()
+            ],
+            "summary": summary,
+        }
+        typer.echo(json.dumps(payload, allow_nan=False))
+        return
+    _print_table(cfg, table, summary, link.range_m, cfg.policy.halt_threshold_dbm(link))
+
+
+
+
+def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
+    """Keep the overrides whose command-line option was given explicitly."""
+    option_of = {
+        ("cycles",): "cycles", ("radio", "sigma_db"): "sigma",
+        ("robot", "speed_kmh"): "robot_speed", ("robot", "turn_cycles"): "turn_cycles",
+        ("mobility", "speed_kmh"): "target_speed", ("mobility", "model"): "mobility",
+        ("policy", "name"): "policy", ("policy", "sws"): "sws", ("policy", "phi_deg"): "phi",
+        ("policy", "estimator"): "estimator", ("policy", "kalman_r"): "kalman_r",
+        ("policy", "halt_distance_m"): "halt_distance", ("policy", "variant"): "variant",
+    }
+    out: dict[str, Any] = {}
+    for path, option in option_of.items():
+        if option not in given:
+            continue
+        node = overrides
+        for part in path[:-1]:
+            node = node.get(part, {})
+        if path[-1] not in node:
+            continue
+        target = out
+        for part in path[:-1]:
+            target = target.setdefault(part, {})
+        target[path[-1]] = node[path[-1]]
+    return out
+
+
+def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float) -> None:
+    console = Console()
+    p = cfg.policy
+    title = (
+        f"{p.name} (SWS {p.sws}, φ {p.phi_deg:g}°, {p.estimator}) · radio {cfg.radio.model} · "
+        f"σ {cfg.radio.sigma_db:g} dB · robot {cfg.robot.speed_kmh:g} km/h · "
+        f"target {cfg.mobility.speed_kmh:g} km/h · {cfg.cycles} cycles"
+    )
+    t = Table(title=title, caption=f"range {range_m:.2f} m, halt threshold {halt_dbm:.2f} dBm; "
+                                   "distances measured at the start of each cycle")
+    t.add_column("seed", justify="right")
+    t.add_column("avg distance (m)", justify="right")
+    t.add_column("cycles in range", justify="right")
+    t.add_column("cycles in halt", justify="right")
+    for r in table.itertuples():
+        t.add_row(str(r.seed), f"{r.avg_distance_m:.2f}", str(r.cycles_in_range),
+                  str(r.cycles_in_halt))
+    t.add_section()
+    t.add_row("mean", f"{summary['avg_distance_m']['mean']:.2f}",
+              f"{summary['cycles_in_range']['mean']:.1f}",
+              f"{summary['cycles_in_halt']['mean']:.1f}")
+    t.add_row("std", f"{summary['avg_distance_m']['std']:.2f}",
+              f"{summary['cycles_in_range']['std']:.1f}",
+              f"{summary['cycles_in_halt']['std']:.1f}")
+    console.print(t)
+    if math.isnan(summary["avg_distance_m"]["mean"]):  # pragma: no cover - defensive
+        raise typer.Exit(1)

@@ -50,8 +50,11 @@ class SimResult:
     trajectories: dict[tuple[int, int], pd.DataFrame] = field(default_factory=dict)
 
     def summary(self) -> pd.DataFrame:
-        """Mean and standard deviation (ddof=0) of each KPI per configuration."""
-        return self.runs.groupby("config")[list(KPI_COLUMNS)].agg(["mean", "std"])
+        """Mean and population standard deviation (ddof=0) of each KPI per configuration."""
+        grouped = self.runs.groupby("config")[list(KPI_COLUMNS)]
+        return grouped.agg(["mean", lambda v: float(np.std(v))]).rename(
+            columns={"<lambda_0>": "std"}, level=1
+        )
 
 
 def _validate_seeds(seeds: Iterable[int]) -> list[int]:
