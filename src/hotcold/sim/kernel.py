@@ -85,9 +85,9 @@ def run_chunk(
         free_turn = rf[r, RF_FREE_TURN]
         drop = ri[r, RI_DROP] == 1
         turn_cycles = ri[r, RI_TURN_CYCLES]
-        sum_d = 0.0
-        in_range = 0.0
-        in_halt = 0.0
+        sum_d = kpi[r, K_SUM_D]
+        in_range = kpi[r, K_IN_RANGE]
+        in_halt = kpi[r, K_IN_HALT]
         for k in range(nk):
             tx = targets[s, k, 0]
             ty = targets[s, k, 1]
@@ -114,6 +114,6 @@ def run_chunk(
                 traj[row, k, 5] = z if valid else np.nan
                 traj[row, k, 6] = 1.0 if halted else 0.0
                 traj[row, k, 7] = 1.0 if moved else 0.0
-        kpi[r, K_SUM_D] += sum_d
-        kpi[r, K_IN_RANGE] += in_range
-        kpi[r, K_IN_HALT] += in_halt
+        kpi[r, K_SUM_D] = sum_d
+        kpi[r, K_IN_RANGE] = in_range
+        kpi[r, K_IN_HALT] = in_halt

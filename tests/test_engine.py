@@ -1,0 +1,125 @@
+"""Batch simulator properties: reproducibility, batch == loop, chunking, trajectories, lost
+readings, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hotcold.errors import ConfigError
+from hotcold.policies import Controller, PolicyConfig
+from hotcold.sim import SimConfig, simulate
+
+
+@pytest.fixture(scope="module")
+def configs() -> list[SimConfig]:
+    base = SimConfig.paper(cycles=500, radio={"sigma_db": 2.0})
+    return [
+        base,
+        base.with_(policy={"sws": 1, "estimator": "median"}),
+        base.with_(policy={"name": "trilateration"}),
+        base.with_(policy={"name": "static"}),
+        SimConfig.reference(cycles=500, radio={"sigma_db": 1.0}, policy={"estimator": "kalman"}),
+    ]
+
+
+def test_batch_equals_loop_over_single_runs(configs: list[SimConfig]) -> None:
+    seeds = [3, 1, 8, 21]
+    batch = simulate(configs, seeds).runs.set_index(["config", "seed"])
+    for c, cfg in enumerate(configs):
+        for s in seeds:
+            single = simulate(cfg, [s]).runs.iloc[0]
+            row = batch.loc[(c, s)]
+            assert row.avg_distance_m == single.avg_distance_m
+            assert row.cycles_in_range == single.cycles_in_range
+            assert row.cycles_in_halt == single.cycles_in_halt
+
+
+def test_same_seed_same_result_and_different_seeds_differ(configs: list[SimConfig]) -> None:
+    a = simulate(configs[0], [1, 2, 3]).runs
+    b = simulate(configs[0], [1, 2, 3]).runs
+    assert a.equals(b)
+    assert a.avg_distance_m.nunique() == 3
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 100, 499, 10_000])
+def test_chunking_does_not_change_results(configs: list[SimConfig], chunk: int) -> None:
+    ref = simulate(configs, [5, 6]).runs
+    got = simulate(configs, [5, 6], chunk_cycles=chunk).runs
+    assert np.array_equal(got.avg_distance_m.to_numpy(), ref.avg_distance_m.to_numpy())
+    assert np.array_equal(got.cycles_in_halt.to_numpy(), ref.cycles_in_halt.to_numpy())
+
+
+def test_trajectories_agree_with_kpis(configs: list[SimConfig]) -> None:
+    res = simulate(configs, [4], trajectories=[(0, 4), (2, 4)], chunk_cycles=64)
+    assert set(res.trajectories) == {(0, 4), (2, 4)}
+    for (c, s), tr in res.trajectories.items():
+        row = res.runs[(res.runs.config == c) & (res.runs.seed == s)].iloc[0]
+        assert len(tr) == configs[c].cycles
+        assert tr.distance_m.mean() == pytest.approx(row.avg_distance_m, rel=1e-12)
+        assert int(tr.halted.sum()) == row.cycles_in_halt
+        dist = np.hypot(tr.robot_x - tr.target_x, tr.robot_y - tr.target_y)
+        assert np.allclose(dist, tr.distance_m)
+        # a robot moves at most one step per cycle
+        steps = np.hypot(np.diff(tr.robot_x), np.diff(tr.robot_y))
+        assert steps.max() <= configs[c].robot_step_m + 1e-9
+        # it never translates while halted
+        assert not (tr.halted & tr.moved).any()
+
+
+def test_readings_below_sensitivity_are_lost_and_the_robot_coasts() -> None:
+    # the robot starts 400 m away: far below the sensitivity, every reading is lost
+    cfg = SimConfig.paper(cycles=50, robot={"start": (450.0, 50.0)})
+    tr = simulate(cfg, [1], trajectories=True).trajectories[(0, 1)]
+    assert tr.rssi_dbm.isna().all()
+    assert tr.moved.all()  # it keeps driving on its heading
+    assert np.allclose(np.diff(tr.robot_y), 0.0)
+    kept = simulate(cfg.with_(radio={"drop_below_sensitivity": False}), [1], trajectories=True)
+    assert kept.trajectories[(0, 1)].rssi_dbm.notna().all()
+
+
+def test_missing_readings_leave_the_controller_state_alone() -> None:
+    link = SimConfig.paper().radio.link_budget()
+    rng = np.random.default_rng(0)
+    readings = list(-70 + np.cumsum(rng.normal(0, 1.0, 200)))
+    for variant in ("algorithm1", "reference"):
+        plain = Controller(PolicyConfig(sws=3, variant=variant, halt_dbm=-60.0), link)
+        gappy = Controller(PolicyConfig(sws=3, variant=variant, halt_dbm=-60.0), link)
+        for z in readings:
+            want = plain.step([z])
+            coast = gappy.step([None])
+            assert coast.heading[0] == pytest.approx(gappy.heading[0])
+            got = gappy.step([z])
+            assert got.move[0] == want.move[0]
+            assert got.halted[0] == want.halted[0]
+            assert got.heading[0] == pytest.approx(want.heading[0])
+
+
+def test_bad_input_is_rejected_without_losing_state() -> None:
+    link = SimConfig.paper().radio.link_budget()
+    ctl = Controller(PolicyConfig(sws=2), link, n=2)
+    ctl.step([-70.0, -71.0])
+    snapshot = ctl._si.copy(), ctl._sf.copy(), ctl._buf.copy()
+    for bad in ([float("inf"), -70.0], [-70.0], ["x", -70.0], [[1.0], [2.0]]):
+        with pytest.raises(ConfigError.__mro__[1]):  # HotColdError
+            ctl.step(bad)
+    assert np.array_equal(ctl._si, snapshot[0])
+    assert np.array_equal(ctl._sf, snapshot[1], equal_nan=True)
+    assert np.array_equal(ctl._buf, snapshot[2])
+
+
+@pytest.mark.parametrize("seeds", [[], [-1], [1.5], [1, 1], [True]])
+def test_bad_seeds(seeds: list[object]) -> None:
+    with pytest.raises(ConfigError, match="seeds"):
+        simulate(SimConfig.paper(cycles=10), seeds)  # type: ignore[arg-type]
+
+
+def test_turns_take_the_configured_cycles() -> None:
+    cfg = SimConfig.paper(cycles=400, robot={"turn_cycles": 3}, radio={"sigma_db": 1.0},
+                          policy={"sws": 2})
+    tr = simulate(cfg, [2], trajectories=True).trajectories[(0, 2)]
+    heading = np.arctan2(np.diff(tr.robot_y), np.diff(tr.robot_x))
+    assert len(heading) > 0
+    # each Hot-Cold rotation is followed by standing still while turning
+    idle = (~tr.moved & ~tr.halted).to_numpy()
+    assert idle.sum() >= 3
