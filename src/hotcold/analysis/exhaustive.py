@@ -155,8 +155,8 @@ class ExhaustiveResult:
     per_phi_mean: np.ndarray
     capped: np.ndarray
     max_steps: int
-    best_phi: int
-    best_mean: float
+    best_phi: int | None
+    best_mean: float | None
 
 
 def run_exhaustive(
@@ -202,7 +202,11 @@ def run_exhaustive(
         mean = vals.sum(axis=(1, 2)) / ok.sum(axis=(1, 2))
         per_phi = vals.sum(axis=(1, 2, 3)) / ok.sum(axis=(1, 2, 3))
     capped = (~ok).sum(axis=(1, 2, 3))
-    idx = int(np.nanargmin(per_phi))
+    if np.isfinite(per_phi).any():
+        idx = int(np.nanargmin(per_phi))
+        best_phi, best_mean = int(phis[idx]), float(per_phi[idx])
+    else:  # every walk capped
+        best_phi, best_mean = None, None
     return ExhaustiveResult(
         phis,
         betas,
@@ -213,8 +217,8 @@ def run_exhaustive(
         per_phi,
         capped,
         int(max_steps),
-        int(phis[idx]),
-        float(per_phi[idx]),
+        best_phi,
+        best_mean,
     )
 
 
@@ -247,7 +251,7 @@ def exhaustive_json(res: ExhaustiveResult) -> dict[str, Any]:
             for i, (p, m, c) in enumerate(zip(res.phis, res.per_phi_mean, res.capped, strict=True))
         ],
         "best_phi": res.best_phi,
-        "best_mean_steps": round(res.best_mean, 6),
+        "best_mean_steps": None if res.best_mean is None else round(res.best_mean, 6),
         "paper": {"best_phi": 135, "best_mean_steps": 75.87639, "runs": 7534800},
     }
 

@@ -193,7 +193,7 @@ def exhaustive(
             str(int(res.capped[i])),
         )
     table.caption = (
-        f"* best phi: {res.best_phi} ({res.best_mean:.5f} mean steps); paper: 135 (75.87639); "
+        f"* best phi: {res.best_phi} ({_fmt(res.best_mean, 5)} mean steps); paper: 135 (75.87639); "
         f"capped walks: {int(res.capped.sum())}; {elapsed:.2f} s"
     )
     _emit(obj, as_json, table, files)
