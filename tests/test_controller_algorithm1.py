@@ -13,7 +13,9 @@ from hotcold.radio import RadioConfig
 LINK = RadioConfig().link_budget()
 
 
-def algorithm1_literal(readings: list[float], sws: int, halt: float) -> list[tuple[bool, bool, bool]]:
+def algorithm1_literal(
+    readings: list[float], sws: int, halt: float
+) -> list[tuple[bool, bool, bool]]:
     """Algorithm 1 of the paper, line by line; returns per reading (moved, rotated, is_halt).
 
     The rotation and the move after a pair of windows are attributed to the pair's last

@@ -115,8 +115,9 @@ def test_bad_seeds(seeds: list[object]) -> None:
 
 
 def test_turns_take_the_configured_cycles() -> None:
-    cfg = SimConfig.paper(cycles=400, robot={"turn_cycles": 3}, radio={"sigma_db": 1.0},
-                          policy={"sws": 2})
+    cfg = SimConfig.paper(
+        cycles=400, robot={"turn_cycles": 3}, radio={"sigma_db": 1.0}, policy={"sws": 2}
+    )
     tr = simulate(cfg, [2], trajectories=True).trajectories[(0, 2)]
     heading = np.arctan2(np.diff(tr.robot_y), np.diff(tr.robot_x))
     assert len(heading) > 0

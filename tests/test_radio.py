@@ -45,8 +45,13 @@ def test_inverse_round_trip(model: str) -> None:
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("sigma_db", -1.0), ("sigma_db", float("nan")), ("frequency_hz", 0.0),
-     ("path_loss_exponent", float("inf")), ("model", "friis")],
+    [
+        ("sigma_db", -1.0),
+        ("sigma_db", float("nan")),
+        ("frequency_hz", 0.0),
+        ("path_loss_exponent", float("inf")),
+        ("model", "friis"),
+    ],
 )
 def test_bad_radio_values_name_the_field(field: str, value: object) -> None:
     with pytest.raises(ValidationError, match=field):

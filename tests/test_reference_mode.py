@@ -16,11 +16,20 @@ CYCLES = 600
 def rss_reference(d: float) -> float:
     # RSS(d) = P_tx - (n/2)·20·log10(d) - (n/2)·20·log10(f) + (n/2)·147.55 + G_tx + G_rx
     n, f = 2.8, 2.4e9
-    return 0.0 - (n / 2) * 20 * math.log10(d) - (n / 2) * 20 * math.log10(f) + (n / 2) * 147.55 + 0 + 2
+    return (
+        0.0 - (n / 2) * 20 * math.log10(d) - (n / 2) * 20 * math.log10(f) + (n / 2) * 147.55 + 0 + 2
+    )
 
 
-def reference_run(seed: int, sws: int, sigma: float, policy: str, robot_step: float = 1.0,
-                  cycles: int = CYCLES, phi_deg: float = 137.0) -> dict[str, float]:
+def reference_run(
+    seed: int,
+    sws: int,
+    sigma: float,
+    policy: str,
+    robot_step: float = 1.0,
+    cycles: int = CYCLES,
+    phi_deg: float = 137.0,
+) -> dict[str, float]:
     """One run of the published simulator's model, written plainly, one cycle at a time."""
     mob, radio = run_streams(seed)
     # R: where RSS(d) equals the sensitivity; halt threshold: RSS at 3 m
@@ -84,14 +93,23 @@ def reference_run(seed: int, sws: int, sigma: float, policy: str, robot_step: fl
         else:
             tx += step * (wx - tx) / dist
             ty += step * (wy - ty) / dist
-    return {"avg_distance_m": sum_d / cycles, "cycles_in_range": in_range,
-            "cycles_in_halt": in_halt}
+    return {
+        "avg_distance_m": sum_d / cycles,
+        "cycles_in_range": in_range,
+        "cycles_in_halt": in_halt,
+    }
 
 
 @pytest.mark.parametrize(
     ("sws", "sigma", "policy"),
-    [(1, 0.0, "hotcold"), (3, 2.0, "hotcold"), (4, 0.0, "hotcold"), (5, 4.0, "hotcold"),
-     (7, 1.0, "hotcold"), (2, 3.0, "static")],
+    [
+        (1, 0.0, "hotcold"),
+        (3, 2.0, "hotcold"),
+        (4, 0.0, "hotcold"),
+        (5, 4.0, "hotcold"),
+        (7, 1.0, "hotcold"),
+        (2, 3.0, "static"),
+    ],
 )
 def test_reference_mode_matches_transcription(sws: int, sigma: float, policy: str) -> None:
     base = SimConfig.reference(cycles=CYCLES)
@@ -106,8 +124,9 @@ def test_reference_mode_matches_transcription(sws: int, sigma: float, policy: st
 
 
 def test_reference_mode_robot_speed_sweep_matches() -> None:
-    cfg = SimConfig.reference(cycles=CYCLES, robot={"speed_kmh": 18.0},
-                              radio={"sigma_db": 2.0}, policy={"sws": 3})
+    cfg = SimConfig.reference(
+        cycles=CYCLES, robot={"speed_kmh": 18.0}, radio={"sigma_db": 2.0}, policy={"sws": 3}
+    )
     row = simulate(cfg, [5]).runs.iloc[0]
     want = reference_run(5, 3, 2.0, "hotcold", robot_step=2.5)
     assert row.avg_distance_m == pytest.approx(want["avg_distance_m"], rel=1e-9)

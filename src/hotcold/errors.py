@@ -1,8 +1,8 @@
 """The package's exception tree.
 
-    HotColdError
-    ├── ConfigError      a parameter or configuration value is out of its valid range
-    └── ReadingError     an input reading (RSSI, sensor packet) is malformed
+HotColdError
+├── ConfigError      a parameter or configuration value is out of its valid range
+└── ReadingError     an input reading (RSSI, sensor packet) is malformed
 """
 
 from __future__ import annotations

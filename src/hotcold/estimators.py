@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hotcold.policies.layout import (
+from hotcold.layout import (
     ESTIMATOR_KALMAN,
     ESTIMATOR_MEAN,
     ESTIMATOR_MEDIAN,

@@ -222,8 +222,18 @@ class TargetBatch:
         if out is None:
             out = np.empty((n, nk, 2))
         advance_targets(
-            self.code, self.k, nk, self.step_m, self.cfg.waypoint_interval, self.width,
-            self.height, self.state, self._draws(nk), self.script, self.cycle_s, out,
+            self.code,
+            self.k,
+            nk,
+            self.step_m,
+            self.cfg.waypoint_interval,
+            self.width,
+            self.height,
+            self.state,
+            self._draws(nk),
+            self.script,
+            self.cycle_s,
+            out,
         )
         self.k += nk
         return out

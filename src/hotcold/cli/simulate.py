@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -13,36 +13,37 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from hotcold.errors import ConfigError
 from hotcold.cli.options import finite_float
-from hotcold.sim import KPI_COLUMNS, SimConfig, load_config, simulate as run_simulation
+from hotcold.errors import ConfigError
+from hotcold.sim import KPI_COLUMNS, SimConfig, load_config
+from hotcold.sim import simulate as run_simulation
 
 __all__ = ["simulate"]
 
 
-class Policy(str, Enum):
+class Policy(StrEnum):
     hotcold = "hotcold"
     trilateration = "trilateration"
     static = "static"
 
 
-class Radio(str, Enum):
+class Radio(StrEnum):
     paper = "paper"
     reference = "reference"
 
 
-class Estimator(str, Enum):
+class Estimator(StrEnum):
     mean = "mean"
     median = "median"
     kalman = "kalman"
 
 
-class Variant(str, Enum):
+class Variant(StrEnum):
     algorithm1 = "algorithm1"
     reference = "reference"
 
 
-class Mobility(str, Enum):
+class Mobility(StrEnum):
     random_waypoint = "random_waypoint"
     random_walk = "random_walk"
     static = "static"
@@ -54,8 +55,10 @@ def simulate(
     sws: Annotated[int, typer.Option(min=1, max=1000, help="Samples window size.")] = 4,
     phi: Annotated[
         float,
-        typer.Option(callback=finite_float(0, 360, lo_open=True, hi_open=True),
-                     help="Hot-Cold rotation angle φ [degrees], in (0, 360)."),
+        typer.Option(
+            callback=finite_float(0, 360, lo_open=True, hi_open=True),
+            help="Hot-Cold rotation angle φ [degrees], in (0, 360).",
+        ),
     ] = 137.0,
     sigma: Annotated[
         float,
@@ -63,32 +66,36 @@ def simulate(
     ] = 0.0,
     robot_speed: Annotated[
         float,
-        typer.Option(callback=finite_float(0, 200, lo_open=True),
-                     help="Robot speed [km/h], in (0, 200]."),
+        typer.Option(
+            callback=finite_float(0, 200, lo_open=True), help="Robot speed [km/h], in (0, 200]."
+        ),
     ] = 7.2,
     target_speed: Annotated[
         float,
-        typer.Option(callback=finite_float(0, 200, lo_open=True),
-                     help="Target speed [km/h], in (0, 200]."),
+        typer.Option(
+            callback=finite_float(0, 200, lo_open=True), help="Target speed [km/h], in (0, 200]."
+        ),
     ] = 3.6,
     cycles: Annotated[
         int, typer.Option(min=1, max=100_000_000, help="Cycles per run (0.5 s each).")
     ] = 2000,
     runs: Annotated[int, typer.Option(min=1, max=1_000_000, help="Number of runs.")] = 5,
-    seed: Annotated[
-        int, typer.Option(min=0, help="First seed; runs use seed, seed+1, ...")
-    ] = 1,
+    seed: Annotated[int, typer.Option(min=0, help="First seed; runs use seed, seed+1, ...")] = 1,
     radio: Annotated[
         Radio,
-        typer.Option(help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, lost "
-                          "readings below sensitivity. reference: the published simulator "
-                          "(its link budget and per-cycle logic, instant turns)."),
+        typer.Option(
+            help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, lost "
+            "readings below sensitivity. reference: the published simulator "
+            "(its link budget and per-cycle logic, instant turns)."
+        ),
     ] = Radio.paper,
     estimator: Annotated[Estimator, typer.Option(help="Window estimator.")] = Estimator.mean,
     kalman_r: Annotated[
         float,
-        typer.Option(callback=finite_float(0, 1e6, lo_open=True),
-                     help="Kalman observation-noise covariance R [dB²]."),
+        typer.Option(
+            callback=finite_float(0, 1e6, lo_open=True),
+            help="Kalman observation-noise covariance R [dB²].",
+        ),
     ] = 1.0,
     variant: Annotated[
         Variant | None,
@@ -96,8 +103,11 @@ def simulate(
     ] = None,
     turn_cycles: Annotated[
         int | None,
-        typer.Option(min=0, max=1000, help="Cycles a direction change takes (default: "
-                                            "2 for paper, 0 for reference)."),
+        typer.Option(
+            min=0,
+            max=1000,
+            help="Cycles a direction change takes (default: 2 for paper, 0 for reference).",
+        ),
     ] = None,
     halt_distance: Annotated[
         float,
@@ -108,15 +118,19 @@ def simulate(
     ),
     config: Annotated[
         Path | None,
-        typer.Option(exists=True, dir_okay=False,
-                     help="TOML/JSON file of configuration overrides; options given on the "
-                          "command line win."),
+        typer.Option(
+            exists=True,
+            dir_okay=False,
+            help="TOML/JSON file of configuration overrides; options given on the "
+            "command line win.",
+        ),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Run the batch simulator on one setting and print the KPIs of every run."""
     given = {
-        name for name, src in ((n, ctx.get_parameter_source(n)) for n in ctx.params)
+        name
+        for name, src in ((n, ctx.get_parameter_source(n)) for n in ctx.params)
         if src is not None and src.name != "DEFAULT"
     }
     overrides: dict[str, Any] = {
@@ -125,8 +139,12 @@ def simulate(
         "robot": {"speed_kmh": robot_speed},
         "mobility": {"speed_kmh": target_speed, "model": mobility.value},
         "policy": {
-            "name": policy.value, "sws": sws, "phi_deg": phi, "estimator": estimator.value,
-            "kalman_r": kalman_r, "halt_distance_m": halt_distance,
+            "name": policy.value,
+            "sws": sws,
+            "phi_deg": phi,
+            "estimator": estimator.value,
+            "kalman_r": kalman_r,
+            "halt_distance_m": halt_distance,
         },
     }
     if variant is not None:
@@ -154,14 +172,18 @@ def simulate(
     if as_json:
         payload = {
             "params": {
-                **cfg.model_dump(mode="json"), "seeds": [seed, seed + runs - 1],
+                **cfg.model_dump(mode="json"),
+                "seeds": [seed, seed + runs - 1],
                 "range_m": link.range_m,
                 "halt_threshold_dbm": cfg.policy.halt_threshold_dbm(link),
             },
             "runs": [
-                {"seed": int(r.seed), "avg_distance_m": float(r.avg_distance_m),
-                 "cycles_in_range": int(r.cycles_in_range),
-                 "cycles_in_halt": int(r.cycles_in_halt)}
+                {
+                    "seed": int(r.seed),
+                    "avg_distance_m": float(r.avg_distance_m),
+                    "cycles_in_range": int(r.cycles_in_range),
+                    "cycles_in_halt": int(r.cycles_in_halt),
+                }
                 for r in table.itertuples()
             ],
             "summary": summary,
@@ -171,17 +193,22 @@ def simulate(
     _print_table(cfg, table, summary, link.range_m, cfg.policy.halt_threshold_dbm(link))
 
 
-
-
 def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
     """Keep the overrides whose command-line option was given explicitly."""
     option_of = {
-        ("cycles",): "cycles", ("radio", "sigma_db"): "sigma",
-        ("robot", "speed_kmh"): "robot_speed", ("robot", "turn_cycles"): "turn_cycles",
-        ("mobility", "speed_kmh"): "target_speed", ("mobility", "model"): "mobility",
-        ("policy", "name"): "policy", ("policy", "sws"): "sws", ("policy", "phi_deg"): "phi",
-        ("policy", "estimator"): "estimator", ("policy", "kalman_r"): "kalman_r",
-        ("policy", "halt_distance_m"): "halt_distance", ("policy", "variant"): "variant",
+        ("cycles",): "cycles",
+        ("radio", "sigma_db"): "sigma",
+        ("robot", "speed_kmh"): "robot_speed",
+        ("robot", "turn_cycles"): "turn_cycles",
+        ("mobility", "speed_kmh"): "target_speed",
+        ("mobility", "model"): "mobility",
+        ("policy", "name"): "policy",
+        ("policy", "sws"): "sws",
+        ("policy", "phi_deg"): "phi",
+        ("policy", "estimator"): "estimator",
+        ("policy", "kalman_r"): "kalman_r",
+        ("policy", "halt_distance_m"): "halt_distance",
+        ("policy", "variant"): "variant",
     }
     out: dict[str, Any] = {}
     for path, option in option_of.items():
@@ -207,22 +234,32 @@ def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float
         f"σ {cfg.radio.sigma_db:g} dB · robot {cfg.robot.speed_kmh:g} km/h · "
         f"target {cfg.mobility.speed_kmh:g} km/h · {cfg.cycles} cycles"
     )
-    t = Table(title=title, caption=f"range {range_m:.2f} m, halt threshold {halt_dbm:.2f} dBm; "
-                                   "distances measured at the start of each cycle")
+    t = Table(
+        title=title,
+        caption=f"range {range_m:.2f} m, halt threshold {halt_dbm:.2f} dBm; "
+        "distances measured at the start of each cycle",
+    )
     t.add_column("seed", justify="right")
     t.add_column("avg distance (m)", justify="right")
     t.add_column("cycles in range", justify="right")
     t.add_column("cycles in halt", justify="right")
     for r in table.itertuples():
-        t.add_row(str(r.seed), f"{r.avg_distance_m:.2f}", str(r.cycles_in_range),
-                  str(r.cycles_in_halt))
+        t.add_row(
+            str(r.seed), f"{r.avg_distance_m:.2f}", str(r.cycles_in_range), str(r.cycles_in_halt)
+        )
     t.add_section()
-    t.add_row("mean", f"{summary['avg_distance_m']['mean']:.2f}",
-              f"{summary['cycles_in_range']['mean']:.1f}",
-              f"{summary['cycles_in_halt']['mean']:.1f}")
-    t.add_row("std", f"{summary['avg_distance_m']['std']:.2f}",
-              f"{summary['cycles_in_range']['std']:.1f}",
-              f"{summary['cycles_in_halt']['std']:.1f}")
+    t.add_row(
+        "mean",
+        f"{summary['avg_distance_m']['mean']:.2f}",
+        f"{summary['cycles_in_range']['mean']:.1f}",
+        f"{summary['cycles_in_halt']['mean']:.1f}",
+    )
+    t.add_row(
+        "std",
+        f"{summary['avg_distance_m']['std']:.2f}",
+        f"{summary['cycles_in_range']['std']:.1f}",
+        f"{summary['cycles_in_halt']['std']:.1f}",
+    )
     console.print(t)
     if math.isnan(summary["avg_distance_m"]["mean"]):  # pragma: no cover - defensive
         raise typer.Exit(1)

@@ -8,9 +8,9 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hotcold import layout as L
 from hotcold.errors import ConfigError
 from hotcold.estimators import ESTIMATORS
-from hotcold.policies import layout as L
 from hotcold.radio import LinkBudget
 
 __all__ = ["POLICIES", "VARIANTS", "PolicyConfig", "pack_policy"]
@@ -40,7 +40,10 @@ class PolicyConfig(BaseModel):
     kalman_r: float = Field(1.0, gt=0, le=1e6, allow_inf_nan=False)
     halt_distance_m: float = Field(3.0, gt=0, le=1e4, allow_inf_nan=False)
     halt_dbm: float | None = Field(
-        None, ge=-200, le=50, allow_inf_nan=False,
+        None,
+        ge=-200,
+        le=50,
+        allow_inf_nan=False,
         description="halt threshold given directly; overrides halt_distance_m",
     )
     anchors: int = Field(4, ge=3, le=256, description="trilateration: anchors per fix")

@@ -18,13 +18,13 @@ batch of one; the simulator calls the same compiled ``policy_step`` from its ker
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
+from hotcold import layout as L
 from hotcold.errors import ReadingError
-from hotcold.policies import layout as L
 from hotcold.policies.config import PolicyConfig, pack_policy
 from hotcold.policies.core import policy_step_batch
 from hotcold.radio import LinkBudget
@@ -91,8 +91,18 @@ class Controller:
         new_heading = np.zeros(self.n)
         halted = np.zeros(self.n, dtype=np.bool_)
         policy_step_batch(
-            self._pf, self._pi, self._sf, self._si, self._buf, z, self.x, self.y,
-            self.heading, move, new_heading, halted,
+            self._pf,
+            self._pi,
+            self._sf,
+            self._si,
+            self._buf,
+            z,
+            self.x,
+            self.y,
+            self.heading,
+            move,
+            new_heading,
+            halted,
         )
         self.heading = np.mod(new_heading, 2.0 * math.pi)
         return Decision(move=move, heading=self.heading.copy(), halted=halted)
@@ -102,7 +112,10 @@ class Controller:
             values = [math.nan]
         try:
             arr = np.asarray(
-                [math.nan if v is None else v for v in np.atleast_1d(np.asarray(values, dtype=object))],
+                [
+                    math.nan if v is None else v
+                    for v in np.atleast_1d(np.asarray(values, dtype=object))
+                ],
                 dtype=float,
             )
         except (TypeError, ValueError) as exc:

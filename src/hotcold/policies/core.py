@@ -10,13 +10,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hotcold.policies.hotcold import hotcold_step
-from hotcold.policies.layout import (
+from hotcold.layout import (
     PI_POLICY,
     POLICY_HOTCOLD,
     POLICY_STATIC,
     POLICY_TRILATERATION,
 )
+from hotcold.policies.hotcold import hotcold_step
 from hotcold.policies.static import static_step
 from hotcold.policies.trilateration import trilateration_step
 
@@ -74,8 +74,17 @@ def policy_step_batch(
     for r in range(readings.shape[0]):
         z = readings[r]
         move, new_heading, halted = policy_step(
-            params_f[r], params_i[r], state_f[r], state_i[r], buf[r], z, not np.isnan(z),
-            x[r], y[r], heading[r], np.nan,
+            params_f[r],
+            params_i[r],
+            state_f[r],
+            state_i[r],
+            buf[r],
+            z,
+            not np.isnan(z),
+            x[r],
+            y[r],
+            heading[r],
+            np.nan,
         )
         out_move[r] = move
         out_heading[r] = new_heading

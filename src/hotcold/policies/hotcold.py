@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 
 from hotcold.estimators import estimator_add, estimator_value
-from hotcold.policies.layout import (
+from hotcold.layout import (
     PF_HALT_DBM,
     PF_PHI,
     PI_ESTIMATOR,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hotcold.policies.layout import PF_HALT_DBM, SI_HALTED
+from hotcold.layout import PF_HALT_DBM, SI_HALTED
 
 __all__ = ["static_step"]
 

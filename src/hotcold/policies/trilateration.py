@@ -17,8 +17,8 @@ Probing motion: a robot heading straight at its estimate would lay its anchors o
 which makes ``AᵀA`` singular. The robot therefore zig-zags: it heads at the bearing of the
 estimate offset by ±ψ (ψ = 45° by default), switching sides every L cycles (L = 2), and
 uses K = 2L = 4 anchors, so every fix spans one corner of the zig-zag. The zig-zag flips
-the heading by 2ψ = 90°, which the default motion model steers while driving. Before the first fix the
-zig-zag runs around the starting heading. Halting uses the same rule as Hot-Cold (a reading
+the heading by 2ψ = 90°, which the default motion model steers while driving. Before the
+first fix the zig-zag runs around the starting heading. Halting uses the same rule as Hot-Cold (a reading
 at or above the halt threshold); a missing reading adds no anchor and the robot keeps going.
 """
 
@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hotcold.policies.layout import (
+from hotcold.layout import (
     PF_HALT_DBM,
     PF_INTERCEPT,
     PF_PROBE,
@@ -39,8 +39,8 @@ from hotcold.policies.layout import (
     SF_BASE_HEADING,
     SF_EST_X,
     SF_EST_Y,
-    SI_HAS_EST,
     SI_HALTED,
+    SI_HAS_EST,
     SI_LEGCOUNT,
     SI_NANCH,
     SI_RING,

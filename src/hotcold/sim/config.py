@@ -40,7 +40,10 @@ class RobotConfig(BaseModel):
         2, ge=0, le=1000, description="cycles a direction change takes (the robot stands)"
     )
     free_turn_deg: float = Field(
-        90.0, ge=0, le=180, allow_inf_nan=False,
+        90.0,
+        ge=0,
+        le=180,
+        allow_inf_nan=False,
         description="heading corrections up to this are made while driving, at no time cost",
     )
     start: tuple[float, float] | None = Field(

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from hotcold import layout as L
 from hotcold.errors import ConfigError
 from hotcold.mobility import TargetBatch
-from hotcold.policies import layout as L
 from hotcold.policies.config import pack_policy
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
@@ -109,8 +109,9 @@ def simulate(
     frames = []
     trajs: dict[tuple[int, int], pd.DataFrame] = {}
     for members in groups.values():
-        frame, tr = _simulate_world([configs[i] for i in members], members, seeds, wanted,
-                                    chunk_cycles)
+        frame, tr = _simulate_world(
+            [configs[i] for i in members], members, seeds, wanted, chunk_cycles
+        )
         frames.append(frame)
         trajs.update(tr)
     runs = pd.concat(frames).sort_values(["config", "seed"], kind="stable").reset_index(drop=True)
@@ -127,8 +128,11 @@ def _simulate_world(
     world = cfgs[0]
     streams = [run_streams(s) for s in seeds]
     targets = TargetBatch(
-        world.mobility, [m for m, _ in streams], width=world.arena.width_m,
-        height=world.arena.height_m, cycle_s=world.cycle_s,
+        world.mobility,
+        [m for m, _ in streams],
+        width=world.arena.width_m,
+        height=world.arena.height_m,
+        cycle_s=world.cycle_s,
     )
     n_seeds = len(seeds)
     n = len(cfgs) * n_seeds

@@ -44,7 +44,14 @@ K_IN_HALT = 2
 K_SIZE = 3
 # trajectory fields
 TRAJ_FIELDS = (
-    "target_x", "target_y", "robot_x", "robot_y", "distance_m", "rssi_dbm", "halted", "moved",
+    "target_x",
+    "target_y",
+    "robot_x",
+    "robot_y",
+    "distance_m",
+    "rssi_dbm",
+    "halted",
+    "moved",
 )
 MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
 
