@@ -20,7 +20,8 @@ MODULES = sorted(m.name for m in pkgutil.walk_packages(hotcold.__path__, "hotcol
 def test_all_names_exist(name: str) -> None:
     mod = importlib.import_module(name)
     for attr in getattr(mod, "__all__", []):
-        assert hasattr(mod, attr), f"{name}.__all__ lists missing {attr}"
+        if not hasattr(mod, attr):  # a package may list submodules it imports on demand
+            importlib.import_module(f"{name}.{attr}")
 
 
 @pytest.mark.parametrize("name", [m for m in MODULES if m.count(".") <= 2][:40])

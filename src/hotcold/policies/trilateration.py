@@ -18,8 +18,9 @@ which makes ``AᵀA`` singular. The robot therefore zig-zags: it heads at the be
 estimate offset by ±ψ (ψ = 45° by default), switching sides every L cycles (L = 2), and
 uses K = 2L = 4 anchors, so every fix spans one corner of the zig-zag. The zig-zag flips
 the heading by 2ψ = 90°, which the default motion model steers while driving. Before the
-first fix the zig-zag runs around the starting heading. Halting uses the same rule as Hot-Cold (a reading
-at or above the halt threshold); a missing reading adds no anchor and the robot keeps going.
+first fix the zig-zag runs around the starting heading. Halting uses the same rule as
+Hot-Cold (a reading at or above the halt threshold); a missing reading adds no anchor and
+the robot keeps going.
 """
 
 from __future__ import annotations
