@@ -5,7 +5,9 @@ from __future__ import annotations
 import typer
 
 from hotcold.cli.analyze import app as analyze_app
+from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
+from hotcold.cli.sweep import sweep
 
 app = typer.Typer(
     name="hotcold",
@@ -15,6 +17,8 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.command("simulate")(simulate)
+app.command("reproduce")(reproduce)
+app.command("sweep")(sweep)
 app.add_typer(analyze_app, name="analyze")
 
 

@@ -1,0 +1,109 @@
+"""`hotcold reproduce`: regenerate every simulation figure of the paper's section 5.1."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hotcold.experiments.sweep import check_scheduler_address
+
+__all__ = ["check_scheduler", "check_writable_dir", "reproduce"]
+
+
+def check_writable_dir(path: Path, option: str) -> Path:
+    """Create ``path`` if needed and make sure files can be written in it."""
+    try:
+        if path.exists() and not path.is_dir():
+            raise OSError(f"{path} exists and is not a directory")
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".write-test-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise typer.BadParameter(
+            f"{path} is not a writable directory ({exc})", param_hint=option
+        ) from exc
+    return path
+
+
+def check_scheduler(address: str | None) -> str | None:
+    """``address`` if it is a Dask scheduler address, else a usage error on --scheduler."""
+    if address is None:
+        return None
+    try:
+        return check_scheduler_address(address)
+    except ValueError as exc:
+        raise typer.BadParameter(
+            str(exc).removeprefix("scheduler: "), param_hint="--scheduler"
+        ) from exc
+
+
+def reproduce(
+    out: Annotated[
+        Path, typer.Option("--out", help="Output directory (created if needed).")
+    ] = Path("reproduce-out"),
+    seeds: Annotated[
+        int, typer.Option("--seeds", min=1, max=100_000, help="Runs per setting: seeds 1..N.")
+    ] = 50,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Small run for CI: the paper's own 5 seeds.")
+    ] = False,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Address of an existing Dask scheduler, "
+            "e.g. tcp://10.0.0.5:8786 (default: a local cluster).",
+        ),
+    ] = None,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            min=0,
+            max=256,
+            help="Local cluster worker processes (0: run in this process).",
+        ),
+    ] = 2,
+    cycles: Annotated[
+        int | None,
+        typer.Option(
+            "--cycles",
+            min=1,
+            max=100_000_000,
+            hidden=True,
+            help="Cycles per run (default: the paper's 2000).",
+        ),
+    ] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Run the section 5.1 sweep (both radio models) and write figures, CSVs and a report.
+
+    Resumable: running it again with the same --out computes only missing runs.
+    """
+    from hotcold.experiments.reproduce import reproduce as run
+
+    out = check_writable_dir(out, "--out")
+    scheduler = check_scheduler(scheduler)
+    cmd = "hotcold reproduce" + (" --quick" if quick else f" --seeds {seeds}")
+    result = run(
+        out,
+        seeds=seeds,
+        quick=quick,
+        scheduler=scheduler,
+        workers=workers,
+        progress=progress,
+        cycles=cycles,
+        command=cmd,
+    )
+    held = sum(1 for c in result.claims if c.preset == "reference" and c.holds)
+    total = sum(1 for c in result.claims if c.preset == "reference")
+    typer.echo(
+        f"{result.rows} runs, {len(result.pngs)} figures in {out / 'figures'}; "
+        f"{held}/{total} claims hold (reference model); report: {result.report_md} "
+        f"and {result.report_html} ({result.seconds:.1f} s)"
+    )

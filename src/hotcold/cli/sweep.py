@@ -1,0 +1,127 @@
+"""`hotcold sweep`: run a parameter grid on Dask into one tidy table (resumable)."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from pydantic import ValidationError
+
+from hotcold.cli.reproduce import check_scheduler, check_writable_dir
+
+__all__ = ["sweep"]
+
+
+def _floats(text: str | None, option: str) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError as exc:
+        raise typer.BadParameter(
+            f"{text!r} is not a comma-separated list of numbers", param_hint=option
+        ) from exc
+    if not values:
+        raise typer.BadParameter("empty list", param_hint=option)
+    return values
+
+
+def _ints(text: str | None, option: str) -> list[int] | None:
+    values = _floats(text, option)
+    if values is None:
+        return None
+    if any(v != int(v) for v in values):
+        raise typer.BadParameter(f"{text!r} must list integers", param_hint=option)
+    return [int(v) for v in values]
+
+
+def _words(text: str | None) -> list[str] | None:
+    return None if text is None else [v.strip() for v in text.split(",") if v.strip()]
+
+
+def sweep(
+    out: Annotated[
+        Path, typer.Option("--out", help="Results table: .parquet or .csv (parts go beside).")
+    ],
+    grid_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--grid",
+            exists=True,
+            dir_okay=False,
+            help="TOML/JSON grid (keys as the options below); options given win.",
+        ),
+    ] = None,
+    preset: Annotated[str | None, typer.Option(help="reference,paper")] = None,
+    policy: Annotated[str | None, typer.Option(help="hotcold,trilateration,static")] = None,
+    sws: Annotated[str | None, typer.Option(help="Samples window sizes, e.g. 1,2,3")] = None,
+    sigma: Annotated[str | None, typer.Option(help="Shadowing σ values [dB], e.g. 0,2,4")] = None,
+    robot_speed: Annotated[str | None, typer.Option(help="Robot speeds [km/h]")] = None,
+    estimator: Annotated[str | None, typer.Option(help="mean,median,kalman")] = None,
+    kalman_r: Annotated[str | None, typer.Option(help="Kalman R values [dB²]")] = None,
+    radio_model: Annotated[
+        str | None, typer.Option(help="paper,reference (default: the preset's)")
+    ] = None,
+    seeds: Annotated[int, typer.Option(min=1, max=1_000_000, help="Seeds per setting.")] = 5,
+    first_seed: Annotated[int, typer.Option(min=0, help="Seeds are first..first+N-1.")] = 1,
+    cycles: Annotated[
+        int | None, typer.Option(min=1, max=100_000_000, help="Cycles per run.")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Existing Dask scheduler address (tcp://host:port).")
+    ] = None,
+    workers: Annotated[
+        int, typer.Option(min=0, max=256, help="Local worker processes (0: in process).")
+    ] = 2,
+    seed_block: Annotated[int, typer.Option(min=1, help="Seeds per task.")] = 10,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    crash_after: Annotated[
+        int | None, typer.Option(min=1, hidden=True, help="Testing: SIGKILL after N parts.")
+    ] = None,
+) -> None:
+    """Run every combination of the listed values, one row per run in --out."""
+    from hotcold.experiments.grid import Grid
+    from hotcold.experiments.sweep import run_sweep
+
+    if out.suffix not in (".parquet", ".csv"):
+        raise typer.BadParameter("must end in .parquet or .csv", param_hint="--out")
+    check_writable_dir(out.parent if str(out.parent) else Path("."), "--out")
+    scheduler = check_scheduler(scheduler)
+    spec: dict[str, Any] = {}
+    if grid_file is not None:
+        try:
+            text = grid_file.read_text()
+            spec = json.loads(text) if grid_file.suffix == ".json" else tomllib.loads(text)
+        except (OSError, ValueError) as exc:
+            raise typer.BadParameter(str(exc), param_hint="--grid") from exc
+    given = {
+        "preset": _words(preset),
+        "policy": _words(policy),
+        "sws": _ints(sws, "--sws"),
+        "sigma_db": _floats(sigma, "--sigma"),
+        "robot_speed_kmh": _floats(robot_speed, "--robot-speed"),
+        "estimator": _words(estimator),
+        "kalman_r": _floats(kalman_r, "--kalman-r"),
+        "radio_model": _words(radio_model),
+        "cycles": cycles,
+    }
+    spec.update({k: v for k, v in given.items() if v is not None})
+    spec.setdefault("seeds", list(range(first_seed, first_seed + seeds)))
+    try:
+        grid = Grid.model_validate(spec)
+    except ValidationError as exc:
+        msg = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+        raise typer.BadParameter(msg, param_hint="grid") from exc
+    table = run_sweep(
+        grid,
+        out,
+        scheduler=scheduler,
+        workers=workers,
+        seed_block=seed_block,
+        progress=progress,
+        crash_after=crash_after,
+    )
+    typer.echo(f"{len(table)} runs -> {out}")

@@ -1,0 +1,192 @@
+"""Parameter grids: lists per axis, expanded to their Cartesian product of run settings.
+
+A :class:`Grid` names the values of each swept axis (preset, policy, SWS, σ, robot speed,
+estimator, Kalman R, radio model) plus the seeds; :func:`expand` turns one or more grids
+into a de-duplicated list of :class:`Point` (one simulator configuration each, with the
+seeds it must run). Axes that do not affect a setting are collapsed to the preset's value
+so that no setting is run twice under different labels: SWS, estimator and R for the
+trilateration and static policies, R for estimators other than ``kalman``.
+
+Every point has a stable key (a hash of its preset and full configuration), and
+:func:`flatten` gives every parameter of a point as flat table columns.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from itertools import product
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from hotcold.sim import SimConfig
+
+__all__ = ["PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "point_key"]
+
+#: preset name -> the simulator configuration it starts from
+PRESETS = ("reference", "paper")
+
+
+def base_config(preset: str) -> SimConfig:
+    """The preset's configuration: ``reference`` (published simulator) or ``paper``."""
+    if preset == "reference":
+        return SimConfig.reference()
+    if preset == "paper":
+        return SimConfig.paper()
+    raise ValueError(f"preset: unknown preset {preset!r}; valid: {list(PRESETS)}")
+
+
+class Grid(BaseModel):
+    """A parameter grid: every combination of the listed values is one setting."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    preset: list[Literal["reference", "paper"]] = Field(default_factory=lambda: ["reference"])
+    policy: list[Literal["hotcold", "trilateration", "static"]] = Field(
+        default_factory=lambda: ["hotcold"]
+    )
+    sws: list[int] | None = Field(None, description="None: the preset's SWS")
+    sigma_db: list[float] | None = None
+    robot_speed_kmh: list[float] | None = None
+    estimator: list[Literal["mean", "median", "kalman"]] | None = None
+    kalman_r: list[float] | None = None
+    radio_model: list[Literal["paper", "reference"]] | None = Field(
+        None, description="None: the preset's link budget"
+    )
+    seeds: list[int] = Field(default_factory=lambda: list(range(1, 6)))
+    cycles: int | None = Field(None, ge=1, le=100_000_000, description="None: the preset's")
+    overrides: dict[str, Any] = Field(
+        default_factory=dict, description="nested overrides applied to every setting"
+    )
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds_ok(cls, v: list[int]) -> list[int]:
+        if not v:
+            raise ValueError("at least one seed is required")
+        if any(s < 0 for s in v):
+            raise ValueError("seeds must be non-negative")
+        if len(set(v)) != len(v):
+            raise ValueError("seeds must be distinct")
+        return v
+
+    def points(self) -> list[Point]:
+        """The settings of this grid, in a fixed order, without duplicates."""
+        return expand([self])
+
+
+@dataclass(frozen=True)
+class Point:
+    """One setting of a sweep: a preset label, its configuration and the seeds to run."""
+
+    preset: str
+    config: SimConfig
+    seeds: tuple[int, ...]
+    key: str = field(default="")
+
+    def __post_init__(self) -> None:
+        if not self.key:
+            object.__setattr__(self, "key", point_key(self.preset, self.config))
+
+
+def point_key(preset: str, config: SimConfig) -> str:
+    """A stable 16-hex-digit key of a setting (its preset and every parameter)."""
+    blob = json.dumps(
+        {"preset": preset, "config": config.model_dump(mode="json")},
+        sort_keys=True,
+        separators=(",", ":"),
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _axis(values: Sequence[Any] | None) -> list[Any]:
+    return [None] if values is None else list(values)
+
+
+def _config(grid: Grid, preset: str, combo: dict[str, Any]) -> SimConfig:
+    base = base_config(preset)
+    over: dict[str, Any] = {"policy": {"name": combo["policy"]}, "radio": {}, "robot": {}}
+    if grid.cycles is not None:
+        over["cycles"] = grid.cycles
+    hotcold = combo["policy"] == "hotcold"
+    if hotcold and combo["sws"] is not None:
+        over["policy"]["sws"] = int(combo["sws"])
+    if hotcold and combo["estimator"] is not None:
+        over["policy"]["estimator"] = combo["estimator"]
+    estimator = over["policy"].get("estimator", base.policy.estimator)
+    if hotcold and estimator == "kalman" and combo["kalman_r"] is not None:
+        over["policy"]["kalman_r"] = float(combo["kalman_r"])
+    if combo["sigma_db"] is not None:
+        over["radio"]["sigma_db"] = float(combo["sigma_db"])
+    if combo["radio_model"] is not None:
+        over["radio"]["model"] = combo["radio_model"]
+    if combo["robot_speed_kmh"] is not None:
+        over["robot"]["speed_kmh"] = float(combo["robot_speed_kmh"])
+    cfg = base.with_(**over)
+    return cfg.with_(**grid.overrides) if grid.overrides else cfg
+
+
+def expand(grids: Iterable[Grid]) -> list[Point]:
+    """The union of the grids' settings, first-seen order; seeds of equal settings merge."""
+    order: list[str] = []
+    found: dict[str, tuple[str, SimConfig, list[int]]] = {}
+    for grid in grids:
+        axes = {
+            "policy": grid.policy,
+            "sws": _axis(grid.sws),
+            "sigma_db": _axis(grid.sigma_db),
+            "robot_speed_kmh": _axis(grid.robot_speed_kmh),
+            "estimator": _axis(grid.estimator),
+            "kalman_r": _axis(grid.kalman_r),
+            "radio_model": _axis(grid.radio_model),
+        }
+        names = list(axes)
+        for preset in grid.preset:
+            for values in product(*axes.values()):
+                cfg = _config(grid, preset, dict(zip(names, values, strict=True)))
+                key = point_key(preset, cfg)
+                if key not in found:
+                    found[key] = (preset, cfg, [])
+                    order.append(key)
+                seeds = found[key][2]
+                seeds.extend(s for s in grid.seeds if s not in seeds)
+    return [Point(found[k][0], found[k][1], tuple(sorted(found[k][2])), k) for k in order]
+
+
+#: short column names for the most used parameters; the rest are ``<section>_<field>``
+_ALIASES = {
+    ("policy", "name"): "policy",
+    ("radio", "model"): "radio_model",
+    ("radio", "sigma_db"): "sigma_db",
+}
+
+
+def flatten(preset: str, config: SimConfig) -> dict[str, Any]:
+    """Every parameter of a setting as flat columns (scalars; containers as JSON text).
+
+    Policy fields keep their names (``sws``, ``phi_deg``, ``estimator``, ``kalman_r``, ...),
+    the policy name is ``policy``, the link budget ``radio_model``, the shadowing ``sigma_db``;
+    other fields are ``<section>_<field>`` (``robot_speed_kmh``, ``mobility_model``, ...).
+    ``range_m`` is the resulting communication range.
+    """
+    row: dict[str, Any] = {"preset": preset}
+    dump = config.model_dump(mode="json")
+    for section, value in dump.items():
+        if not isinstance(value, dict):
+            row[section] = value
+            continue
+        for name, v in value.items():
+            col = _ALIASES.get((section, name))
+            if col is None:
+                col = name if section == "policy" else f"{section}_{name}"
+            if v is None and name == "halt_dbm":
+                v = math.nan
+            elif v is None or isinstance(v, (list, dict)):
+                v = json.dumps(v)
+            row[col] = v
+    row["range_m"] = config.radio.link_budget().range_m
+    return row

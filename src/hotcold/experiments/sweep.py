@@ -1,0 +1,303 @@
+"""Run a parameter sweep on Dask distributed, resumably, into one tidy results table.
+
+The sweep's settings (:func:`hotcold.experiments.grid.expand`) times their seeds are split
+into *tasks*; a task is a group of settings that share a world (cycles, arena, mobility)
+times a block of seeds, computed by one batched :func:`hotcold.sim.simulate` call. Every
+task's rows are written, as soon as they arrive, to their own Parquet part file (written to
+a temporary name, then atomically renamed) under ``<out>.parts/``; the client writes them,
+so workers need no shared file system. When every task is done the parts are combined into
+``out`` (Parquet, or CSV when ``out`` ends in ``.csv``), one row per run, every parameter
+and the seed in its own column, sorted in grid order then by seed.
+
+Resuming: a sweep started again with the same output path reads the existing parts, and
+plans tasks only for the ``(setting, seed)`` rows that are missing; a finished row is never
+lost (its part is on disk before the next task is awaited) or duplicated (rows are keyed by
+setting key and seed and checked when combined). Runs are reproducible from their seed
+alone, so the table does not depend on how the rows were split into tasks or workers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import signal
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from hotcold.experiments.grid import Grid, Point, expand, flatten
+from hotcold.sim import SimConfig, simulate
+
+__all__ = [
+    "KPI_OUTPUTS",
+    "SweepError",
+    "Task",
+    "check_scheduler_address",
+    "parts_dir",
+    "plan_tasks",
+    "read_parts",
+    "run_sweep",
+    "run_task",
+]
+
+#: the per-run outputs of the simulator, after the parameter columns
+KPI_OUTPUTS = (
+    "avg_distance_m",
+    "cycles_in_range",
+    "cycles_in_halt",
+    "decisions",
+    "correct_decisions",
+)
+
+_ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d{1,5})?$|^[^\s/:]+:\d{1,5}$")
+
+
+class SweepError(RuntimeError):
+    """A sweep could not run or its stored results are inconsistent."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """A group of settings (same world) times a block of seeds: one ``simulate()`` call."""
+
+    key: str
+    presets: tuple[str, ...]
+    configs: tuple[SimConfig, ...]
+    point_keys: tuple[str, ...]
+    seeds: tuple[int, ...]
+
+    @property
+    def rows(self) -> int:
+        return len(self.configs) * len(self.seeds)
+
+
+def check_scheduler_address(address: str) -> str:
+    """``address`` if it looks like a Dask scheduler address (``tcp://host:port``)."""
+    if not _ADDRESS.match(address):
+        raise ValueError(
+            f"scheduler: {address!r} is not a scheduler address like tcp://127.0.0.1:8786"
+        )
+    return address
+
+
+def parts_dir(out: str | Path) -> Path:
+    """The folder of part files of the sweep whose combined table is ``out``."""
+    out = Path(out)
+    return out.with_name(out.name + ".parts")
+
+
+def _world(cfg: SimConfig) -> str:
+    return cfg.model_dump_json(include={"cycles", "cycle_s", "arena", "mobility"})
+
+
+def plan_tasks(
+    points: Sequence[Point],
+    done: set[tuple[str, int]] | None = None,
+    *,
+    seed_block: int = 10,
+    max_configs: int = 256,
+) -> list[Task]:
+    """Tasks covering every ``(point, seed)`` not in ``done``.
+
+    Settings sharing a world and the same missing seeds are batched together, at most
+    ``max_configs`` per task; seeds go in blocks of ``seed_block``.
+    """
+    if seed_block < 1 or max_configs < 1:
+        raise ValueError("seed_block and max_configs must be >= 1")
+    done = done or set()
+    groups: dict[tuple[str, tuple[int, ...]], list[Point]] = {}
+    for p in points:
+        missing = tuple(s for s in p.seeds if (p.key, s) not in done)
+        if missing:
+            groups.setdefault((_world(p.config), missing), []).append(p)
+    tasks = []
+    for (_, seeds), members in groups.items():
+        for c0 in range(0, len(members), max_configs):
+            chunk = members[c0 : c0 + max_configs]
+            for s0 in range(0, len(seeds), seed_block):
+                block = seeds[s0 : s0 + seed_block]
+                blob = ",".join(p.key for p in chunk) + "|" + ",".join(map(str, block))
+                tasks.append(
+                    Task(
+                        key=hashlib.sha256(blob.encode()).hexdigest()[:20],
+                        presets=tuple(p.preset for p in chunk),
+                        configs=tuple(p.config for p in chunk),
+                        point_keys=tuple(p.key for p in chunk),
+                        seeds=block,
+                    )
+                )
+    return tasks
+
+
+def run_task(task: Task) -> pd.DataFrame:
+    """Compute one task (in a worker): its rows, parameters and seed in columns."""
+    res = simulate(list(task.configs), seeds=list(task.seeds))
+    runs = res.runs
+    params = pd.DataFrame(
+        [
+            {"point_key": k, **flatten(p, c)}
+            for k, p, c in zip(task.point_keys, task.presets, task.configs, strict=True)
+        ]
+    )
+    rows = params.iloc[runs["config"].to_numpy()].reset_index(drop=True)
+    rows["seed"] = runs["seed"].to_numpy()
+    for col in KPI_OUTPUTS:
+        rows[col] = runs[col].to_numpy()
+    return rows
+
+
+def _write_atomic(df: pd.DataFrame, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    if path.suffix == ".csv":
+        df.to_csv(tmp, index=False)
+    else:
+        df.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def read_parts(folder: Path) -> pd.DataFrame | None:
+    """Every finished part under ``folder`` (temporary files are ignored), or None."""
+    if not folder.is_dir():
+        return None
+    frames = [pd.read_parquet(p) for p in sorted(folder.glob("part-*.parquet"))]
+    return pd.concat(frames, ignore_index=True) if frames else None
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler, timeout="20s")
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=40,
+    )
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def run_sweep(
+    grids: Grid | Iterable[Grid] | Sequence[Point],
+    out: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int = 2,
+    seed_block: int = 10,
+    max_configs: int = 256,
+    progress: bool = True,
+    description: str = "sweep",
+    crash_after: int | None = None,
+    on_task: Callable[[Task], None] | None = None,
+) -> pd.DataFrame:
+    """Run (or resume) a sweep and return its combined table, also saved to ``out``.
+
+    ``scheduler``: address of an existing Dask scheduler; otherwise a local cluster of
+    ``workers`` processes (one thread each) on 127.0.0.1, or, with ``workers=0``, the tasks
+    run in this process (no Dask). ``crash_after``: testing aid that kills this process
+    (SIGKILL, no clean-up) after that many parts were written.
+    """
+    if isinstance(grids, Grid):
+        points = grids.points()
+    else:
+        items = list(grids)
+        points = expand(items) if items and isinstance(items[0], Grid) else items
+    if not points:
+        raise SweepError("the sweep has no settings")
+    out = Path(out)
+    folder = parts_dir(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    for stale in folder.glob(".*.tmp"):
+        stale.unlink(missing_ok=True)
+    existing = read_parts(folder)
+    done: set[tuple[str, int]] = set()
+    if existing is not None:
+        done = set(zip(existing["point_key"], existing["seed"].astype(int), strict=True))
+    tasks = plan_tasks(points, done, seed_block=seed_block, max_configs=max_configs)
+    total = sum(len(p.seeds) for p in points)
+    written = 0
+
+    def store(task: Task, rows: pd.DataFrame) -> None:
+        nonlocal written
+        _write_atomic(rows, folder / f"part-{task.key}.parquet")
+        written += 1
+        if on_task is not None:
+            on_task(task)
+        if crash_after is not None and written >= crash_after:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    bar = _progress(progress, total, total - sum(t.rows for t in tasks), description)
+    try:
+        if tasks and workers == 0 and scheduler is None:
+            for task in tasks:
+                store(task, run_task(task))
+                bar.update(task.rows)
+        elif tasks:
+            from distributed import as_completed
+
+            with _client(scheduler, workers) as client:
+                futures = {
+                    client.submit(run_task, t, key=f"hotcold-{t.key}", pure=False): t for t in tasks
+                }
+                for fut in as_completed(futures):
+                    task = futures[fut]
+                    store(task, fut.result())
+                    bar.update(task.rows)
+                    fut.release()
+    finally:
+        bar.close()
+    return _combine(points, folder, out)
+
+
+def _progress(enabled: bool, total: int, initial: int, desc: str) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc=desc,
+        unit="run",
+        disable=not enabled,
+        dynamic_ncols=True,
+    )
+
+
+def _combine(points: Sequence[Point], folder: Path, out: Path) -> pd.DataFrame:
+    table = read_parts(folder)
+    if table is None:
+        raise SweepError(f"{folder}: no results")
+    order = {p.key: i for i, p in enumerate(points)}
+    wanted = {(p.key, s) for p in points for s in p.seeds}
+    keys = list(zip(table["point_key"], table["seed"].astype(int), strict=True))
+    table = table[[k in wanted for k in keys]]
+    if table.duplicated(["point_key", "seed"]).any():
+        raise SweepError(f"{folder}: duplicated rows")
+    if len(table) != len(wanted):
+        raise SweepError(f"{folder}: {len(wanted) - len(table)} rows missing")
+    table = (
+        table.assign(_order=table["point_key"].map(order))
+        .sort_values(["_order", "seed"], kind="stable")
+        .drop(columns="_order")
+        .reset_index(drop=True)
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _write_atomic(table, out)
+    return table
