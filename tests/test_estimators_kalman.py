@@ -12,12 +12,9 @@ import pytest
 
 filterpy_kalman = pytest.importorskip("filterpy.kalman")
 
-# hotcold.policies first: importing hotcold.estimators on its own is a circular import
-from hotcold.policies import Controller, PolicyConfig  # noqa: E402
-from hotcold.policies import layout as L  # noqa: E402
-
-# isort: split
+from hotcold import layout as L  # noqa: E402
 from hotcold.estimators import ESTIMATORS, estimator_add, estimator_value  # noqa: E402
+from hotcold.policies import Controller, PolicyConfig  # noqa: E402
 from hotcold.radio import RadioConfig  # noqa: E402
 
 
