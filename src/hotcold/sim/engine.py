@@ -167,7 +167,10 @@ def _simulate_world(
             start = (targets.start[0] + off[0], targets.start[1] + off[1])
         robot[rows, 0] = start[0]
         robot[rows, 1] = start[1]
-        robot[rows, 2] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
+        h0 = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
+        robot[rows, 2] = h0
+        robot[rows, 4] = math.cos(h0)
+        robot[rows, 5] = math.sin(h0)
         for j, s in enumerate(seeds):
             if (indices[c], s) in wanted:
                 ri[c * n_seeds + j, K.RI_TRAJ] = len(traj_keys)

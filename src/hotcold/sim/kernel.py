@@ -54,6 +54,7 @@ TRAJ_FIELDS = (
     "moved",
 )
 MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
+LN10 = math.log(10.0)
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
@@ -84,7 +85,7 @@ def run_chunk(
         bufr = buf[r]
         rob = robot[r]
         intercept = rf[r, RF_INTERCEPT]
-        slope = rf[r, RF_SLOPE]
+        slope_ln = rf[r, RF_SLOPE] / LN10  # log10(d) = ln(d) / ln(10)
         sigma = rf[r, RF_SIGMA]
         sens = rf[r, RF_SENSITIVITY]
         rng_m = rf[r, RF_RANGE]
@@ -104,7 +105,7 @@ def run_chunk(
             sum_d += d
             if d < rng_m:
                 in_range += 1.0
-            z = intercept - slope * math.log10(max(d, MIN_DISTANCE_M)) + sigma * noise[s, k]
+            z = intercept - slope_ln * math.log(max(d, MIN_DISTANCE_M)) + sigma * noise[s, k]
             valid = not (drop and z < sens)
             move, new_heading, halted = policy_step(
                 pfr, pir, sfr, sir, bufr, z, valid, rob[RB_X], rob[RB_Y], rob[RB_HEADING], d
