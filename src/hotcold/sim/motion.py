@@ -2,9 +2,9 @@
 
 Robot state row: ``[x, y, heading, turn_left, cos(heading), sin(heading)]`` (m, m, rad,
 cycles); the cosine and sine are cached so a straight drive costs no trigonometry. A
-commanded heading that differs from the current one by more than ``free_turn`` [rad] is a direction change:
-the robot stands for ``turn_cycles`` cycles (the cycle of the command included) and then
-drives on the new heading. Smaller corrections are made while driving.
+commanded heading that differs from the current one by more than ``free_turn`` [rad] is a
+direction change: the robot stands for ``turn_cycles`` cycles (the cycle of the command
+included) and then drives on the new heading. Smaller corrections are made while driving.
 """
 
 from __future__ import annotations
