@@ -1,16 +1,19 @@
-# Two entry points for a fresh machine: `make simulate` (main job) and `make test`.
+# Entry points for a fresh machine: `make reproduce` (main job) and `make test`.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: simulate test lint bench clean
+.PHONY: reproduce simulate test bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
+
+reproduce: $(STAMP)
+	$(BIN)/hotcold reproduce --out out/reproduce
 
 simulate: $(STAMP)
 	$(BIN)/hotcold simulate
@@ -22,5 +25,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
-clean:
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-cache
 	rm -rf $(VENV) build src/*.egg-info
