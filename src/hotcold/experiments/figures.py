@@ -242,11 +242,27 @@ def render(fig: FigureData, out_dir: str | Path) -> tuple[Path, Path]:
     csv = out_dir / f"{fig.stem}.csv"
     fig.data.to_csv(csv, index=False)
     series = list(dict.fromkeys(fig.data["series"]))
-    colors = plt.get_cmap("tab10" if len(series) <= 10 else "tab20")
+
+    def color_key(name: str) -> str:  # a dashed reference shares its solid series' colour
+        return name.replace("window mean ", "EKF ")
+
+    generic = list(
+        dict.fromkeys(
+            color_key(s)
+            for s in series
+            if s != "trilateration" and not s.startswith(("mean", "control"))
+        )
+    )
+    if len(generic) > 8:  # many ordered series (SWS 1-10): a sequential map, no clashes
+        cmap = plt.get_cmap("viridis")
+        palette = {s: cmap(i / (len(generic) - 1) * 0.9) for i, s in enumerate(generic)}
+    else:
+        cmap = plt.get_cmap("tab10")
+        palette = {s: cmap(i % 10) for i, s in enumerate(generic)}
     f, ax = plt.subplots(figsize=(8, 5), dpi=110)
-    for i, name in enumerate(series):
+    for name in series:
         d = fig.data[fig.data["series"] == name]
-        style = {"color": colors(i % colors.N), "marker": "o", "markersize": 3, "lw": 1.2}
+        style = {"color": palette.get(color_key(name)), "marker": "o", "markersize": 3, "lw": 1.2}
         if name in fig.dashed:
             style.update(ls="--", marker=None)
         if name.startswith("mean"):
