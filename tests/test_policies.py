@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hotcold.policies.trilateration import lls_fix
+from hotcold.policies.trilateration import _on_range, lls_fix
 from hotcold.sim import SimConfig, simulate
 
 
@@ -41,11 +41,34 @@ def test_lls_fix_rejects_collinear_anchors() -> None:
     assert not ok
 
 
-@pytest.fixture(scope="module")
-def sigma0_runs():
-    base = SimConfig.reference(radio={"sigma_db": 0.0})
+@pytest.mark.parametrize("seed", range(10))
+def test_range_constraint_puts_the_fix_on_the_newest_range(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    ex, ey, x, y = rng.uniform(-100, 100, 4)
+    d = float(rng.uniform(0.5, 100))
+    ok, px, py = _on_range(ex, ey, x, y, d)
+    assert ok
+    assert np.hypot(px - x, py - y) == pytest.approx(d)
+    # same bearing as the unconstrained fix
+    assert np.arctan2(py - y, px - x) == pytest.approx(np.arctan2(ey - y, ex - x))
+    assert not _on_range(x, y, x, y, d)[0]
+
+
+@pytest.fixture(scope="module", params=["reference", "paper"])
+def sigma0_runs(request):
+    base = getattr(SimConfig, request.param)(radio={"sigma_db": 0.0})
     cfgs = [base.with_(policy={"name": n}) for n in ("hotcold", "trilateration", "static")]
     return base, simulate(cfgs, range(1, 21)).runs
+
+
+def test_trilateration_follows_closely_without_fading(sigma0_runs) -> None:
+    """The paper (section 5.1): without fading trilateration keeps every cycle in range."""
+    base, runs = sigma0_runs
+    tri = runs[runs.config == 1]
+    assert (tri.cycles_in_range >= 0.99 * base.cycles).all()
+    # never wanders off: its worst run stays far below the control's average distance
+    control = runs[runs.config == 2].avg_distance_m.mean()
+    assert tri.avg_distance_m.max() < 0.5 * control
 
 
 def test_following_beats_standing_still_without_fading(sigma0_runs) -> None:

@@ -40,7 +40,8 @@ PI_VARIANT = 2
 PI_ESTIMATOR = 3
 PI_ANCHORS = 4  # trilateration: anchors used in the least-squares fix
 PI_LEG = 5  # trilateration: cycles per probing leg
-PI_SIZE = 6
+PI_RANGE_CLAMP = 6  # trilateration: 1 = put the fix at the newest measured range
+PI_SIZE = 7
 
 # --- float state -------------------------------------------------------------------------
 SF_SLOT0 = 0  # first window value of the pair

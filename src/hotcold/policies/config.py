@@ -46,9 +46,20 @@ class PolicyConfig(BaseModel):
         allow_inf_nan=False,
         description="halt threshold given directly; overrides halt_distance_m",
     )
-    anchors: int = Field(4, ge=3, le=256, description="trilateration: anchors per fix")
+    anchors: int = Field(3, ge=3, le=256, description="trilateration: anchors per fix")
     probe_leg: int = Field(2, ge=1, le=1000, description="trilateration: cycles per leg")
-    probe_deg: float = Field(45.0, ge=0, lt=90, allow_inf_nan=False)
+    probe_deg: float = Field(
+        40.0,
+        ge=0,
+        lt=90,
+        allow_inf_nan=False,
+        description="trilateration: zig-zag offset from the estimate's bearing",
+    )
+    range_constrained: bool = Field(
+        True,
+        description="trilateration: place the fix on the newest measured range, "
+        "along the least-squares bearing",
+    )
 
     def halt_threshold_dbm(self, link: LinkBudget) -> float:
         """The halt threshold in dBm: given directly, or the RSS at the halt distance."""
@@ -81,4 +92,5 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> tuple[np.ndarray, np.nda
     pi[L.PI_ESTIMATOR] = ESTIMATORS[cfg.estimator]
     pi[L.PI_ANCHORS] = cfg.anchors
     pi[L.PI_LEG] = cfg.probe_leg
+    pi[L.PI_RANGE_CLAMP] = 1 if cfg.range_constrained else 0
     return pf, pi

@@ -13,14 +13,23 @@ and the target estimate is the linear least-squares solution (eq. 1)
 ``p̂ = (AᵀA)⁻¹ Aᵀ b``. A fix whose ``AᵀA`` is ill-conditioned (collinear anchors) is
 discarded and the previous estimate is kept.
 
+Range constraint (on by default): the fix is moved along its bearing from the robot to the
+newest measured distance ``d_k``, so the estimate is never farther than the newest reading
+says. The target keeps moving while the anchors are collected, so without fading the circles
+still disagree slightly, and over a short baseline the least-squares point can land tens or
+hundreds of metres away; its bearing is far more reliable than its range.
+
 Probing motion: a robot heading straight at its estimate would lay its anchors on a line,
 which makes ``AᵀA`` singular. The robot therefore zig-zags: it heads at the bearing of the
-estimate offset by ±ψ (ψ = 45° by default), switching sides every L cycles (L = 2), and
-uses K = 2L = 4 anchors, so every fix spans one corner of the zig-zag. The zig-zag flips
-the heading by 2ψ = 90°, which the default motion model steers while driving. Before the
-first fix the zig-zag runs around the starting heading. Halting uses the same rule as
-Hot-Cold (a reading at or above the halt threshold); a missing reading adds no anchor and
-the robot keeps going.
+estimate offset by ±ψ (ψ = 40° by default), switching sides every L cycles (L = 2). With
+K = 3 anchors (the minimum for a 2-D fix, and the shortest time for the target to move
+while they are collected) every second window of three positions spans a corner of the
+zig-zag; the others are collinear, fail the conditioning test and keep the previous
+estimate. The zig-zag flips the heading by 2ψ = 80°, under the 90° that the default motion
+model steers while driving, so probing costs no standing turns. Before the first fix the
+zig-zag runs around the starting heading. Halting uses the same rule as Hot-Cold (a reading
+at or above the halt threshold); a missing reading adds no anchor and the robot keeps
+going.
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ from hotcold.layout import (
     PF_SLOPE,
     PI_ANCHORS,
     PI_LEG,
+    PI_RANGE_CLAMP,
     SF_BASE_HEADING,
     SF_EST_X,
     SF_EST_Y,
@@ -83,6 +93,17 @@ def lls_fix(anchors: np.ndarray, n: int, newest: int) -> tuple[bool, float, floa
     return True, (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _on_range(ex: float, ey: float, x: float, y: float, d: float) -> tuple[bool, float, float]:
+    """The point at distance ``d`` from ``(x, y)`` along the bearing of ``(ex, ey)``."""
+    dx = ex - x
+    dy = ey - y
+    norm = math.hypot(dx, dy)
+    if norm <= 0.0:
+        return False, 0.0, 0.0
+    return True, x + d * dx / norm, y + d * dy / norm
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def trilateration_step(
     params_f: np.ndarray,
@@ -114,6 +135,8 @@ def trilateration_step(
             state_i[SI_NANCH] += 1
         if state_i[SI_NANCH] >= 3:
             ok, ex, ey = lls_fix(anchors, state_i[SI_NANCH], slot)
+            if ok and params_i[PI_RANGE_CLAMP] == 1:
+                ok, ex, ey = _on_range(ex, ey, x, y, anchors[slot, 2])
             if ok:
                 state_f[SF_EST_X] = ex
                 state_f[SF_EST_Y] = ey
