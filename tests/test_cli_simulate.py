@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -11,6 +12,7 @@ from hotcold.cli import app
 from hotcold.sim import SimConfig, simulate
 
 runner = CliRunner()
+FAR = Path(__file__).with_name("data") / "far_start.toml"
 
 
 def test_json_output_has_params_runs_and_summary() -> None:
@@ -74,6 +76,7 @@ def test_human_table_lists_every_seed() -> None:
         (["--radio", "friis"], "--radio"),
         (["--cycles", "0"], "--cycles"),
         (["--seed", "-1"], "--seed"),
+        (["--on-signal-loss", "panic"], "--on-signal-loss"),
     ],
 )
 def test_bad_arguments_exit_2_naming_the_option(args: list[str], option: str) -> None:
@@ -99,3 +102,15 @@ def test_config_file_overrides_and_rejects_unknown_keys(tmp_path) -> None:
     res = runner.invoke(app, ["simulate", "--config", str(bad)])
     assert res.exit_code == 2
     assert "policy.sw" in res.output and "sws" in res.output
+
+
+def test_signal_loss_option_reaches_the_simulation() -> None:
+    # the robot starts far out of range; standing and carrying on give different distances
+    args = ["simulate", "--cycles", "40", "--runs", "1", "--json", "--config"]
+    out = {}
+    for mode in ("stop", "continue"):
+        res = runner.invoke(app, [*args, str(FAR), "--on-signal-loss", mode])
+        assert res.exit_code == 0, res.output
+        out[mode] = json.loads(res.stdout)
+        assert out[mode]["params"]["policy"]["on_signal_loss"] == mode
+    assert out["stop"]["runs"][0]["avg_distance_m"] != out["continue"]["runs"][0]["avg_distance_m"]

@@ -67,13 +67,23 @@ def test_trajectories_agree_with_kpis(configs: list[SimConfig]) -> None:
         assert not (tr.halted & tr.moved).any()
 
 
-def test_readings_below_sensitivity_are_lost_and_the_robot_coasts() -> None:
+def test_readings_below_sensitivity_are_lost_and_the_signal_loss_rule_applies() -> None:
     # the robot starts 400 m away: far below the sensitivity, every reading is lost
     cfg = SimConfig.paper(cycles=50, robot={"start": (450.0, 50.0)})
     tr = simulate(cfg, [1], trajectories=True).trajectories[(0, 1)]
     assert tr.rssi_dbm.isna().all()
-    assert tr.moved.all()  # it keeps driving on its heading
+    assert not tr.moved.any()  # default: a robot without a signal stands
+    assert tr.robot_x.nunique() == 1 and tr.robot_y.nunique() == 1
+    coast = cfg.with_(policy={"on_signal_loss": "continue"})
+    tr = simulate(coast, [1], trajectories=True).trajectories[(0, 1)]
+    assert tr.moved.all()  # it keeps driving on its heading (0°, along +x)
     assert np.allclose(np.diff(tr.robot_y), 0.0)
+    assert np.allclose(np.diff(tr.robot_x), cfg.robot_step_m)
+    back = cfg.with_(policy={"on_signal_loss": "reverse", "signal_loss_cycles": 5})
+    tr = simulate(back, [1], trajectories=True).trajectories[(0, 1)]
+    # shuttles: never farther than one run of lost cycles from where the signal was lost
+    assert tr.robot_x.max() - tr.robot_x.min() <= 5 * cfg.robot_step_m + 1e-9
+    assert tr.moved.sum() > 25
     kept = simulate(cfg.with_(radio={"drop_below_sensitivity": False}), [1], trajectories=True)
     assert kept.trajectories[(0, 1)].rssi_dbm.notna().all()
 

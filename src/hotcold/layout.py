@@ -23,6 +23,11 @@ ESTIMATOR_MEAN = 0
 ESTIMATOR_MEDIAN = 1
 ESTIMATOR_KALMAN = 2
 
+# --- what a robot does when the signal is lost ------------------------------------------
+LOSS_CONTINUE = 0  # keep doing what the policy says for a missing reading
+LOSS_STOP = 1  # stand still until a reading arrives
+LOSS_REVERSE = 2  # turn back (180°), again after every further run of lost cycles
+
 # --- float parameters --------------------------------------------------------------------
 PF_PHI = 0  # rotation angle φ [rad], signed: + is counter-clockwise
 PF_HALT_DBM = 1  # halt threshold [dBm]
@@ -41,7 +46,9 @@ PI_ESTIMATOR = 3
 PI_ANCHORS = 4  # trilateration: anchors used in the least-squares fix
 PI_LEG = 5  # trilateration: cycles per probing leg
 PI_RANGE_CLAMP = 6  # trilateration: 1 = put the fix at the newest measured range
-PI_SIZE = 7
+PI_LOSS_MODE = 7  # signal loss: LOSS_* code
+PI_LOSS_CYCLES = 8  # signal loss: consecutive missing readings that make a lost signal
+PI_SIZE = 9
 
 # --- float state -------------------------------------------------------------------------
 SF_SLOT0 = 0  # first window value of the pair
@@ -70,4 +77,5 @@ SI_SIGN = 9  # trilateration: side of the current leg (+1/-1)
 SI_HAS_EST = 10  # trilateration: an estimate exists
 SI_DECISIONS = 11  # scoring: Hot/Cold comparisons made with a known truth
 SI_CORRECT = 12  # scoring: comparisons whose indication matched the true distance change
-SI_SIZE = 13
+SI_MISSING = 13  # consecutive missing readings up to now
+SI_SIZE = 14

@@ -43,6 +43,12 @@ class Variant(StrEnum):
     reference = "reference"
 
 
+class SignalLoss(StrEnum):
+    stop = "stop"
+    reverse = "reverse"
+    continue_ = "continue"
+
+
 class Mobility(StrEnum):
     random_waypoint = "random_waypoint"
     random_walk = "random_walk"
@@ -116,6 +122,13 @@ def simulate(
     mobility: Annotated[Mobility, typer.Option(help="Target mobility model.")] = (
         Mobility.random_waypoint
     ),
+    on_signal_loss: Annotated[
+        SignalLoss,
+        typer.Option(
+            help="What a robot does once the signal is lost (no reading): stand, turn back "
+            "180°, or carry on."
+        ),
+    ] = SignalLoss.stop,
     config: Annotated[
         Path | None,
         typer.Option(
@@ -145,6 +158,7 @@ def simulate(
             "estimator": estimator.value,
             "kalman_r": kalman_r,
             "halt_distance_m": halt_distance,
+            "on_signal_loss": on_signal_loss.value,
         },
     }
     if variant is not None:
@@ -209,6 +223,7 @@ def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
         ("policy", "kalman_r"): "kalman_r",
         ("policy", "halt_distance_m"): "halt_distance",
         ("policy", "variant"): "variant",
+        ("policy", "on_signal_loss"): "on_signal_loss",
     }
     out: dict[str, Any] = {}
     for path, option in option_of.items():

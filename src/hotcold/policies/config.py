@@ -13,7 +13,7 @@ from hotcold.errors import ConfigError
 from hotcold.estimators import ESTIMATORS
 from hotcold.radio import LinkBudget
 
-__all__ = ["POLICIES", "VARIANTS", "PolicyConfig", "pack_policy"]
+__all__ = ["LOSS_MODES", "POLICIES", "VARIANTS", "PolicyConfig", "pack_policy"]
 
 #: policy name -> code used by the compiled core
 POLICIES = {
@@ -23,6 +23,8 @@ POLICIES = {
 }
 #: Hot-Cold cycle-logic variant name -> code
 VARIANTS = {"algorithm1": L.VARIANT_ALGORITHM1, "reference": L.VARIANT_REFERENCE}
+#: signal-loss behaviour name -> code
+LOSS_MODES = {"continue": L.LOSS_CONTINUE, "stop": L.LOSS_STOP, "reverse": L.LOSS_REVERSE}
 
 
 class PolicyConfig(BaseModel):
@@ -54,6 +56,14 @@ class PolicyConfig(BaseModel):
         lt=90,
         allow_inf_nan=False,
         description="trilateration: zig-zag offset from the estimate's bearing",
+    )
+    on_signal_loss: Literal["continue", "stop", "reverse"] = Field(
+        "stop",
+        description="after signal_loss_cycles missing readings in a row: carry on, stand "
+        "until a reading arrives, or turn back 180° (again after every further run)",
+    )
+    signal_loss_cycles: int = Field(
+        1, ge=1, le=100_000, description="consecutive missing readings that make a lost signal"
     )
     range_constrained: bool = Field(
         True,
@@ -93,4 +103,6 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> tuple[np.ndarray, np.nda
     pi[L.PI_ANCHORS] = cfg.anchors
     pi[L.PI_LEG] = cfg.probe_leg
     pi[L.PI_RANGE_CLAMP] = 1 if cfg.range_constrained else 0
+    pi[L.PI_LOSS_MODE] = LOSS_MODES[cfg.on_signal_loss]
+    pi[L.PI_LOSS_CYCLES] = cfg.signal_loss_cycles
     return pf, pi

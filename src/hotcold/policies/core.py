@@ -1,5 +1,13 @@
 """Dispatch from a policy code to its decision function, for one robot or a batch.
 
+The signal-loss rule is applied here, on top of every policy: after ``PI_LOSS_CYCLES``
+consecutive missing readings the signal counts as lost, and the robot either carries on as
+the policy says (``LOSS_CONTINUE``), stands until a reading arrives (``LOSS_STOP``), or
+turns back by 180° (``LOSS_REVERSE``; again after every further ``PI_LOSS_CYCLES`` missing
+readings, so a robot that finds no signal shuttles around the place where it lost it rather
+than driving away). The halt state the policy reports is kept, and the rule never makes a
+robot move that its policy keeps still (a halted robot, the static control).
+
 ``policy_step`` is what the simulator kernel calls for every robot and cycle;
 ``policy_step_batch`` is the same call looped over a batch, used by the Python-facing
 controllers (and so by the robot runtime with a batch of one).
@@ -11,10 +19,15 @@ import numpy as np
 from numba import njit
 
 from hotcold.layout import (
+    LOSS_REVERSE,
+    LOSS_STOP,
+    PI_LOSS_CYCLES,
+    PI_LOSS_MODE,
     PI_POLICY,
     POLICY_HOTCOLD,
     POLICY_STATIC,
     POLICY_TRILATERATION,
+    SI_MISSING,
 )
 from hotcold.policies.hotcold import hotcold_step
 from hotcold.policies.static import static_step
@@ -41,6 +54,38 @@ def policy_step(
 
     ``truth`` is the true distance [m] (simulation only, for scoring), else NaN.
     """
+    move, new_heading, halted = _dispatch(
+        params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading, truth
+    )
+    if valid:
+        state_i[SI_MISSING] = 0
+        return move, new_heading, halted
+    state_i[SI_MISSING] += 1
+    limit = params_i[PI_LOSS_CYCLES]
+    if state_i[SI_MISSING] < limit or halted:
+        return move, new_heading, halted
+    mode = params_i[PI_LOSS_MODE]
+    if mode == LOSS_STOP:
+        return False, heading, halted
+    if mode == LOSS_REVERSE and state_i[SI_MISSING] % limit == 0:
+        return move, heading + np.pi, halted
+    return move, new_heading, halted
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _dispatch(
+    params_f: np.ndarray,
+    params_i: np.ndarray,
+    state_f: np.ndarray,
+    state_i: np.ndarray,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    heading: float,
+    truth: float,
+) -> tuple[bool, float, bool]:
     code = params_i[PI_POLICY]
     if code == POLICY_HOTCOLD:
         return hotcold_step(
