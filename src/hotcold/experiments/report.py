@@ -98,8 +98,10 @@ def _setup_lines(table: pd.DataFrame, seeds: Sequence[int], command: str, second
         "lost readings, its per-cycle window logic, instant turns); it is the one that "
         "reproduces the paper's figures, so the paper's claims are judged on it. The "
         "*paper's equation* (eq. 2 with Friis at 1 m, Algorithm 1, turns of 2 cycles, "
-        "readings below the sensitivity lost) is the physically honest model; its "
-        "measurements are shown beside.",
+        "readings below the sensitivity lost, a robot without a signal stands until a "
+        "reading arrives) is the physically honest model; its measurements are shown "
+        "beside. Trilateration is the same in both: three anchors, a ±40° zig-zag, the "
+        "fix placed on the newest measured range (docs/simulator.md).",
         "",
         "KPIs: each cycle the robot–target distance is measured at the start of the cycle, "
         "before the robot and the target move (as the published simulator does); average "
