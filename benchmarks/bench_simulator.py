@@ -80,6 +80,7 @@ def sweep_configs(cycles: int = 2000) -> list[SimConfig]:
 
 def peak_memory_mb(cycles: int, seeds: int) -> float:
     configs = sweep_configs(cycles)
+    simulate(configs, range(1, seeds + 1))  # warm-up: one-time allocations are not counted
     tracemalloc.start()
     simulate(configs, range(1, seeds + 1))
     _, peak = tracemalloc.get_traced_memory()
