@@ -1,14 +1,15 @@
 """Benchmark of the batch simulator on the paper's σ × SWS sweep (reference model).
 
-Run: ``.venv/bin/python benchmarks/bench_simulator.py [--seeds 50] [--baseline-seeds 2]``.
+Run: ``.venv/bin/python benchmarks/bench_simulator.py [--seeds 50] [--baseline-seeds 1]``.
 
 Workload: σ 0..6 dB × SWS 1..10 × 50 seeds × 2000 cycles = 7,000,000 robot-cycles, Hot-Cold
 in reference-compatible mode. Compilation (or loading the numba cache) is timed separately
 from the sweep. The baseline is a straightforward pure-Python per-run, per-cycle loop of the
 same reference model (REFERENCE-SIM.md), timed on the first ``--baseline-seeds`` seeds of
-every setting in the same process and reported per cycle; the ratio compares cycles per
-second. Memory: peak traced allocations of a sweep without trajectories, for runs of 2,000
-and of 20,000 cycles (bounded memory means the two are about the same).
+every setting right after each sweep repeat (so both see the same machine load); the ratio
+compares cycles per second, per repeat, and its median is reported. Memory: peak traced
+allocations of a sweep without trajectories, for runs of 2,000 and of 20,000 cycles
+(bounded memory means the two are about the same).
 """
 
 from __future__ import annotations
@@ -92,28 +93,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--baseline-seeds", type=int, default=2)
+    ap.add_argument("--baseline-seeds", type=int, default=1)
     args = ap.parse_args()
     configs = sweep_configs()
     t0 = time.perf_counter()
     simulate(configs[:1], [1], chunk_cycles=16)
     compile_s = time.perf_counter() - t0
     cycles_total = len(configs) * args.seeds * 2000
-    times = []
+    # Each repeat times the sweep and then the baseline right after it, so both see the
+    # same machine load; the ratio is taken per repeat and its median reported.
+    times, base_rates, ratios = [], [], []
+    base_cycles = len(configs) * args.baseline_seeds * 2000
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         simulate(configs, range(1, args.seeds + 1))
         times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for s in range(7):
+            for w in range(1, 11):
+                for seed in range(1, args.baseline_seeds + 1):
+                    plain_reference_run(seed, w, float(s), 2000)
+        base_rates.append(base_cycles / (time.perf_counter() - t0))
+        ratios.append(cycles_total / times[-1] / base_rates[-1])
     best, median = min(times), statistics.median(times)
-    t0 = time.perf_counter()
-    base_cycles = 0
-    for s in range(7):
-        for w in range(1, 11):
-            for seed in range(1, args.baseline_seeds + 1):
-                plain_reference_run(seed, w, float(s), 2000)
-                base_cycles += 2000
-    base_s = time.perf_counter() - t0
-    base_rate = base_cycles / base_s
+    base_rate = statistics.median(base_rates)
     rate = cycles_total / median
     print("batch simulator, paper sigma x SWS sweep, reference model")
     print(
@@ -131,9 +134,13 @@ def main() -> None:
     )
     print(
         f"  pure-Python baseline: {base_rate / 1e6:.3f} M robot-cycles/s "
-        f"(measured on {base_cycles:,} cycles = {args.baseline_seeds} seeds per setting)"
+        f"(median; {base_cycles:,} cycles = {args.baseline_seeds} seed(s) per setting, "
+        f"timed after each sweep repeat)"
     )
-    print(f"  ratio               : {rate / base_rate:.0f}x the pure-Python loop")
+    print(
+        f"  ratio               : {statistics.median(ratios):.0f}x the pure-Python loop "
+        f"(median of {args.repeats} paired repeats; range {min(ratios):.0f}-{max(ratios):.0f}x)"
+    )
     peak_memory_mb(2000, 10)  # warm-up: first-call allocations are not the simulator's
     m2k = peak_memory_mb(2000, 10)
     m20k = peak_memory_mb(20000, 10)
