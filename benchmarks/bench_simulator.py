@@ -141,7 +141,6 @@ def main() -> None:
         f"  ratio               : {statistics.median(ratios):.0f}x the pure-Python loop "
         f"(median of {args.repeats} paired repeats; range {min(ratios):.0f}-{max(ratios):.0f}x)"
     )
-    peak_memory_mb(2000, 10)  # warm-up: first-call allocations are not the simulator's
     m2k = peak_memory_mb(2000, 10)
     m20k = peak_memory_mb(20000, 10)
     print(

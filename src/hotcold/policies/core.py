@@ -54,9 +54,20 @@ def policy_step(
 
     ``truth`` is the true distance [m] (simulation only, for scoring), else NaN.
     """
-    move, new_heading, halted = _dispatch(
-        params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading, truth
-    )
+    code = params_i[PI_POLICY]
+    if code == POLICY_HOTCOLD:
+        move, new_heading, halted = hotcold_step(
+            params_f, params_i, state_f, state_i, buf, reading, valid, heading, truth
+        )
+    elif code == POLICY_TRILATERATION:
+        move, new_heading, halted = trilateration_step(
+            params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading
+        )
+    elif code == POLICY_STATIC:
+        move, new_heading, halted = static_step(params_f, state_i, reading, valid, heading)
+    else:
+        move, new_heading, halted = False, heading, False
+    # the signal-loss rule (module docstring)
     if valid:
         state_i[SI_MISSING] = 0
         return move, new_heading, halted
@@ -70,34 +81,6 @@ def policy_step(
     if mode == LOSS_REVERSE and state_i[SI_MISSING] % limit == 0:
         return move, heading + np.pi, halted
     return move, new_heading, halted
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dispatch(
-    params_f: np.ndarray,
-    params_i: np.ndarray,
-    state_f: np.ndarray,
-    state_i: np.ndarray,
-    buf: np.ndarray,
-    reading: float,
-    valid: bool,
-    x: float,
-    y: float,
-    heading: float,
-    truth: float,
-) -> tuple[bool, float, bool]:
-    code = params_i[PI_POLICY]
-    if code == POLICY_HOTCOLD:
-        return hotcold_step(
-            params_f, params_i, state_f, state_i, buf, reading, valid, heading, truth
-        )
-    if code == POLICY_TRILATERATION:
-        return trilateration_step(
-            params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading
-        )
-    if code == POLICY_STATIC:
-        return static_step(params_f, state_i, reading, valid, heading)
-    return False, heading, False
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -29,7 +29,7 @@ estimate. The zig-zag flips the heading by 2ψ = 80°, under the 90° that the d
 model steers while driving, so probing costs no standing turns. Before the first fix the
 zig-zag runs around the starting heading. Halting uses the same rule as Hot-Cold (a reading
 at or above the halt threshold); a missing reading adds no anchor and the robot keeps
-going.
+heading for its estimate, until the signal-loss rule of ``hotcold.policies.core`` takes over.
 """
 
 from __future__ import annotations
