@@ -65,12 +65,12 @@ def test_matches_literal_algorithm1(sws: int, seed: int) -> None:
     ctl = Controller(PolicyConfig(sws=sws, halt_dbm=halt, phi_deg=137.0), LINK)
     phi = math.radians(137.0)
     for k, z in enumerate(readings):
-        before = float(ctl.heading[0])
-        d = ctl.step([z])
-        rotated = not math.isclose(float(d.heading[0]), before, abs_tol=1e-12)
+        before = ctl.heading
+        d = ctl.step(z)
+        rotated = not math.isclose(d.heading, before, abs_tol=1e-12)
         if rotated:
-            assert math.isclose((float(d.heading[0]) - before) % (2 * math.pi), phi, abs_tol=1e-9)
-        got = (bool(d.move[0]), rotated, bool(d.halted[0]))
+            assert math.isclose((d.heading - before) % (2 * math.pi), phi, abs_tol=1e-9)
+        got = (d.move, rotated, d.halted)
         # cycles whose window is still open may differ only when no pair ended yet: none
         if k < len(expected):
             assert got == expected[k], f"reading {k}"
@@ -82,14 +82,14 @@ def test_every_pair_ends_with_a_comparison_and_rotations_only_when_cold() -> Non
     seq = [-70, -70, -71, -71, -71, -71, -70, -70]
     rotations = []
     for z in seq:
-        before = float(ctl.heading[0])
-        d = ctl.step([z])
-        rotations.append(not math.isclose(float(d.heading[0]), before))
+        before = ctl.heading
+        d = ctl.step(z)
+        rotations.append(not math.isclose(d.heading, before))
     assert rotations == [False, False, False, True, False, False, False, False]
 
 
 def test_clockwise_rotation_turns_the_other_way() -> None:
     ctl = Controller(PolicyConfig(sws=1, halt_dbm=0.0, rotation="cw"), LINK)
-    ctl.step([-70.0])
-    d = ctl.step([-75.0])
-    assert math.isclose(float(d.heading[0]), math.radians(360 - 137), abs_tol=1e-9)
+    ctl.step(-70.0)
+    d = ctl.step(-75.0)
+    assert math.isclose(d.heading, math.radians(360 - 137), abs_tol=1e-9)

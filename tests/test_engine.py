@@ -3,11 +3,13 @@ readings, bad input."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from hotcold.errors import ConfigError
-from hotcold.policies import Controller, PolicyConfig
+from hotcold.errors import ConfigError, HotColdError
+from hotcold.policies import Controller, ControllerBatch, PolicyConfig, Pose
 from hotcold.sim import SimConfig, simulate
 
 
@@ -96,26 +98,67 @@ def test_missing_readings_leave_the_controller_state_alone() -> None:
         plain = Controller(PolicyConfig(sws=3, variant=variant, halt_dbm=-60.0), link)
         gappy = Controller(PolicyConfig(sws=3, variant=variant, halt_dbm=-60.0), link)
         for z in readings:
-            want = plain.step([z])
-            coast = gappy.step([None])
-            assert coast.heading[0] == pytest.approx(gappy.heading[0])
-            got = gappy.step([z])
-            assert got.move[0] == want.move[0]
-            assert got.halted[0] == want.halted[0]
-            assert got.heading[0] == pytest.approx(want.heading[0])
+            want = plain.step(z)
+            coast = gappy.step(None)
+            assert coast.heading == pytest.approx(gappy.heading)
+            got = gappy.step(z)
+            assert got.move == want.move
+            assert got.halted == want.halted
+            assert got.heading == pytest.approx(want.heading)
 
 
 def test_bad_input_is_rejected_without_losing_state() -> None:
     link = SimConfig.paper().radio.link_budget()
-    ctl = Controller(PolicyConfig(sws=2), link, n=2)
+    ctl = ControllerBatch(PolicyConfig(sws=2), link, n=2)
     ctl.step([-70.0, -71.0])
-    snapshot = ctl._si.copy(), ctl._sf.copy(), ctl._buf.copy()
+    snapshot = ctl._state.copy(), ctl._buf.copy()
     for bad in ([float("inf"), -70.0], [-70.0], ["x", -70.0], [[1.0], [2.0]]):
-        with pytest.raises(ConfigError.__mro__[1]):  # HotColdError
+        with pytest.raises(HotColdError, match="readings"):
             ctl.step(bad)
-    assert np.array_equal(ctl._si, snapshot[0])
-    assert np.array_equal(ctl._sf, snapshot[1], equal_nan=True)
-    assert np.array_equal(ctl._buf, snapshot[2])
+    assert np.array_equal(ctl._state, snapshot[0])
+    assert np.array_equal(ctl._buf, snapshot[1])
+    one = Controller(PolicyConfig(sws=2), link)
+    one.step(-70.0)
+    kept = one._batch._state.copy()
+    for bad_one in (float("inf"), "x", [1.0], True):
+        with pytest.raises(HotColdError, match="reading"):
+            one.step(bad_one)  # type: ignore[arg-type]
+    assert np.array_equal(one._batch._state, kept)
+
+
+def test_the_single_robot_contract() -> None:
+    link = SimConfig.paper().radio.link_budget()
+    ctl = Controller(PolicyConfig(sws=1, halt_dbm=-50.0), link)
+    first = ctl.step(-60.0)
+    assert isinstance(first.move, bool) and isinstance(first.heading, float)
+    assert first.indication is None  # the first window of a pair: nothing to compare yet
+    cold = ctl.step(-61.0)
+    assert cold.indication == "cold" and cold.turn == pytest.approx(math.radians(137.0))
+    ctl.step(-61.0)
+    hot = ctl.step(-60.5)
+    assert hot.indication == "hot" and hot.turn == 0.0
+    # reset forgets the readings and takes the heading it is given
+    ctl.reset(seed=7, heading=1.0)
+    assert ctl.heading == 1.0 and ctl.step(-60.0).indication is None
+    # a pose, when given, is the heading the decision starts from
+    d = ctl.step(-65.0, Pose(2.0, 3.0, 0.5))
+    assert d.indication == "cold" and d.heading == pytest.approx(0.5 + math.radians(137.0))
+    with pytest.raises(HotColdError, match="seed"):
+        ctl.reset(seed=-1)
+
+
+def test_a_policy_that_needs_a_pose_says_so() -> None:
+    link = SimConfig.paper().radio.link_budget()
+    ctl = Controller(PolicyConfig(name="trilateration"), link)
+    with pytest.raises(HotColdError, match="trilateration.*needs the robot's position"):
+        ctl.step(-60.0)
+    d = ctl.step(-60.0, Pose(0.0, 0.0, 0.0))
+    assert d.move is True
+    batch = ControllerBatch(PolicyConfig(name="trilateration"), link, n=3)
+    with pytest.raises(HotColdError, match="needs the robot's position"):
+        batch.step([-60.0, -61.0, -62.0])
+    with pytest.raises(HotColdError, match="both x and y"):
+        batch.step([-60.0, -61.0, -62.0], x=[0.0, 1.0, 2.0])
 
 
 @pytest.mark.parametrize("seeds", [[], [-1], [1.5], [1, 1], [True]])

@@ -12,9 +12,9 @@ import pytest
 
 filterpy_kalman = pytest.importorskip("filterpy.kalman")
 
-from hotcold import layout as L  # noqa: E402
 from hotcold.estimators import ESTIMATORS, estimator_add, estimator_value  # noqa: E402
-from hotcold.policies import Controller, PolicyConfig  # noqa: E402
+from hotcold.policies import ControllerBatch, PolicyConfig  # noqa: E402
+from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE  # noqa: E402
 from hotcold.radio import RadioConfig  # noqa: E402
 
 
@@ -46,28 +46,31 @@ def _readings(rng: np.random.Generator, n: int) -> np.ndarray:
     return trend + rng.normal(0.0, 3.0, n)
 
 
+def _records(q: float, r: float) -> tuple[np.ndarray, np.ndarray]:
+    params = np.zeros(1, dtype=PARAMS_DTYPE)
+    params["estimator"] = ESTIMATORS["kalman"]
+    params["kalman_q"] = q
+    params["kalman_r"] = r
+    return params, np.zeros(1, dtype=STATE_DTYPE)
+
+
 @pytest.mark.parametrize("q", [1.0, 0.1, 7.5])
 @pytest.mark.parametrize("r", [0.25, 1.0, 4.0, 64.0])
 def test_estimator_functions_match_filterpy(q: float, r: float) -> None:
     rng = np.random.default_rng(int(q * 100 + r * 10))
-    code = ESTIMATORS["kalman"]
-    params_f = np.zeros(L.PF_SIZE)
-    params_f[L.PF_KF_Q] = q
-    params_f[L.PF_KF_R] = r
-    state_f = np.zeros(L.SF_SIZE)
-    state_i = np.zeros(L.SI_SIZE, dtype=np.int64)
+    params, state = _records(q, r)
     sws = 5
     window = np.zeros(sws)
     z = _readings(rng, 200)
     expected = _oracle(z, q, r)
     count = 0
     for k, reading in enumerate(z):
-        estimator_add(code, params_f, state_f, state_i, window, count, reading)
+        estimator_add(params[0], state[0], window, count, reading)
         count += 1
-        assert state_f[L.SF_KF_X] == pytest.approx(expected[k], rel=1e-12, abs=1e-9)
+        assert state["kf_x"][0] == pytest.approx(expected[k], rel=1e-12, abs=1e-9)
         if count == sws:
             # the window's value is the filter's estimate after the window's last reading
-            value = estimator_value(code, state_f, window, count)
+            value = estimator_value(params[0], state[0], window, count)
             assert value == pytest.approx(expected[k], rel=1e-12, abs=1e-9)
             count = 0
 
@@ -81,18 +84,14 @@ def test_variance_matches_filterpy() -> None:
     kf.F = kf.H = np.array([[1.0]])
     kf.Q = np.array([[q]])
     kf.R = np.array([[r]])
-    params_f = np.zeros(L.PF_SIZE)
-    params_f[L.PF_KF_Q] = q
-    params_f[L.PF_KF_R] = r
-    state_f = np.zeros(L.SF_SIZE)
-    state_i = np.zeros(L.SI_SIZE, dtype=np.int64)
+    params, state = _records(q, r)
     window = np.zeros(len(z))
     for k, reading in enumerate(z):
-        estimator_add(ESTIMATORS["kalman"], params_f, state_f, state_i, window, k, reading)
+        estimator_add(params[0], state[0], window, k, reading)
         if k > 0:
             kf.predict()
             kf.update(np.array([[reading]]))
-        assert state_f[L.SF_KF_P] == pytest.approx(float(kf.P[0, 0]), rel=1e-12)
+        assert state["kf_p"][0] == pytest.approx(float(kf.P[0, 0]), rel=1e-12)
 
 
 @pytest.mark.parametrize("variant", ["algorithm1", "reference"])
@@ -105,10 +104,10 @@ def test_controller_batch_matches_filterpy(variant: str) -> None:
     policy = PolicyConfig(
         sws=3, estimator="kalman", kalman_q=q, kalman_r=r, halt_dbm=50.0, variant=variant
     )
-    ctl = Controller(policy, RadioConfig().link_budget(), n=n)
+    ctl = ControllerBatch(policy, RadioConfig().link_budget(), n=n)
     expected = np.stack([_oracle(z[i], q, r) for i in range(n)])
     for k in range(steps):
         ctl.step(z[:, k])
-        got = ctl._sf[:, L.SF_KF_X]
+        got = ctl._state["kf_x"]
         seen = ~np.isnan(expected[:, k])
         np.testing.assert_allclose(got[seen], expected[seen, k], rtol=1e-12, atol=1e-9)

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hotcold.sim import SimConfig, run_streams, simulate
+from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, normal, stream_key, uniform
+from hotcold.sim import SimConfig, simulate
 
 W = H = 100.0
 CYCLES = 600
@@ -30,8 +31,11 @@ def reference_run(
     cycles: int = CYCLES,
     phi_deg: float = 137.0,
 ) -> dict[str, float]:
-    """One run of the published simulator's model, written plainly, one cycle at a time."""
-    mob, radio = run_streams(seed)
+    """One run of the published simulator's model, written plainly, one cycle at a time, in
+    its order of events (REFERENCE-SIM.md): book the KPIs, move the target, take the reading,
+    run the Hot-Cold logic, move the robot."""
+    mob = np.uint64(stream_key(seed, STREAM_MOBILITY))
+    radio = np.uint64(stream_key(seed, STREAM_FADING))
     # R: where RSS(d) equals the sensitivity; halt threshold: RSS at 3 m
     lo, hi = 1e-3, 1e6
     for _ in range(200):
@@ -49,11 +53,30 @@ def reference_run(
     wx = wy = 0.0
     sum_d = 0.0
     in_range = in_halt = 0
+    measured = [0.0, 0.0]  # distances of the readings of the last two cycles
     for cycle in range(cycles):
-        d = math.hypot(rx - tx, ry - ty)  # measured before anything moves
-        sum_d += d
-        in_range += d < rng_m
-        reading = rss_reference(d) + sigma * radio.standard_normal()
+        # 1. KPIs from the distance as it stands, before anything moves; the average skips
+        # cycle 0's distance; "in range" uses the distance measured two cycles earlier
+        d = math.hypot(rx - tx, ry - ty)
+        if cycle > 0:
+            sum_d += d
+        in_range += (measured[0] if cycle >= 2 else 0.0) < rng_m
+        # 2. the target moves: random waypoint, a new waypoint at cycle 0 and every 100
+        if cycle % 100 == 0:
+            e = cycle // 100
+            wx = W * uniform(mob, 2 * e)
+            wy = H * uniform(mob, 2 * e + 1)
+        step = 0.5
+        dist = math.hypot(wx - tx, wy - ty)
+        if dist <= step:
+            tx, ty = wx, wy
+        else:
+            tx += step * (wx - tx) / dist
+            ty += step * (wy - ty) / dist
+        # 3. the reading, at the distance after the target's move, and the Hot-Cold logic
+        d_read = math.hypot(rx - tx, ry - ty)
+        measured = [measured[1], d_read]
+        reading = rss_reference(d_read) + sigma * normal(radio, cycle)
         halted = False
         if policy == "static":
             halted = reading >= halt_thr
@@ -79,20 +102,10 @@ def reference_run(
                     slot = 1
         in_halt += halted
         halted_prev = halted
+        # 4. the robot moves (or stays halted)
         if policy != "static" and not halted:
             rx += robot_step * math.cos(math.radians(heading))
             ry += robot_step * math.sin(math.radians(heading))
-        # target: random waypoint, new waypoint at cycle 0 and every 100 cycles
-        if cycle % 100 == 0:
-            wx = W * mob.random()
-            wy = H * mob.random()
-        step = 0.5
-        dist = math.hypot(wx - tx, wy - ty)
-        if dist <= step:
-            tx, ty = wx, wy
-        else:
-            tx += step * (wx - tx) / dist
-            ty += step * (wy - ty) / dist
     return {
         "avg_distance_m": sum_d / cycles,
         "cycles_in_range": in_range,

@@ -16,21 +16,33 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hotcold.layout import (
-    ESTIMATOR_KALMAN,
-    ESTIMATOR_MEAN,
-    ESTIMATOR_MEDIAN,
-    PF_KF_Q,
-    PF_KF_R,
-    SF_KF_P,
-    SF_KF_X,
-    SI_KF_INIT,
-)
+from hotcold.registry import ESTIMATORS
 
-__all__ = ["ESTIMATORS", "estimator_add", "estimator_value", "kalman_update"]
+__all__ = [
+    "ESTIMATORS",
+    "PARAM_FIELDS",
+    "STATE_FIELDS",
+    "estimator_add",
+    "estimator_value",
+    "kalman_update",
+]
 
-#: estimator name -> code used by the compiled core
-ESTIMATORS = {"mean": ESTIMATOR_MEAN, "median": ESTIMATOR_MEDIAN, "kalman": ESTIMATOR_KALMAN}
+ESTIMATOR_MEAN = ESTIMATORS["mean"]
+ESTIMATOR_MEDIAN = ESTIMATORS["median"]
+ESTIMATOR_KALMAN = ESTIMATORS["kalman"]
+
+#: fields of the policy parameter record owned by the estimators
+PARAM_FIELDS = [
+    ("estimator", np.int64),  # ESTIMATORS code
+    ("kalman_q", np.float64),  # process-noise covariance Q [dB²]
+    ("kalman_r", np.float64),  # observation-noise covariance R [dB²]
+]
+#: fields of the policy state record owned by the estimators
+STATE_FIELDS = [
+    ("kf_x", np.float64),  # Kalman estimate of the true RSSI [dBm]
+    ("kf_p", np.float64),  # its variance [dB²]
+    ("kf_init", np.int64),  # 1 once the filter has been initialised
+]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -46,38 +58,32 @@ def kalman_update(x: float, p: float, z: float, q: float, r: float) -> tuple[flo
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def estimator_add(
-    code: int,
-    params_f: np.ndarray,
-    state_f: np.ndarray,
-    state_i: np.ndarray,
-    window: np.ndarray,
-    count: int,
-    reading: float,
-) -> None:
-    """Store ``reading`` as sample ``count`` of the window and update recursive estimators."""
+def estimator_add(params, state, window: np.ndarray, count: int, reading: float) -> None:
+    """Store ``reading`` as sample ``count`` of the window and update recursive estimators.
+
+    ``params`` and ``state`` are the robot's policy parameter and state records.
+    """
     window[count] = reading
-    if code == ESTIMATOR_KALMAN:
-        if state_i[SI_KF_INIT] == 0:
+    if params.estimator == ESTIMATOR_KALMAN:
+        if state.kf_init == 0:
             # initialise on the first reading: x0 = z0, P0 = R
-            state_f[SF_KF_X] = reading
-            state_f[SF_KF_P] = params_f[PF_KF_R]
-            state_i[SI_KF_INIT] = 1
+            state.kf_x = reading
+            state.kf_p = params.kalman_r
+            state.kf_init = 1
         else:
-            x, p = kalman_update(
-                state_f[SF_KF_X], state_f[SF_KF_P], reading, params_f[PF_KF_Q], params_f[PF_KF_R]
-            )
-            state_f[SF_KF_X] = x
-            state_f[SF_KF_P] = p
+            x, p = kalman_update(state.kf_x, state.kf_p, reading, params.kalman_q, params.kalman_r)
+            state.kf_x = x
+            state.kf_p = p
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def estimator_value(code: int, state_f: np.ndarray, window: np.ndarray, count: int) -> float:
+def estimator_value(params, state, window: np.ndarray, count: int) -> float:
     """The value of a full window of ``count`` samples."""
+    code = params.estimator
     if code == ESTIMATOR_MEDIAN:
         return np.median(window[:count])
     if code == ESTIMATOR_KALMAN:
-        return state_f[SF_KF_X]
+        return state.kf_x
     if code == ESTIMATOR_MEAN:
         total = 0.0
         for k in range(count):

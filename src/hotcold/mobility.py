@@ -15,8 +15,12 @@
 A coordinate that leaves the arena is reflected back across the border. Positions are
 reported at the start of each cycle (before that cycle's move).
 
-Random draws come from one ``numpy.random.Generator`` per target, always in cycle order, so
-a target's path depends only on its generator, never on how cycles are chunked.
+Random draws are counter-based (``hotcold.rng``, the run's mobility stream): waypoint ``e``
+(drawn at cycle ``e·waypoint_interval``) uses uniforms ``2e`` (x) and ``2e + 1`` (y); the
+random walk's direction at cycle ``k`` uses uniform ``k``. A target's path is therefore a
+function of its seed alone, never of how cycles are chunked or targets batched, and the
+targets of a batch are advanced in parallel (``prange`` over targets) with no per-seed
+Python work.
 """
 
 from __future__ import annotations
@@ -25,8 +29,11 @@ import math
 from typing import Literal
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from hotcold.errors import ConfigError
+from hotcold.rng import STREAM_MOBILITY, stream_key, uniform
 
 __all__ = [
     "MOBILITY_MODELS",
@@ -76,75 +83,16 @@ class MobilityConfig(BaseModel):
         return v
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _reflect(v: float, hi: float) -> float:
     # fold v back into [0, hi] across the borders
+    if 0.0 <= v <= hi:
+        return v
     period = 2.0 * hi
     v = v % period
     if v > hi:
         v = period - v
     return v
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def advance_targets(
-    code: int,
-    k0: int,
-    nk: int,
-    step_m: float,
-    interval: int,
-    width: float,
-    height: float,
-    state: np.ndarray,
-    draws: np.ndarray,
-    script: np.ndarray,
-    cycle_s: float,
-    out: np.ndarray,
-) -> None:
-    """Write the positions of cycles ``k0 .. k0+nk-1`` of every target to ``out[n, nk, 2]``.
-
-    ``state[n, 4]`` holds ``x, y, waypoint x, waypoint y`` and is advanced in place.
-    ``draws[n, m]`` holds the chunk's uniform draws in cycle order: two per waypoint event
-    (random waypoint), one per cycle (random walk). ``script[p, 3]`` rows are ``t, x, y``.
-    """
-    n = state.shape[0]
-    for s in range(n):
-        x = state[s, 0]
-        y = state[s, 1]
-        wx = state[s, 2]
-        wy = state[s, 3]
-        used = 0
-        for j in range(nk):
-            k = k0 + j
-            if code == MOB_SCRIPTED:
-                x, y = _script_position(script, k * cycle_s)
-            out[s, j, 0] = x
-            out[s, j, 1] = y
-            if code == MOB_RANDOM_WAYPOINT:
-                if k % interval == 0:
-                    wx = draws[s, used] * width
-                    wy = draws[s, used + 1] * height
-                    used += 2
-                dx = wx - x
-                dy = wy - y
-                dist = math.sqrt(dx * dx + dy * dy)
-                if dist <= step_m:
-                    x = wx
-                    y = wy
-                else:
-                    x += step_m * dx / dist
-                    y += step_m * dy / dist
-            elif code == MOB_RANDOM_WALK:
-                a = draws[s, used] * 2.0 * math.pi
-                used += 1
-                x += step_m * math.cos(a)
-                y += step_m * math.sin(a)
-            x = _reflect(x, width)
-            y = _reflect(y, height)
-        state[s, 0] = x
-        state[s, 1] = y
-        state[s, 2] = wx
-        state[s, 3] = wy
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -162,13 +110,98 @@ def _script_position(script: np.ndarray, t: float) -> tuple[float, float]:
     return script[p - 1, 1], script[p - 1, 2]
 
 
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def advance_targets(
+    code: int,
+    k0: int,
+    nk: int,
+    step_m: float,
+    interval: int,
+    width: float,
+    height: float,
+    keys: np.ndarray,
+    state: np.ndarray,
+    script: np.ndarray,
+    cycle_s: float,
+    out: np.ndarray,
+) -> None:
+    """Write the positions at the start of cycles ``k0 .. k0+nk`` to ``out[n, nk+1, 2]``.
+
+    ``nk + 1`` positions: the last one is where the target is after cycle ``k0+nk-1``'s move
+    (the start of the next chunk). ``keys[n]`` are the mobility stream keys; ``state[n, 8]``
+    holds ``x, y``, the waypoint, and the start point, start cycle and length of the leg
+    toward it, at the start of cycle ``k0``; it is advanced by ``nk`` cycles in place. ``script[p, 3]`` rows are ``t, x, y``.
+    """
+    n = state.shape[0]
+    for s in prange(n):
+        key = keys[s]
+        x = state[s, 0]
+        y = state[s, 1]
+        wx = state[s, 2]
+        wy = state[s, 3]
+        # random waypoint: the leg from (ex, ey), left at cycle ek, toward the waypoint
+        ex = state[s, 4]
+        ey = state[s, 5]
+        ek = state[s, 6]
+        leg = state[s, 7]
+        next_event = -(-k0 // interval) * interval  # first waypoint cycle >= k0
+        for j in range(nk + 1):
+            k = k0 + j
+            if code == MOB_SCRIPTED:
+                x, y = _script_position(script, k * cycle_s)
+            out[s, j, 0] = x
+            out[s, j, 1] = y
+            if j == nk:
+                break
+            if code == MOB_RANDOM_WAYPOINT:
+                if k == next_event:
+                    e = k // interval
+                    wx = uniform(key, 2 * e) * width
+                    wy = uniform(key, 2 * e + 1) * height
+                    next_event += interval
+                    ex = x
+                    ey = y
+                    ek = k
+                    leg = math.sqrt((wx - x) ** 2 + (wy - y) ** 2)
+                # after n moves along a leg of length L the target is n·step along it, or
+                # on the waypoint once n·step >= L (where a step-by-step walk lands on it)
+                travelled = step_m * (k + 1 - ek)
+                if travelled >= leg:
+                    x = wx
+                    y = wy
+                else:
+                    f = travelled / leg
+                    x = ex + f * (wx - ex)
+                    y = ey + f * (wy - ey)
+                x = _reflect(x, width)  # only a start outside the arena can leave it
+                y = _reflect(y, height)
+            elif code == MOB_RANDOM_WALK:
+                a = uniform(key, k) * 2.0 * math.pi
+                x = _reflect(x + step_m * math.cos(a), width)
+                y = _reflect(y + step_m * math.sin(a), height)
+        state[s, 0] = x
+        state[s, 1] = y
+        state[s, 2] = wx
+        state[s, 3] = wy
+        state[s, 4] = ex
+        state[s, 5] = ey
+        state[s, 6] = ek
+        state[s, 7] = leg
+
+
+@njit(cache=True, nogil=True)
+def _mobility_keys(seeds: np.ndarray, out: np.ndarray) -> None:
+    for i in range(seeds.shape[0]):
+        out[i] = stream_key(seeds[i], STREAM_MOBILITY)
+
+
 class TargetBatch:
-    """The targets of a batch of independent runs, one generator each, advanced by chunks."""
+    """The targets of a batch of independent runs, one seed each, advanced by chunks."""
 
     def __init__(
         self,
         cfg: MobilityConfig,
-        generators: list[np.random.Generator],
+        seeds: np.ndarray | list[int],
         *,
         width: float,
         height: float,
@@ -176,51 +209,33 @@ class TargetBatch:
     ) -> None:
         self.cfg = cfg
         self.code = MOBILITY_MODELS[cfg.model]
-        self.generators = generators
+        seeds = np.asarray(seeds, dtype=np.int64)
+        self.keys = np.empty(seeds.shape[0], dtype=np.uint64)
+        _mobility_keys(seeds, self.keys)
         self.width = width
         self.height = height
         self.cycle_s = cycle_s
         self.step_m = cfg.speed_kmh / 3.6 * cycle_s
         if cfg.model == "scripted":
             if not cfg.script:
-                from hotcold.errors import ConfigError
-
                 raise ConfigError("mobility.script: a scripted target needs at least one point")
             self.script = np.array([[p.t_s, p.x, p.y] for p in cfg.script], dtype=float)
             start = (self.script[0, 1], self.script[0, 2])
         else:
             self.script = np.zeros((1, 3))
             start = cfg.start if cfg.start is not None else (width / 2.0, height / 2.0)
-        n = len(generators)
-        self.state = np.zeros((n, 4))
-        self.state[:, 0] = start[0]
-        self.state[:, 1] = start[1]
-        self.state[:, 2] = start[0]
-        self.state[:, 3] = start[1]
+        n = seeds.shape[0]
+        self.state = np.zeros((n, 8))
+        self.state[:, 0] = self.state[:, 2] = self.state[:, 4] = start[0]
+        self.state[:, 1] = self.state[:, 3] = self.state[:, 5] = start[1]
         self.start = (float(start[0]), float(start[1]))
         self.k = 0
 
-    def _draws(self, nk: int) -> np.ndarray:
-        n = len(self.generators)
-        if self.code == MOB_RANDOM_WAYPOINT:
-            interval = self.cfg.waypoint_interval
-            events = len(range(-(-self.k // interval) * interval, self.k + nk, interval))
-            m = 2 * events
-        elif self.code == MOB_RANDOM_WALK:
-            m = nk
-        else:
-            m = 0
-        draws = np.empty((n, m))
-        if m:
-            for s, g in enumerate(self.generators):
-                g.random(out=draws[s])
-        return draws
-
     def advance(self, nk: int, out: np.ndarray | None = None) -> np.ndarray:
-        """Positions of the next ``nk`` cycles, ``[n, nk, 2]``."""
-        n = len(self.generators)
+        """Positions at the start of the next ``nk`` cycles and after them, ``[n, nk+1, 2]``."""
+        n = self.keys.shape[0]
         if out is None:
-            out = np.empty((n, nk, 2))
+            out = np.empty((n, nk + 1, 2))
         advance_targets(
             self.code,
             self.k,
@@ -229,8 +244,8 @@ class TargetBatch:
             self.cfg.waypoint_interval,
             self.width,
             self.height,
+            self.keys,
             self.state,
-            self._draws(nk),
             self.script,
             self.cycle_s,
             out,

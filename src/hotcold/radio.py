@@ -16,6 +16,11 @@ Two named link budgets, both of the form ``RSS(d) = A - 10·n·log10(d)`` [dBm, 
 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
 (represented as NaN) when ``drop_below_sensitivity`` is set.
+
+The engine's radio stage is :func:`sample` (compiled), on the per-run record
+``RADIO_DTYPE`` that :func:`pack_radio` fills; :func:`rss_distance` is the inverse link
+budget that range-based policies (trilateration) use. The model is evaluated at no less than
+``MIN_DISTANCE_M`` so that a robot on top of its target gets a finite reading.
 """
 
 from __future__ import annotations
@@ -24,12 +29,36 @@ import math
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["RADIO_MODELS", "LinkBudget", "RadioConfig", "SPEED_OF_LIGHT"]
+__all__ = [
+    "MIN_DISTANCE_M",
+    "RADIO_DTYPE",
+    "RADIO_MODELS",
+    "SPEED_OF_LIGHT",
+    "LinkBudget",
+    "RadioConfig",
+    "mean_rss",
+    "pack_radio",
+    "rss_distance",
+    "sample",
+]
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
 RADIO_MODELS = ("paper", "reference")
+MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
+
+#: per-run parameters of the radio stage
+RADIO_DTYPE = np.dtype(
+    [
+        ("intercept_dbm", np.float64),  # mean RSS at 1 m
+        ("slope_db", np.float64),  # dB per decade of distance (10·n)
+        ("sigma_db", np.float64),  # log-normal shadowing
+        ("sensitivity_dbm", np.float64),
+        ("drop_below_sensitivity", np.int64),  # 1: readings below the sensitivity are lost
+    ]
+)
 
 
 class RadioConfig(BaseModel):
@@ -97,3 +126,39 @@ class LinkBudget:
             f"LinkBudget(intercept_dbm={self.intercept_dbm:.3f}, slope_db={self.slope_db:.3f}, "
             f"range_m={self.range_m:.2f})"
         )
+
+
+def pack_radio(cfg: RadioConfig) -> np.ndarray:
+    """The ``RADIO_DTYPE`` record (shape ``()``) of this configuration."""
+    link = cfg.link_budget()
+    rec = np.zeros((), dtype=RADIO_DTYPE)
+    rec["intercept_dbm"] = link.intercept_dbm
+    rec["slope_db"] = link.slope_db
+    rec["sigma_db"] = cfg.sigma_db
+    rec["sensitivity_dbm"] = link.sensitivity_dbm
+    rec["drop_below_sensitivity"] = int(cfg.drop_below_sensitivity)
+    return rec
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def mean_rss(intercept_dbm: float, slope_db: float, distance_m: float) -> float:
+    """``RSS(d) = A - 10·n·log10(d)`` [dBm], with d at least ``MIN_DISTANCE_M``."""
+    return intercept_dbm - slope_db * math.log10(max(distance_m, MIN_DISTANCE_M))
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def rss_distance(intercept_dbm: float, slope_db: float, rss_dbm: float) -> float:
+    """Inverse of :func:`mean_rss`: ``d = 10^((A - RSS) / (10·n))`` [m]."""
+    return 10.0 ** ((intercept_dbm - rss_dbm) / slope_db)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def sample(radio, distance_m: float, z: float) -> tuple[float, bool]:
+    """One reading at ``distance_m`` with standard-normal fading draw ``z``: ``(dBm, valid)``.
+
+    ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
+    (lost) when the record says so.
+    """
+    reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
+    valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    return reading, valid

@@ -1,6 +1,14 @@
 """Tracker policies: Hot-Cold, trilateration and the static control, one compiled core."""
 
-from hotcold.policies.config import POLICIES, VARIANTS, PolicyConfig, pack_policy
-from hotcold.policies.controller import Controller, Decision
+from hotcold.policies.config import PolicyConfig, pack_policy
+from hotcold.policies.controller import BatchDecision, Controller, ControllerBatch, Decision, Pose
 
-__all__ = ["POLICIES", "VARIANTS", "Controller", "Decision", "PolicyConfig", "pack_policy"]
+__all__ = [
+    "BatchDecision",
+    "Controller",
+    "ControllerBatch",
+    "Decision",
+    "PolicyConfig",
+    "Pose",
+    "pack_policy",
+]

@@ -8,23 +8,18 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from hotcold import layout as L
-from hotcold.errors import ConfigError
-from hotcold.estimators import ESTIMATORS
 from hotcold.radio import LinkBudget
+from hotcold.registry import ESTIMATORS, HOTCOLD_VARIANTS, POLICIES, SIGNAL_LOSS_RULES
 
-__all__ = ["LOSS_MODES", "POLICIES", "VARIANTS", "PolicyConfig", "pack_policy"]
+__all__ = ["POLICIES_NEEDING_POSE", "PolicyConfig", "pack_policy"]
 
-#: policy name -> code used by the compiled core
-POLICIES = {
-    "hotcold": L.POLICY_HOTCOLD,
-    "trilateration": L.POLICY_TRILATERATION,
-    "static": L.POLICY_STATIC,
-}
-#: Hot-Cold cycle-logic variant name -> code
-VARIANTS = {"algorithm1": L.VARIANT_ALGORITHM1, "reference": L.VARIANT_REFERENCE}
-#: signal-loss behaviour name -> code
-LOSS_MODES = {"continue": L.LOSS_CONTINUE, "stop": L.LOSS_STOP, "reverse": L.LOSS_REVERSE}
+#: policies whose decision uses the robot's own position (odometry)
+POLICIES_NEEDING_POSE = frozenset({"trilateration"})
+
+PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
+VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
+EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
+SignalLossName = Literal[tuple(SIGNAL_LOSS_RULES)]  # type: ignore[valid-type]
 
 
 class PolicyConfig(BaseModel):
@@ -32,12 +27,12 @@ class PolicyConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    name: Literal["hotcold", "trilateration", "static"] = "hotcold"
+    name: PolicyName = "hotcold"
     sws: int = Field(4, ge=1, le=1000, description="samples window size")
     phi_deg: float = Field(137.0, gt=0, lt=360, allow_inf_nan=False, description="rotation φ")
     rotation: Literal["ccw", "cw"] = "ccw"
-    variant: Literal["algorithm1", "reference"] = "algorithm1"
-    estimator: Literal["mean", "median", "kalman"] = "mean"
+    variant: VariantName = "algorithm1"
+    estimator: EstimatorName = "mean"
     kalman_q: float = Field(1.0, gt=0, le=1e6, allow_inf_nan=False)
     kalman_r: float = Field(1.0, gt=0, le=1e6, allow_inf_nan=False)
     halt_distance_m: float = Field(3.0, gt=0, le=1e4, allow_inf_nan=False)
@@ -57,7 +52,7 @@ class PolicyConfig(BaseModel):
         allow_inf_nan=False,
         description="trilateration: zig-zag offset from the estimate's bearing",
     )
-    on_signal_loss: Literal["continue", "stop", "reverse"] = Field(
+    on_signal_loss: SignalLossName = Field(
         "stop",
         description="after signal_loss_cycles missing readings in a row: carry on, stand "
         "until a reading arrives, or turn back 180° (again after every further run)",
@@ -81,28 +76,32 @@ class PolicyConfig(BaseModel):
         """Scratch buffer length needed per robot."""
         return max(self.sws, 3 * self.anchors)
 
+    @property
+    def needs_pose(self) -> bool:
+        """Whether the policy's decisions use the robot's own position."""
+        return self.name in POLICIES_NEEDING_POSE
 
-def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> tuple[np.ndarray, np.ndarray]:
-    """Pack ``cfg`` into the ``(params_f, params_i)`` rows of the compiled core."""
-    if cfg.name not in POLICIES:  # pragma: no cover - guarded by the Literal
-        raise ConfigError(f"policy: unknown policy {cfg.name!r}; valid: {sorted(POLICIES)}")
-    pf = np.zeros(L.PF_SIZE)
-    pi = np.zeros(L.PI_SIZE, dtype=np.int64)
+
+def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
+    """The policy parameter record (``PARAMS_DTYPE``, shape ``()``) of ``cfg``."""
+    from hotcold.policies.core import PARAMS_DTYPE  # compiled core: imported when used
+
+    p = np.zeros((), dtype=PARAMS_DTYPE)
     sign = 1.0 if cfg.rotation == "ccw" else -1.0
-    pf[L.PF_PHI] = sign * math.radians(cfg.phi_deg)
-    pf[L.PF_HALT_DBM] = cfg.halt_threshold_dbm(link)
-    pf[L.PF_KF_Q] = cfg.kalman_q
-    pf[L.PF_KF_R] = cfg.kalman_r
-    pf[L.PF_INTERCEPT] = link.intercept_dbm
-    pf[L.PF_SLOPE] = link.slope_db
-    pf[L.PF_PROBE] = math.radians(cfg.probe_deg)
-    pi[L.PI_POLICY] = POLICIES[cfg.name]
-    pi[L.PI_SWS] = cfg.sws
-    pi[L.PI_VARIANT] = VARIANTS[cfg.variant]
-    pi[L.PI_ESTIMATOR] = ESTIMATORS[cfg.estimator]
-    pi[L.PI_ANCHORS] = cfg.anchors
-    pi[L.PI_LEG] = cfg.probe_leg
-    pi[L.PI_RANGE_CLAMP] = 1 if cfg.range_constrained else 0
-    pi[L.PI_LOSS_MODE] = LOSS_MODES[cfg.on_signal_loss]
-    pi[L.PI_LOSS_CYCLES] = cfg.signal_loss_cycles
-    return pf, pi
+    p["policy"] = POLICIES[cfg.name]
+    p["halt_dbm"] = cfg.halt_threshold_dbm(link)
+    p["loss_rule"] = SIGNAL_LOSS_RULES[cfg.on_signal_loss]
+    p["loss_cycles"] = cfg.signal_loss_cycles
+    p["estimator"] = ESTIMATORS[cfg.estimator]
+    p["kalman_q"] = cfg.kalman_q
+    p["kalman_r"] = cfg.kalman_r
+    p["variant"] = HOTCOLD_VARIANTS[cfg.variant]
+    p["sws"] = cfg.sws
+    p["phi"] = sign * math.radians(cfg.phi_deg)
+    p["intercept_dbm"] = link.intercept_dbm
+    p["slope_db"] = link.slope_db
+    p["probe"] = math.radians(cfg.probe_deg)
+    p["anchors"] = cfg.anchors
+    p["leg"] = cfg.probe_leg
+    p["range_clamp"] = 1 if cfg.range_constrained else 0
+    return p

@@ -1,18 +1,22 @@
-"""A batch of tracker controllers with a small ``reset()`` / ``step()`` contract.
+"""The controller's contract for a robot runtime: ``reset`` and ``step``, one robot or a batch.
 
-This is the Python face of the compiled decision core: the robot runtime uses it with a
-batch of one; the simulator calls the same compiled ``policy_step`` from its kernel.
+This is the Python face of the compiled decision core (``hotcold.policies.core``); the
+simulator's kernel calls the same compiled ``policy_step``. A policy sees only what a robot
+sees: its readings and, for policies that need it (``PolicyConfig.needs_pose``), its own
+pose from odometry.
 
 >>> from hotcold.policies import Controller, PolicyConfig
 >>> from hotcold.radio import RadioConfig
 >>> ctl = Controller(PolicyConfig(sws=1, halt_dbm=-50.0), RadioConfig().link_budget())
->>> ctl.step([-60.0]).move.tolist()     # end of the pair's first window: no move
-[False]
->>> d = ctl.step([-61.0])               # weaker: cold, so turn by φ = 137° and move
->>> round(float(d.heading[0]) * 180 / 3.141592653589793)
-137
->>> ctl.step([-40.0]).halted.tolist()   # above the halt threshold: halt
-[True]
+>>> ctl.step(-60.0).move              # end of the pair's first window: no move
+False
+>>> d = ctl.step(-61.0)               # weaker: cold, so turn by φ = 137° and move
+>>> d.indication, round(math.degrees(d.turn))
+('cold', 137)
+>>> ctl.step(-40.0).halted            # above the halt threshold: halt
+True
+>>> ctl.step(None).move               # a lost reading: the signal-loss rule (stop)
+False
 """
 
 from __future__ import annotations
@@ -23,91 +27,130 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hotcold import layout as L
 from hotcold.errors import ReadingError
 from hotcold.policies.config import PolicyConfig, pack_policy
-from hotcold.policies.core import policy_step_batch
+from hotcold.policies.core import STATE_DTYPE, policy_step_batch
+from hotcold.policies.decision import COLD, HOT
 from hotcold.radio import LinkBudget
 
-__all__ = ["Controller", "Decision"]
+__all__ = ["BatchDecision", "Controller", "ControllerBatch", "Decision", "Pose"]
+
+_INDICATION = {HOT: "hot", COLD: "cold"}
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A robot's pose as its odometry knows it: position [m] and heading [rad]."""
+
+    x: float
+    y: float
+    heading: float
 
 
 @dataclass(frozen=True)
 class Decision:
-    """What each robot of the batch should do this cycle (arrays over the batch)."""
+    """What one robot should do this cycle."""
 
-    move: np.ndarray  # bool: drive one step along ``heading``
-    heading: np.ndarray  # float: commanded heading [rad], odometry frame
-    halted: np.ndarray  # bool: too close to the target, stay
+    move: bool  # drive one step along ``heading``
+    heading: float  # commanded heading [rad] in [0, 2π), in the pose's frame
+    turn: float  # rotation this asks for [rad] in [-π, π): + is counter-clockwise
+    halted: bool  # too close to the target: stay
+    indication: str | None  # "hot" or "cold" when a window pair was compared this cycle
 
 
-class Controller:
-    """A batch of ``n`` independent robots driven by one policy configuration."""
+@dataclass(frozen=True)
+class BatchDecision:
+    """What each robot of a batch should do this cycle (arrays over the batch)."""
+
+    move: np.ndarray  # bool
+    heading: np.ndarray  # float [rad]
+    turn: np.ndarray  # float [rad]
+    halted: np.ndarray  # bool
+    indication: np.ndarray  # int: +1 hot, -1 cold, 0 no comparison
+
+
+class ControllerBatch:
+    """``n`` independent robots driven by one policy configuration."""
 
     def __init__(self, policy: PolicyConfig, link: LinkBudget, n: int = 1) -> None:
-        if n < 1:
-            raise ReadingError(f"n: batch size must be >= 1, got {n}")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ReadingError(f"n: batch size must be an integer >= 1, got {n!r}")
         self.policy = policy
         self.link = link
         self.n = n
-        pf, pi = pack_policy(policy, link)
-        self._pf = np.tile(pf, (n, 1))
-        self._pi = np.tile(pi, (n, 1))
+        self._params = np.repeat(pack_policy(policy, link)[None], n)
         self._buf_size = policy.buffer_size()
         self.reset()
 
-    def reset(self, headings: float | Sequence[float] | np.ndarray = 0.0) -> None:
-        """Forget all readings; set the robots' headings [rad]."""
-        self._sf = np.zeros((self.n, L.SF_SIZE))
-        self._si = np.zeros((self.n, L.SI_SIZE), dtype=np.int64)
+    def reset(
+        self, seed: int | None = None, headings: float | Sequence[float] | np.ndarray = 0.0
+    ) -> None:
+        """Forget all readings; set the robots' headings [rad].
+
+        ``seed`` is recorded as the key of the policy's random stream; the policies of this
+        release draw no random numbers, so it does not change their decisions.
+        """
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise ReadingError(f"seed: expected a non-negative integer or None, got {seed!r}")
+        h = self._vector("headings", headings, broadcast=True)
+        self.seed = seed
+        self._state = np.zeros(self.n, dtype=STATE_DTYPE)
         self._buf = np.zeros((self.n, self._buf_size))
-        self.heading = np.broadcast_to(np.asarray(headings, dtype=float), (self.n,)).copy()
-        self.x = np.zeros(self.n)
-        self.y = np.zeros(self.n)
+        self.heading = np.mod(h, _TWO_PI)
+        self.x = np.full(self.n, np.nan)
+        self.y = np.full(self.n, np.nan)
 
     def step(
         self,
-        readings: float | Sequence[float] | np.ndarray,
+        readings: float | Sequence[float | None] | np.ndarray,
         *,
         x: Sequence[float] | np.ndarray | None = None,
         y: Sequence[float] | np.ndarray | None = None,
         heading: Sequence[float] | np.ndarray | None = None,
-    ) -> Decision:
+    ) -> BatchDecision:
         """Feed one reading per robot [dBm]; NaN or None marks a missing reading.
 
-        ``x``, ``y`` (odometry position [m]) and ``heading`` [rad] update the pose the
-        controller knows; without them it assumes the last commanded heading was executed.
-        Infinite readings and wrong shapes raise :class:`ReadingError`; nothing of the
-        controller's state changes then.
+        ``x``, ``y`` (odometry position [m]) and ``heading`` [rad] give the robots' poses;
+        without a heading the controller assumes that its last commanded heading was
+        executed. A policy that needs the position raises :class:`ReadingError` without
+        ``x`` and ``y``. Infinite readings and wrong shapes raise :class:`ReadingError`;
+        nothing of the controller's state changes then.
         """
         z = self._vector("readings", readings, allow_nan=True)
-        if x is not None:
-            self.x = self._vector("x", x).copy()
-        if y is not None:
-            self.y = self._vector("y", y).copy()
-        if heading is not None:
-            self.heading = self._vector("heading", heading).copy()
+        if (x is None) != (y is None):
+            raise ReadingError("pose: give both x and y, or neither")
+        px = self.x if x is None else self._vector("x", x)
+        py = self.y if y is None else self._vector("y", y)
+        ph = self.heading if heading is None else np.mod(self._vector("heading", heading), _TWO_PI)
+        if self.policy.needs_pose and np.isnan(px).any():
+            raise ReadingError(
+                f"pose: policy {self.policy.name!r} needs the robot's position (x, y) "
+                "from odometry at every step"
+            )
         move = np.zeros(self.n, dtype=np.bool_)
         new_heading = np.zeros(self.n)
         halted = np.zeros(self.n, dtype=np.bool_)
+        indication = np.zeros(self.n, dtype=np.int64)
         policy_step_batch(
-            self._pf,
-            self._pi,
-            self._sf,
-            self._si,
+            self._params,
+            self._state,
             self._buf,
             z,
-            self.x,
-            self.y,
-            self.heading,
+            px,
+            py,
+            ph,
             move,
             new_heading,
             halted,
+            indication,
         )
-        self.heading = np.mod(new_heading, 2.0 * math.pi)
-        return Decision(move=move, heading=self.heading.copy(), halted=halted)
+        self.x, self.y = px.copy(), py.copy()
+        turn = np.mod(new_heading - ph + math.pi, _TWO_PI) - math.pi
+        self.heading = np.mod(new_heading, _TWO_PI)
+        return BatchDecision(move, self.heading.copy(), turn, halted, indication)
 
-    def _vector(self, name: str, values, *, allow_nan: bool = False) -> np.ndarray:
+    def _vector(self, name: str, values, *, allow_nan: bool = False, broadcast: bool = False):
         if values is None:
             values = [math.nan]
         try:
@@ -120,9 +163,55 @@ class Controller:
             )
         except (TypeError, ValueError) as exc:
             raise ReadingError(f"{name}: expected numbers, got {values!r}") from exc
+        if broadcast and arr.shape == (1,):
+            arr = np.repeat(arr, self.n)
         if arr.shape != (self.n,):
             raise ReadingError(f"{name}: expected {self.n} value(s), got shape {arr.shape}")
         bad = np.isinf(arr) if allow_nan else ~np.isfinite(arr)
         if bad.any():
             raise ReadingError(f"{name}: values must be finite, got {arr[bad][0]!r}")
         return arr
+
+
+class Controller:
+    """One robot: ``reset(seed=…)``, then ``step(reading or None, pose or None)`` per broadcast.
+
+    A reading is in dBm; ``None`` (or NaN) marks a lost packet. ``pose`` is the robot's
+    odometry; without one the controller assumes its last command was executed (enough for
+    Hot-Cold, which commands relative rotations). Policies that need the position
+    (``PolicyConfig.needs_pose``) raise :class:`ReadingError` without a pose.
+    """
+
+    def __init__(self, policy: PolicyConfig, link: LinkBudget) -> None:
+        self._batch = ControllerBatch(policy, link, 1)
+        self.policy = policy
+        self.link = link
+
+    def reset(self, seed: int | None = None, heading: float = 0.0) -> None:
+        """Forget all readings; set the robot's heading [rad]."""
+        self._batch.reset(seed=seed, headings=heading)
+
+    @property
+    def heading(self) -> float:
+        """The heading the controller believes the robot has [rad]."""
+        return float(self._batch.heading[0])
+
+    def step(self, reading: float | None, pose: Pose | None = None) -> Decision:
+        """Feed one broadcast's reading; return the decision."""
+        if reading is not None and (
+            isinstance(reading, bool) or not isinstance(reading, (int, float, np.floating))
+        ):
+            raise ReadingError(f"reading: expected a number in dBm or None, got {reading!r}")
+        if pose is not None and not isinstance(pose, Pose):
+            raise ReadingError(f"pose: expected a Pose or None, got {pose!r}")
+        if pose is None:
+            d = self._batch.step([reading])
+        else:
+            d = self._batch.step([reading], x=[pose.x], y=[pose.y], heading=[pose.heading])
+        return Decision(
+            move=bool(d.move[0]),
+            heading=float(d.heading[0]),
+            turn=float(d.turn[0]),
+            halted=bool(d.halted[0]),
+            indication=_INDICATION.get(int(d.indication[0])),
+        )

@@ -1,16 +1,24 @@
-"""Dispatch from a policy code to its decision function, for one robot or a batch.
+"""One compiled entry point for every policy, the records it works on, and the signal-loss
+rule that applies on top of every policy.
 
-The signal-loss rule is applied here, on top of every policy: after ``PI_LOSS_CYCLES``
-consecutive missing readings the signal counts as lost, and the robot either carries on as
-the policy says (``LOSS_CONTINUE``), stands until a reading arrives (``LOSS_STOP``), or
-turns back by 180° (``LOSS_REVERSE``; again after every further ``PI_LOSS_CYCLES`` missing
-readings, so a robot that finds no signal shuttles around the place where it lost it rather
-than driving away). The halt state the policy reports is kept, and the rule never makes a
-robot move that its policy keeps still (a halted robot, the static control).
+Records: a robot's policy parameters and state are one record each (``PARAMS_DTYPE``,
+``STATE_DTYPE``), the union of the fields that each part declares (``PARAM_FIELDS`` and
+``STATE_FIELDS`` of this module, the estimators and each policy), so every value is named by
+field and owned by the module that uses it. A scratch row ``buf`` holds what varies in
+length (the samples window of Hot-Cold, the anchors of trilateration).
 
-``policy_step`` is what the simulator kernel calls for every robot and cycle;
+The signal-loss rule: after ``loss_cycles`` consecutive missing readings the signal counts
+as lost, and the robot either carries on as the policy says (``continue``), stands until a
+reading arrives (``stop``), or turns back by 180° (``reverse``; again after every further
+``loss_cycles`` missing readings, so a robot that finds no signal shuttles around the place
+where it lost it rather than driving away). The halt state the policy reports is kept, and
+the rule never makes a robot move that its policy keeps still (a halted robot, the static
+control).
+
+``policy_step`` is what the engine's kernel calls for every robot and cycle;
 ``policy_step_batch`` is the same call looped over a batch, used by the Python-facing
-controllers (and so by the robot runtime with a batch of one).
+controllers (and so by the robot runtime with a batch of one). A policy sees only its
+readings and the robot's own pose, never the truth.
 """
 
 from __future__ import annotations
@@ -18,77 +26,81 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hotcold.layout import (
-    LOSS_REVERSE,
-    LOSS_STOP,
-    PI_LOSS_CYCLES,
-    PI_LOSS_MODE,
-    PI_POLICY,
-    POLICY_HOTCOLD,
-    POLICY_STATIC,
-    POLICY_TRILATERATION,
-    SI_MISSING,
-)
+from hotcold import estimators
+from hotcold.policies import hotcold as _hotcold
+from hotcold.policies import trilateration as _trilateration
+from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
 from hotcold.policies.hotcold import hotcold_step
 from hotcold.policies.static import static_step
 from hotcold.policies.trilateration import trilateration_step
+from hotcold.registry import POLICIES, SIGNAL_LOSS_RULES
 
-__all__ = ["policy_step", "policy_step_batch"]
+__all__ = ["PARAMS_DTYPE", "STATE_DTYPE", "policy_step", "policy_step_batch"]
+
+POLICY_HOTCOLD = POLICIES["hotcold"]
+POLICY_TRILATERATION = POLICIES["trilateration"]
+POLICY_STATIC = POLICIES["static"]
+LOSS_STOP = SIGNAL_LOSS_RULES["stop"]
+LOSS_REVERSE = SIGNAL_LOSS_RULES["reverse"]
+
+#: fields common to every policy
+PARAM_FIELDS = [
+    ("policy", np.int64),  # POLICIES code
+    ("halt_dbm", np.float64),  # halt threshold [dBm]
+    ("loss_rule", np.int64),  # SIGNAL_LOSS_RULES code
+    ("loss_cycles", np.int64),  # consecutive missing readings that make a lost signal
+]
+STATE_FIELDS = [
+    ("started", np.int64),  # 1 once a reading has been seen
+    ("halted", np.int64),  # halted at the last reading
+    ("missing", np.int64),  # consecutive missing readings up to now
+]
+
+PARAMS_DTYPE = np.dtype(
+    PARAM_FIELDS + estimators.PARAM_FIELDS + _hotcold.PARAM_FIELDS + _trilateration.PARAM_FIELDS
+)
+STATE_DTYPE = np.dtype(
+    STATE_FIELDS + estimators.STATE_FIELDS + _hotcold.STATE_FIELDS + _trilateration.STATE_FIELDS
+)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def policy_step(
-    params_f: np.ndarray,
-    params_i: np.ndarray,
-    state_f: np.ndarray,
-    state_i: np.ndarray,
-    buf: np.ndarray,
-    reading: float,
-    valid: bool,
-    x: float,
-    y: float,
-    heading: float,
-    truth: float,
-) -> tuple[bool, float, bool]:
-    """One decision of one robot: ``(move, new_heading, halted)``.
+def policy_step(p, s, buf: np.ndarray, reading: float, valid: bool, x: float, y: float, h: float):
+    """One decision of one robot: the tuple of ``hotcold.policies.decision``.
 
-    ``truth`` is the true distance [m] (simulation only, for scoring), else NaN.
+    ``p``/``s``: its ``PARAMS_DTYPE``/``STATE_DTYPE`` records; ``buf``: its scratch row;
+    ``reading`` [dBm] and whether it is ``valid`` (not lost); ``x``, ``y`` [m] and ``h``
+    [rad]: its pose as it knows it.
     """
-    code = params_i[PI_POLICY]
+    code = p.policy
     if code == POLICY_HOTCOLD:
-        move, new_heading, halted = hotcold_step(
-            params_f, params_i, state_f, state_i, buf, reading, valid, heading, truth
-        )
+        move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h)
     elif code == POLICY_TRILATERATION:
-        move, new_heading, halted = trilateration_step(
-            params_f, params_i, state_f, state_i, buf, reading, valid, x, y, heading
-        )
+        move, heading, halted, win, ind = trilateration_step(p, s, buf, reading, valid, x, y, h)
     elif code == POLICY_STATIC:
-        move, new_heading, halted = static_step(params_f, state_i, reading, valid, heading)
+        move, heading, halted, win, ind = static_step(p, s, reading, valid, h)
     else:
-        move, new_heading, halted = False, heading, False
+        move, heading, halted, win, ind = False, h, False, WINDOW_UNUSED, NO_INDICATION
     # the signal-loss rule (module docstring)
     if valid:
-        state_i[SI_MISSING] = 0
-        return move, new_heading, halted
-    state_i[SI_MISSING] += 1
-    limit = params_i[PI_LOSS_CYCLES]
-    if state_i[SI_MISSING] < limit or halted:
-        return move, new_heading, halted
-    mode = params_i[PI_LOSS_MODE]
-    if mode == LOSS_STOP:
-        return False, heading, halted
-    if mode == LOSS_REVERSE and state_i[SI_MISSING] % limit == 0:
-        return move, heading + np.pi, halted
-    return move, new_heading, halted
+        s.missing = 0
+        return move, heading, halted, win, ind
+    s.missing += 1
+    limit = p.loss_cycles
+    if s.missing < limit or halted:
+        return move, heading, halted, win, ind
+    rule = p.loss_rule
+    if rule == LOSS_STOP:
+        return False, h, halted, win, ind
+    if rule == LOSS_REVERSE and s.missing % limit == 0:
+        return move, h + np.pi, halted, win, ind
+    return move, heading, halted, win, ind
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def policy_step_batch(
-    params_f: np.ndarray,
-    params_i: np.ndarray,
-    state_f: np.ndarray,
-    state_i: np.ndarray,
+    params: np.ndarray,
+    state: np.ndarray,
     buf: np.ndarray,
     readings: np.ndarray,
     x: np.ndarray,
@@ -97,23 +109,15 @@ def policy_step_batch(
     out_move: np.ndarray,
     out_heading: np.ndarray,
     out_halted: np.ndarray,
+    out_indication: np.ndarray,
 ) -> None:
     """``policy_step`` for every robot of a batch; NaN readings are missing readings."""
     for r in range(readings.shape[0]):
         z = readings[r]
-        move, new_heading, halted = policy_step(
-            params_f[r],
-            params_i[r],
-            state_f[r],
-            state_i[r],
-            buf[r],
-            z,
-            not np.isnan(z),
-            x[r],
-            y[r],
-            heading[r],
-            np.nan,
+        move, new_heading, halted, _, ind = policy_step(
+            params[r], state[r], buf[r], z, not np.isnan(z), x[r], y[r], heading[r]
         )
         out_move[r] = move
         out_heading[r] = new_heading
         out_halted[r] = halted
+        out_indication[r] = ind

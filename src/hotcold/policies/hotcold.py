@@ -18,11 +18,9 @@ the halt threshold halts the robot. Two cycle-level variants exist:
     a robot that was halted on the previous cycle does not turn; on the first reading of a
     run only the window is filled (a window filled then lands in slot 0 without advancing).
 
-Scoring (simulation only): when the true distance of each reading is passed as ``truth``,
-the mean true distance of every window is kept beside its value, and each comparison
-counts as *correct* when its indication (cold = the second value is lower) agrees with the
-sign of the change of the mean true distance over the same pair (cold = it grew). Decisions
-never use it; the robot runtime passes NaN.
+The step reports what each reading did to the window and the Hot/Cold indication of each
+comparison (``hotcold.policies.decision``), so that the simulator's metrics can score the
+indications against the true distance, which the policy never sees.
 
 Missing reading (``valid`` false): the window, slots and filter are untouched and no
 comparison is made; the robot keeps its last halt state (a halted robot stays halted, a
@@ -38,154 +36,125 @@ import numpy as np
 from numba import njit
 
 from hotcold.estimators import estimator_add, estimator_value
-from hotcold.layout import (
-    PF_HALT_DBM,
-    PF_PHI,
-    PI_ESTIMATOR,
-    PI_SWS,
-    PI_VARIANT,
-    SF_SLOT0,
-    SF_SLOT1,
-    SF_TRUE0,
-    SF_TRUE1,
-    SF_TRUE_SUM,
-    SI_CORRECT,
-    SI_COUNT,
-    SI_DECISIONS,
-    SI_HALTED,
-    SI_PAIR,
-    SI_SLOT,
-    SI_STARTED,
-    VARIANT_ALGORITHM1,
+from hotcold.policies.decision import (
+    COLD,
+    HOT,
+    NO_INDICATION,
+    WINDOW_CLOSED_FIRST,
+    WINDOW_OPEN,
+    WINDOW_UNUSED,
 )
+from hotcold.registry import HOTCOLD_VARIANTS
 
-__all__ = ["hotcold_step"]
+__all__ = ["PARAM_FIELDS", "STATE_FIELDS", "hotcold_step"]
 
+VARIANT_ALGORITHM1 = HOTCOLD_VARIANTS["algorithm1"]
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _close_truth(state_f, count, slot):
-    mean = state_f[SF_TRUE_SUM] / count
-    state_f[SF_TRUE_SUM] = 0.0
-    if slot == 0:
-        state_f[SF_TRUE0] = mean
-    else:
-        state_f[SF_TRUE1] = mean
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _score(state_f, state_i, cold):
-    t0 = state_f[SF_TRUE0]
-    t1 = state_f[SF_TRUE1]
-    if not (np.isnan(t0) or np.isnan(t1)):
-        state_i[SI_DECISIONS] += 1
-        if cold == (t1 > t0):
-            state_i[SI_CORRECT] += 1
+#: fields of the policy parameter record owned by Hot-Cold
+PARAM_FIELDS = [
+    ("variant", np.int64),  # HOTCOLD_VARIANTS code
+    ("sws", np.int64),  # samples window size
+    ("phi", np.float64),  # rotation angle φ [rad], signed: + is counter-clockwise
+]
+#: fields of the policy state record owned by Hot-Cold
+STATE_FIELDS = [
+    ("count", np.int64),  # samples in the current window
+    ("slot", np.int64),  # reference variant: slot the next window value goes to (0/1)
+    ("pair", np.int64),  # Algorithm 1: index j of the window in the pair (0/1)
+    ("slot0", np.float64),  # first window value of the pair
+    ("slot1", np.float64),  # second window value of the pair
+]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _algorithm1(params_f, params_i, state_f, state_i, window, reading, heading, truth):
-    sws = params_i[PI_SWS]
-    code = params_i[PI_ESTIMATOR]
-    count = state_i[SI_COUNT]
-    estimator_add(code, params_f, state_f, state_i, window, count, reading)
-    state_f[SF_TRUE_SUM] += truth
+def _algorithm1(p, s, window, reading, heading):
+    sws = p.sws
+    count = s.count
+    estimator_add(p, s, window, count, reading)
     count += 1  # i: index of this sample in the window, 1-based
-    is_halt = reading > params_f[PF_HALT_DBM]
+    is_halt = reading > p.halt_dbm
     move = (not is_halt) and count < sws
     new_heading = heading
+    win = WINDOW_OPEN
+    indication = NO_INDICATION
     if count == sws:
-        value = estimator_value(code, state_f, window, count)
-        _close_truth(state_f, count, state_i[SI_PAIR])
+        value = estimator_value(p, s, window, count)
         count = 0
-        if state_i[SI_PAIR] == 0:
-            state_f[SF_SLOT0] = value
-            state_i[SI_PAIR] = 1
+        win = WINDOW_CLOSED_FIRST + s.pair
+        if s.pair == 0:
+            s.slot0 = value
+            s.pair = 1
         else:
-            state_f[SF_SLOT1] = value
-            state_i[SI_PAIR] = 0
+            s.slot1 = value
+            s.pair = 0
             if not is_halt:
-                cold = state_f[SF_SLOT0] > state_f[SF_SLOT1]
-                _score(state_f, state_i, cold)
+                cold = s.slot0 > s.slot1
+                indication = COLD if cold else HOT
                 if cold:
-                    new_heading = heading + params_f[PF_PHI]
+                    new_heading = heading + p.phi
                 move = True
-    state_i[SI_COUNT] = count
-    return move, new_heading, is_halt
+    s.count = count
+    return move, new_heading, is_halt, win, indication
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _reference(params_f, params_i, state_f, state_i, window, reading, heading, truth):
-    sws = params_i[PI_SWS]
-    code = params_i[PI_ESTIMATOR]
-    count = state_i[SI_COUNT]
+def _reference(p, s, window, reading, heading):
+    sws = p.sws
+    count = s.count
     new_heading = heading
-    if state_i[SI_STARTED] == 0:
+    win = WINDOW_OPEN
+    indication = NO_INDICATION
+    if s.started == 0:
         # first reading of the run: only fill the window
-        state_i[SI_STARTED] = 1
-        estimator_add(code, params_f, state_f, state_i, window, count, reading)
-        state_f[SF_TRUE_SUM] += truth
+        estimator_add(p, s, window, count, reading)
         count += 1
         if count == sws:
-            state_f[SF_SLOT0] = estimator_value(code, state_f, window, count)
-            _close_truth(state_f, count, 0)
+            s.slot0 = estimator_value(p, s, window, count)
+            win = WINDOW_CLOSED_FIRST
             count = 0
-        state_i[SI_COUNT] = count
-        return True, new_heading, False
-    halted = reading >= params_f[PF_HALT_DBM]
-    estimator_add(code, params_f, state_f, state_i, window, count, reading)
-    state_f[SF_TRUE_SUM] += truth
+        s.count = count
+        return True, new_heading, False, win, indication
+    halted = reading >= p.halt_dbm
+    estimator_add(p, s, window, count, reading)
     count += 1
     if count == sws:
-        value = estimator_value(code, state_f, window, count)
-        slot = state_i[SI_SLOT]
-        _close_truth(state_f, count, slot)
+        value = estimator_value(p, s, window, count)
+        slot = s.slot
+        win = WINDOW_CLOSED_FIRST + slot
         count = 0
         if slot == 0:
-            state_f[SF_SLOT0] = value
+            s.slot0 = value
         else:
-            state_f[SF_SLOT1] = value
+            s.slot1 = value
         if halted:
-            state_i[SI_SLOT] = 1 - slot
+            s.slot = 1 - slot
         elif slot == 1:
-            cold = state_f[SF_SLOT1] < state_f[SF_SLOT0]
-            _score(state_f, state_i, cold)
-            if cold and state_i[SI_HALTED] == 0:
-                new_heading = heading + params_f[PF_PHI]
-            state_i[SI_SLOT] = 0
+            cold = s.slot1 < s.slot0
+            indication = COLD if cold else HOT
+            if cold and s.halted == 0:
+                new_heading = heading + p.phi
+            s.slot = 0
         else:
-            state_i[SI_SLOT] = 1
-    state_i[SI_COUNT] = count
-    return not halted, new_heading, halted
+            s.slot = 1
+    s.count = count
+    return not halted, new_heading, halted, win, indication
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def hotcold_step(
-    params_f: np.ndarray,
-    params_i: np.ndarray,
-    state_f: np.ndarray,
-    state_i: np.ndarray,
-    window: np.ndarray,
-    reading: float,
-    valid: bool,
-    heading: float,
-    truth: float,
-) -> tuple[bool, float, bool]:
-    """Feed one reading [dBm] to one robot; return ``(move, new_heading, halted)``.
+def hotcold_step(p, s, window: np.ndarray, reading: float, valid: bool, heading: float):
+    """Feed one reading [dBm] to one robot; return the decision tuple of
+    ``hotcold.policies.decision``: ``(move, heading, halted, window, indication)``.
 
-    ``heading`` is the robot's current heading [rad]; ``new_heading`` is the commanded one;
-    ``truth`` is the true distance [m] for scoring, NaN when unknown.
+    ``p``/``s`` are the robot's policy parameter/state records; ``heading`` is its current
+    heading [rad] and the returned heading is the commanded one.
     """
     if not valid:
-        halted = state_i[SI_HALTED] == 1
-        return not halted, heading, halted
-    if params_i[PI_VARIANT] == VARIANT_ALGORITHM1:
-        move, new_heading, halted = _algorithm1(
-            params_f, params_i, state_f, state_i, window, reading, heading, truth
-        )
+        halted = s.halted == 1
+        return not halted, heading, halted, WINDOW_UNUSED, NO_INDICATION
+    if p.variant == VARIANT_ALGORITHM1:
+        move, new_heading, halted, win, indication = _algorithm1(p, s, window, reading, heading)
     else:
-        move, new_heading, halted = _reference(
-            params_f, params_i, state_f, state_i, window, reading, heading, truth
-        )
-    state_i[SI_STARTED] = 1
-    state_i[SI_HALTED] = 1 if halted else 0
-    return move, new_heading, halted
+        move, new_heading, halted, win, indication = _reference(p, s, window, reading, heading)
+    s.started = 1
+    s.halted = 1 if halted else 0
+    return move, new_heading, halted, win, indication

@@ -3,19 +3,16 @@ so "cycles in halt" counts the cycles in which the target came within the halt d
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
-from hotcold.layout import PF_HALT_DBM, SI_HALTED
+from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
 
 __all__ = ["static_step"]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def static_step(
-    params_f: np.ndarray, state_i: np.ndarray, reading: float, valid: bool, heading: float
-) -> tuple[bool, float, bool]:
-    """Return ``(move, new_heading, halted)``: never move, keep the heading."""
+def static_step(p, s, reading: float, valid: bool, heading: float):
+    """The decision tuple (``hotcold.policies.decision``): never move, keep the heading."""
     if valid:
-        state_i[SI_HALTED] = 1 if reading >= params_f[PF_HALT_DBM] else 0
-    return False, heading, state_i[SI_HALTED] == 1
+        s.halted = 1 if reading >= p.halt_dbm else 0
+    return False, heading, s.halted == 1, WINDOW_UNUSED, NO_INDICATION

@@ -39,27 +39,31 @@ import math
 import numpy as np
 from numba import njit
 
-from hotcold.layout import (
-    PF_HALT_DBM,
-    PF_INTERCEPT,
-    PF_PROBE,
-    PF_SLOPE,
-    PI_ANCHORS,
-    PI_LEG,
-    PI_RANGE_CLAMP,
-    SF_BASE_HEADING,
-    SF_EST_X,
-    SF_EST_Y,
-    SI_HALTED,
-    SI_HAS_EST,
-    SI_LEGCOUNT,
-    SI_NANCH,
-    SI_RING,
-    SI_SIGN,
-    SI_STARTED,
-)
+from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
+from hotcold.radio import rss_distance
 
-__all__ = ["lls_fix", "trilateration_step"]
+__all__ = ["PARAM_FIELDS", "STATE_FIELDS", "lls_fix", "trilateration_step"]
+
+#: fields of the policy parameter record owned by trilateration
+PARAM_FIELDS = [
+    ("intercept_dbm", np.float64),  # the noise-free link budget it inverts: RSS at 1 m
+    ("slope_db", np.float64),  # and dB per decade (10·n)
+    ("probe", np.float64),  # zig-zag offset from the estimate's bearing [rad]
+    ("anchors", np.int64),  # anchors used in a fix (K)
+    ("leg", np.int64),  # cycles per probing leg (L)
+    ("range_clamp", np.int64),  # 1: put the fix at the newest measured range
+]
+#: fields of the policy state record owned by trilateration
+STATE_FIELDS = [
+    ("est_x", np.float64),  # target estimate [m]
+    ("est_y", np.float64),
+    ("base_heading", np.float64),  # heading to zig-zag around before the first fix
+    ("ring", np.int64),  # next anchor slot
+    ("nanch", np.int64),  # anchors stored
+    ("legcount", np.int64),  # cycles into the current leg
+    ("side", np.int64),  # side of the current leg (+1/-1)
+    ("has_est", np.int64),  # 1 once an estimate exists
+]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -104,52 +108,41 @@ def _on_range(ex: float, ey: float, x: float, y: float, d: float) -> tuple[bool,
     return True, x + d * dx / norm, y + d * dy / norm
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def trilateration_step(
-    params_f: np.ndarray,
-    params_i: np.ndarray,
-    state_f: np.ndarray,
-    state_i: np.ndarray,
-    buf: np.ndarray,
-    reading: float,
-    valid: bool,
-    x: float,
-    y: float,
-    heading: float,
-) -> tuple[bool, float, bool]:
-    """Feed one reading and the robot's pose; return ``(move, new_heading, halted)``."""
-    k_max = params_i[PI_ANCHORS]
+    p, s, buf: np.ndarray, reading: float, valid: bool, x: float, y: float, heading: float
+):
+    """Feed one reading and the robot's pose; return the decision tuple
+    (``hotcold.policies.decision``)."""
+    k_max = p.anchors
     anchors = buf[: 3 * k_max].reshape((k_max, 3))
-    if state_i[SI_STARTED] == 0:
-        state_i[SI_STARTED] = 1
-        state_i[SI_SIGN] = 1
-        state_f[SF_BASE_HEADING] = heading
+    if s.started == 0:
+        s.started = 1
+        s.side = 1
+        s.base_heading = heading
     if valid:
-        halted = reading >= params_f[PF_HALT_DBM]
-        slot = state_i[SI_RING]
+        halted = reading >= p.halt_dbm
+        slot = s.ring
         anchors[slot, 0] = x
         anchors[slot, 1] = y
-        anchors[slot, 2] = 10.0 ** ((params_f[PF_INTERCEPT] - reading) / params_f[PF_SLOPE])
-        state_i[SI_RING] = (slot + 1) % k_max
-        if state_i[SI_NANCH] < k_max:
-            state_i[SI_NANCH] += 1
-        if state_i[SI_NANCH] >= 3:
-            ok, ex, ey = lls_fix(anchors, state_i[SI_NANCH], slot)
-            if ok and params_i[PI_RANGE_CLAMP] == 1:
+        anchors[slot, 2] = rss_distance(p.intercept_dbm, p.slope_db, reading)
+        s.ring = (slot + 1) % k_max
+        if s.nanch < k_max:
+            s.nanch += 1
+        if s.nanch >= 3:
+            ok, ex, ey = lls_fix(anchors, s.nanch, slot)
+            if ok and p.range_clamp == 1:
                 ok, ex, ey = _on_range(ex, ey, x, y, anchors[slot, 2])
             if ok:
-                state_f[SF_EST_X] = ex
-                state_f[SF_EST_Y] = ey
-                state_i[SI_HAS_EST] = 1
-        state_i[SI_HALTED] = 1 if halted else 0
+                s.est_x = ex
+                s.est_y = ey
+                s.has_est = 1
+        s.halted = 1 if halted else 0
     else:
-        halted = state_i[SI_HALTED] == 1
-    state_i[SI_LEGCOUNT] += 1
-    if state_i[SI_LEGCOUNT] >= params_i[PI_LEG]:
-        state_i[SI_LEGCOUNT] = 0
-        state_i[SI_SIGN] = -state_i[SI_SIGN]
-    if state_i[SI_HAS_EST] == 1:
-        bearing = math.atan2(state_f[SF_EST_Y] - y, state_f[SF_EST_X] - x)
-    else:
-        bearing = state_f[SF_BASE_HEADING]
-    return not halted, bearing + state_i[SI_SIGN] * params_f[PF_PROBE], halted
+        halted = s.halted == 1
+    s.legcount += 1
+    if s.legcount >= p.leg:
+        s.legcount = 0
+        s.side = -s.side
+    bearing = math.atan2(s.est_y - y, s.est_x - x) if s.has_est == 1 else s.base_heading
+    return not halted, bearing + s.side * p.probe, halted, WINDOW_UNUSED, NO_INDICATION

@@ -11,7 +11,7 @@ import difflib
 import json
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -19,8 +19,12 @@ from hotcold.errors import ConfigError
 from hotcold.mobility import MobilityConfig
 from hotcold.policies.config import PolicyConfig
 from hotcold.radio import RadioConfig
+from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
 
-__all__ = ["ArenaConfig", "RobotConfig", "SimConfig", "load_config"]
+__all__ = ["ArenaConfig", "MetricsConfig", "RobotConfig", "SimConfig", "load_config"]
+
+CycleOrderName = Literal[tuple(CYCLE_ORDERS)]  # type: ignore[valid-type]
+SafetyName = Literal[tuple(SAFETY_FILTERS)]  # type: ignore[valid-type]
 
 
 class ArenaConfig(BaseModel):
@@ -53,6 +57,19 @@ class RobotConfig(BaseModel):
         None, description="offset from the target's start [m]; None = (0, range/2)"
     )
     start_heading_deg: float = Field(0.0, ge=-360, le=360, allow_inf_nan=False)
+    safety: SafetyName = Field("none", description="filter between decision and drive")
+
+
+class MetricsConfig(BaseModel):
+    """How the KPIs are booked (``hotcold.sim.metrics``); the defaults are the plain ones."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    skip_first_distance: bool = Field(
+        False, description="leave cycle 0 out of the distance sum (still divide by all cycles)"
+    )
+    in_range_lag: int = Field(
+        0, ge=0, le=2, description="test 'in range' on the reading distance of cycle k - lag"
+    )
 
 
 class SimConfig(BaseModel):
@@ -66,6 +83,19 @@ class SimConfig(BaseModel):
     mobility: MobilityConfig = MobilityConfig()
     robot: RobotConfig = RobotConfig()
     policy: PolicyConfig = PolicyConfig()
+    cycle_order: CycleOrderName = Field(
+        "reading_first",
+        description="reading_first: the reading is taken where robot and target stand at "
+        "the start of the cycle; target_moves_first: after the target's move",
+    )
+    metrics: MetricsConfig = MetricsConfig()
+
+    @classmethod
+    def preset(cls, name: str, **overrides: Any) -> SimConfig:
+        """The named preset of ``hotcold.registry.PRESETS`` with nested overrides."""
+        if name not in PRESETS:
+            raise ConfigError(f"preset: unknown preset {name!r}; valid: {', '.join(PRESETS)}")
+        return cls.reference(**overrides) if name == "reference" else cls.paper(**overrides)
 
     @classmethod
     def paper(cls, **overrides: Any) -> SimConfig:
@@ -75,11 +105,14 @@ class SimConfig(BaseModel):
     @classmethod
     def reference(cls, **overrides: Any) -> SimConfig:
         """Reference-compatible mode: behaves as the published simulator (REFERENCE-SIM.md):
-        its link budget, no lost readings, its per-cycle window logic, instant turns."""
+        its link budget, no lost readings, its per-cycle window logic, instant turns, its
+        order of events in a cycle and its KPI bookkeeping."""
         base = {
             "radio": {"model": "reference", "drop_below_sensitivity": False},
             "policy": {"variant": "reference"},
             "robot": {"turn_cycles": 0},
+            "cycle_order": "target_moves_first",
+            "metrics": {"skip_first_distance": True, "in_range_lag": 2},
         }
         return cls.model_validate(_merge(base, overrides))
 
@@ -142,6 +175,6 @@ def load_config(path: str | Path, *, preset: str = "paper") -> SimConfig:
     except (OSError, ValueError) as exc:
         raise ConfigError(f"config file {p}: {exc}") from exc
     try:
-        return SimConfig.reference(**data) if preset == "reference" else SimConfig.paper(**data)
+        return SimConfig.preset(preset, **data)
     except ValidationError as exc:
         raise ConfigError(f"config file {p}: {_explain(exc, SimConfig)}") from exc

@@ -1,15 +1,21 @@
-"""The batch simulator: many independent runs at once, in one compiled loop.
+"""The batch engine: many independent runs at once, through one compiled pipeline.
 
 A batch is the product of a list of configurations and a list of seeds. Every run is
-reproducible from its seed alone: seed ``s`` gives ``SeedSequence(s).spawn(2)``, one
-stream for the target's mobility and one for the radio's standard-normal fading samples
-(one per cycle, scaled by each configuration's σ). Runs of the same seed therefore see the
-same target path and the same fading sequence whatever the policy or parameters - common
-random numbers, so policies are compared under identical conditions - and a run's result
-never depends on the batch size, the other runs, the chunking or the number of threads.
+reproducible from its seed alone: its target's path and its fading draws are counter-based
+streams of the seed (``hotcold.rng``), so runs of the same seed see the same target path
+and the same fading sequence whatever the policy or parameters (common random numbers, so
+policies are compared under identical conditions), and a run's result never depends on the
+batch, the other runs, the block or chunk sizes, or the number of threads.
 
-Memory is bounded: cycles are processed in chunks of ``chunk_cycles``; only per-run state and
-KPI accumulators persist, unless trajectories are requested.
+Configurations that share a world (cycles, cycle length, arena, target mobility) run
+together: the target positions and fading draws of each seed are prepared once (compiled,
+in parallel over seeds) and read by all the runs of that seed (``hotcold.sim.kernel``).
+
+Memory is bounded whatever the batch: seeds are processed in blocks of at most
+``block_runs`` runs and cycles in chunks of ``chunk_cycles``, so the working set is about
+``block_runs · (1 kB + 24 B · chunk_cycles)`` (about 30 MB with the defaults) plus the KPI
+columns (48 B a run), unless trajectories are requested (64 B per cycle of each requested
+run).
 """
 
 from __future__ import annotations
@@ -17,39 +23,51 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-import pandas as pd
 
-from hotcold import layout as L
 from hotcold.errors import ConfigError
 from hotcold.mobility import TargetBatch
 from hotcold.policies.config import pack_policy
+from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
+from hotcold.radio import RADIO_DTYPE, pack_radio
+from hotcold.registry import CYCLE_ORDERS, SAFETY_FILTERS
+from hotcold.rng import STREAM_FADING, stream_keys
+from hotcold.safety import SAFETY_DTYPE
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
-from hotcold.sim.motion import ROBOT_SIZE
+from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
+from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
 
-__all__ = ["KPI_COLUMNS", "SimResult", "run_streams", "simulate"]
+__all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "simulate"]
 
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
-
-
-def run_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """The ``(mobility, radio)`` generators of the run with this seed."""
-    mob, radio = np.random.SeedSequence(seed).spawn(2)
-    return np.random.Generator(np.random.PCG64(mob)), np.random.Generator(np.random.PCG64(radio))
+#: the columns of a result, in order
+RUN_COLUMNS = ("config", "seed", *KPI_COLUMNS, "decisions", "correct_decisions")
 
 
 @dataclass
 class SimResult:
-    """One row per run in ``runs``; per-cycle tables in ``trajectories`` when requested."""
+    """One entry per run in ``columns`` (numpy arrays, sorted by configuration, then seed);
+    ``runs`` is the same as a pandas table; per-cycle tables in ``trajectories``."""
 
     configs: list[SimConfig]
     seeds: list[int]
-    runs: pd.DataFrame
-    trajectories: dict[tuple[int, int], pd.DataFrame] = field(default_factory=dict)
+    columns: dict[str, np.ndarray]
+    trajectories: dict[tuple[int, int], Any] = field(default_factory=dict)
+    _runs: Any = field(default=None, repr=False)
 
-    def summary(self) -> pd.DataFrame:
+    @property
+    def runs(self):  # -> pandas.DataFrame (pandas is imported only when it is asked for)
+        """The runs as a pandas table with the columns ``RUN_COLUMNS``."""
+        if self._runs is None:
+            import pandas as pd
+
+            self._runs = pd.DataFrame(self.columns)
+        return self._runs
+
+    def summary(self):
         """Mean and population standard deviation (ddof=0) of each KPI per configuration."""
         grouped = self.runs.groupby("config")[list(KPI_COLUMNS)]
         return grouped.agg(["mean", lambda v: float(np.std(v))]).rename(
@@ -57,21 +75,22 @@ class SimResult:
         )
 
 
-def _validate_seeds(seeds: Iterable[int]) -> list[int]:
+def _validate_seeds(seeds: Iterable[int]) -> np.ndarray:
     out = []
     for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
-            raise ConfigError(f"seeds: each seed must be a non-negative integer, got {s!r}")
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= s < 2**63:
+            raise ConfigError(f"seeds: each seed must be an integer in [0, 2**63), got {s!r}")
         out.append(int(s))
     if not out:
         raise ConfigError("seeds: at least one seed is required")
-    if len(set(out)) != len(out):
+    arr = np.array(out, dtype=np.int64)
+    if np.unique(arr).shape[0] != arr.shape[0]:
         raise ConfigError("seeds: seeds must be distinct")
-    return out
+    return arr
 
 
-def _world_key(cfg: SimConfig) -> str:
-    return cfg.model_dump_json(include={"cycles", "cycle_s", "arena", "mobility"})
+def _world_key(cfg: SimConfig) -> tuple:
+    return (cfg.cycles, cfg.cycle_s, cfg.arena, cfg.mobility)
 
 
 def simulate(
@@ -79,13 +98,14 @@ def simulate(
     seeds: Iterable[int],
     *,
     trajectories: bool | Iterable[tuple[int, int]] = False,
-    chunk_cycles: int = 2048,
+    chunk_cycles: int = 256,
+    block_runs: int = 4096,
 ) -> SimResult:
     """Run every configuration with every seed.
 
-    ``trajectories``: ``True`` for all runs, or ``(config_index, seed)`` pairs.
-    Returns a :class:`SimResult` whose ``runs`` table has the columns ``config``, ``seed``,
-    ``avg_distance_m``, ``cycles_in_range``, ``cycles_in_halt``, and for Hot-Cold
+    ``trajectories``: ``True`` for all runs, or ``(config_index, seed)`` pairs; each is a
+    pandas table of ``TRAJ_FIELDS`` per cycle. The result's columns are ``config``,
+    ``seed``, ``avg_distance_m``, ``cycles_in_range``, ``cycles_in_halt``, and for Hot-Cold
     ``decisions`` (window-pair comparisons) and ``correct_decisions`` (those whose Hot/Cold
     indication agreed with the sign of the true change of the mean distance over the pair).
     """
@@ -94,126 +114,165 @@ def simulate(
     configs = list(configs)
     if not configs:
         raise ConfigError("configs: at least one configuration is required")
-    seeds = _validate_seeds(seeds)
+    seed_arr = _validate_seeds(seeds)
     if chunk_cycles < 1:
         raise ConfigError(f"chunk_cycles: must be >= 1, got {chunk_cycles}")
+    if block_runs < 1:
+        raise ConfigError(f"block_runs: must be >= 1, got {block_runs}")
     if trajectories is True:
-        wanted = {(c, s) for c in range(len(configs)) for s in seeds}
+        wanted = {(c, int(s)) for c in range(len(configs)) for s in seed_arr}
     elif trajectories is False:
         wanted = set()
     else:
         wanted = {(int(c), int(s)) for c, s in trajectories}
-    groups: dict[str, list[int]] = {}
+    groups: dict[tuple, list[int]] = {}
     for i, cfg in enumerate(configs):
         groups.setdefault(_world_key(cfg), []).append(i)
-    frames = []
-    trajs: dict[tuple[int, int], pd.DataFrame] = {}
+    parts: list[dict[str, np.ndarray]] = []
+    trajs: dict[tuple[int, int], Any] = {}
     for members in groups.values():
-        frame, tr = _simulate_world(
-            [configs[i] for i in members], members, seeds, wanted, chunk_cycles
+        world = _World([configs[i] for i in members], members)
+        nb = max(1, block_runs // len(members))
+        for b0 in range(0, seed_arr.shape[0], nb):
+            part, tr = world.run(seed_arr[b0 : b0 + nb], wanted, chunk_cycles)
+            parts.append(part)
+            trajs.update(tr)
+    columns = {c: np.concatenate([p[c] for p in parts]) for c in RUN_COLUMNS}
+    if len(parts) > 1:
+        order = np.lexsort((columns["seed"], columns["config"]))
+        columns = {c: v[order] for c, v in columns.items()}
+    return SimResult(configs=configs, seeds=seed_arr.tolist(), columns=columns, trajectories=trajs)
+
+
+class _World:
+    """The configurations of one world, packed once into their stages' records."""
+
+    def __init__(self, cfgs: list[SimConfig], indices: list[int]) -> None:
+        self.world = cfgs[0]
+        self.indices = np.asarray(indices, dtype=np.int64)
+        n = len(cfgs)
+        self.radio = np.empty(n, dtype=RADIO_DTYPE)
+        self.policy = np.empty(n, dtype=PARAMS_DTYPE)
+        self.drive = np.zeros(n, dtype=DRIVE_DTYPE)
+        self.safety = np.zeros(n, dtype=SAFETY_DTYPE)
+        self.metrics = np.zeros(n, dtype=METRICS_PARAMS_DTYPE)
+        self.order = np.empty(n, dtype=np.int64)
+        self.start = np.zeros((n, 2))
+        self.offset = np.zeros((n, 2))
+        self.absolute = np.zeros(n, dtype=np.bool_)
+        self.heading = np.empty(n)
+        for c, cfg in enumerate(cfgs):
+            link = cfg.radio.link_budget()
+            self.radio[c] = pack_radio(cfg.radio)
+            self.policy[c] = pack_policy(cfg.policy, link)
+            self.drive[c] = (
+                cfg.robot_step_m,
+                cfg.robot.turn_cycles,
+                math.radians(cfg.robot.free_turn_deg),
+            )
+            self.safety[c] = (SAFETY_FILTERS[cfg.robot.safety],)
+            self.metrics[c] = (
+                link.range_m,
+                int(cfg.metrics.skip_first_distance),
+                cfg.metrics.in_range_lag,
+            )
+            self.order[c] = CYCLE_ORDERS[cfg.cycle_order]
+            if cfg.robot.start is not None:
+                self.absolute[c] = True
+                self.start[c] = cfg.robot.start
+            else:
+                self.offset[c] = cfg.robot.start_offset or (0.0, link.range_m / 2.0)
+            self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
+        self.buf_size = max(c.policy.buffer_size() for c in cfgs)
+
+    def run(
+        self, seeds: np.ndarray, wanted: set[tuple[int, int]], chunk_cycles: int
+    ) -> tuple[dict[str, np.ndarray], dict[tuple[int, int], Any]]:
+        w = self.world
+        ns = seeds.shape[0]
+        nc = self.indices.shape[0]
+        n = nc * ns
+        targets = TargetBatch(
+            w.mobility, seeds, width=w.arena.width_m, height=w.arena.height_m, cycle_s=w.cycle_s
         )
-        frames.append(frame)
-        trajs.update(tr)
-    runs = pd.concat(frames).sort_values(["config", "seed"], kind="stable").reset_index(drop=True)
-    return SimResult(configs=configs, seeds=seeds, runs=runs, trajectories=trajs)
-
-
-def _simulate_world(
-    cfgs: list[SimConfig],
-    indices: list[int],
-    seeds: list[int],
-    wanted: set[tuple[int, int]],
-    chunk_cycles: int,
-) -> tuple[pd.DataFrame, dict[tuple[int, int], pd.DataFrame]]:
-    world = cfgs[0]
-    streams = [run_streams(s) for s in seeds]
-    targets = TargetBatch(
-        world.mobility,
-        [m for m, _ in streams],
-        width=world.arena.width_m,
-        height=world.arena.height_m,
-        cycle_s=world.cycle_s,
-    )
-    n_seeds = len(seeds)
-    n = len(cfgs) * n_seeds
-    buf_size = max(c.policy.buffer_size() for c in cfgs)
-    rf = np.zeros((n, K.RF_SIZE))
-    ri = np.zeros((n, K.RI_SIZE), dtype=np.int64)
-    pf = np.zeros((n, L.PF_SIZE))
-    pi = np.zeros((n, L.PI_SIZE), dtype=np.int64)
-    robot = np.zeros((n, ROBOT_SIZE))
-    traj_keys: list[tuple[int, int]] = []
-    for c, cfg in enumerate(cfgs):
-        link = cfg.radio.link_budget()
-        pfc, pic = pack_policy(cfg.policy, link)
-        rows = slice(c * n_seeds, (c + 1) * n_seeds)
-        pf[rows] = pfc
-        pi[rows] = pic
-        rf[rows, K.RF_INTERCEPT] = link.intercept_dbm
-        rf[rows, K.RF_SLOPE] = link.slope_db
-        rf[rows, K.RF_SIGMA] = cfg.radio.sigma_db
-        rf[rows, K.RF_SENSITIVITY] = link.sensitivity_dbm
-        rf[rows, K.RF_RANGE] = link.range_m
-        rf[rows, K.RF_STEP] = cfg.robot_step_m
-        rf[rows, K.RF_FREE_TURN] = math.radians(cfg.robot.free_turn_deg)
-        ri[rows, K.RI_SEED] = np.arange(n_seeds)
-        ri[rows, K.RI_DROP] = int(cfg.radio.drop_below_sensitivity)
-        ri[rows, K.RI_TURN_CYCLES] = cfg.robot.turn_cycles
-        ri[rows, K.RI_TRAJ] = -1
-        if cfg.robot.start is not None:
-            start = cfg.robot.start
-        else:
-            off = cfg.robot.start_offset or (0.0, link.range_m / 2.0)
-            start = (targets.start[0] + off[0], targets.start[1] + off[1])
-        robot[rows, 0] = start[0]
-        robot[rows, 1] = start[1]
-        h0 = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
-        robot[rows, 2] = h0
-        robot[rows, 4] = math.cos(h0)
-        robot[rows, 5] = math.sin(h0)
-        for j, s in enumerate(seeds):
-            if (indices[c], s) in wanted:
-                ri[c * n_seeds + j, K.RI_TRAJ] = len(traj_keys)
-                traj_keys.append((indices[c], s))
-    sf = np.zeros((n, L.SF_SIZE))
-    si = np.zeros((n, L.SI_SIZE), dtype=np.int64)
-    buf = np.zeros((n, buf_size))
-    kpi = np.zeros((n, K.K_SIZE))
-    chunk = min(chunk_cycles, world.cycles)
-    noise = np.empty((n_seeds, chunk))
-    pos = np.empty((n_seeds, chunk, 2))
-    traj = np.empty((len(traj_keys), chunk, len(K.TRAJ_FIELDS)))
-    traj_parts: list[np.ndarray] = []
-    done = 0
-    while done < world.cycles:
-        nk = min(chunk, world.cycles - done)
-        targets.advance(nk, out=pos[:, :nk])
-        for j, (_, radio) in enumerate(streams):
-            radio.standard_normal(out=noise[j, :nk])
-        K.run_chunk(nk, pos, noise, rf, ri, pf, pi, sf, si, buf, robot, kpi, traj)
-        if traj_keys:
-            traj_parts.append(traj[:, :nk].copy())
-        done += nk
-    cycles = world.cycles
-    frame = pd.DataFrame(
-        {
-            "config": np.repeat(indices, n_seeds),
-            "seed": np.tile(seeds, len(cfgs)),
-            "avg_distance_m": kpi[:, K.K_SUM_D] / cycles,
-            "cycles_in_range": kpi[:, K.K_IN_RANGE].astype(np.int64),
-            "cycles_in_halt": kpi[:, K.K_IN_HALT].astype(np.int64),
-            "decisions": si[:, L.SI_DECISIONS],
-            "correct_decisions": si[:, L.SI_CORRECT],
+        fading_keys = np.empty(ns, dtype=np.uint64)
+        stream_keys(seeds, STREAM_FADING, fading_keys)
+        runs = np.empty(n, dtype=K.RUN_DTYPE)
+        runs["seed_row"] = np.tile(np.arange(ns), nc)
+        runs["cycle_order"] = np.repeat(self.order, ns)
+        runs["traj_row"] = -1
+        traj_keys: list[tuple[int, int]] = []
+        if wanted:
+            for c, ci in enumerate(self.indices.tolist()):
+                for j, s in enumerate(seeds.tolist()):
+                    if (ci, s) in wanted:
+                        runs["traj_row"][c * ns + j] = len(traj_keys)
+                        traj_keys.append((ci, s))
+        robot = np.zeros(n, dtype=ROBOT_DTYPE)
+        start = np.where(self.absolute[:, None], self.start, np.add(self.offset, targets.start))
+        robot["x"] = np.repeat(start[:, 0], ns)
+        robot["y"] = np.repeat(start[:, 1], ns)
+        h = np.repeat(self.heading, ns)
+        robot["heading"] = h
+        robot["cos_h"] = np.cos(h)
+        robot["sin_h"] = np.sin(h)
+        state = np.zeros(n, dtype=STATE_DTYPE)
+        buf = np.zeros((n, self.buf_size))
+        metrics = np.zeros(n, dtype=METRICS_DTYPE)
+        radio = np.repeat(self.radio, ns)
+        policy = np.repeat(self.policy, ns)
+        safety = np.repeat(self.safety, ns)
+        drive = np.repeat(self.drive, ns)
+        mparams = np.repeat(self.metrics, ns)
+        chunk = min(chunk_cycles, w.cycles)
+        pos = np.empty((ns, chunk + 1, 2))
+        fading = np.empty((ns, chunk))
+        traj = np.empty((len(traj_keys), chunk, len(K.TRAJ_FIELDS)))
+        traj_parts: list[np.ndarray] = []
+        done = 0
+        while done < w.cycles:
+            nk = min(chunk, w.cycles - done)
+            targets.advance(nk, out=pos[:, : nk + 1])
+            K.fading_draws(fading_keys, done, nk, fading)
+            K.run_chunk(
+                done,
+                nk,
+                pos,
+                fading,
+                runs,
+                radio,
+                policy,
+                state,
+                buf,
+                safety,
+                robot,
+                drive,
+                mparams,
+                metrics,
+                traj,
+            )
+            if traj_keys:
+                traj_parts.append(traj[:, :nk].copy())
+            done += nk
+        part = {
+            "config": np.repeat(self.indices, ns),
+            "seed": np.tile(seeds, nc),
+            "avg_distance_m": metrics["sum_distance_m"] / w.cycles,
+            "cycles_in_range": metrics["cycles_in_range"].copy(),
+            "cycles_in_halt": metrics["cycles_in_halt"].copy(),
+            "decisions": metrics["decisions"].copy(),
+            "correct_decisions": metrics["correct_decisions"].copy(),
         }
-    )
-    trajs = {}
-    if traj_keys:
-        full = np.concatenate(traj_parts, axis=1)
-        t = np.arange(cycles)
-        for row, key in enumerate(traj_keys):
-            df = pd.DataFrame(full[row], columns=list(K.TRAJ_FIELDS))
-            df.insert(0, "cycle", t)
-            df["halted"] = df["halted"].astype(bool)
-            df["moved"] = df["moved"].astype(bool)
-            trajs[key] = df
-    return frame, trajs
+        trajs: dict[tuple[int, int], Any] = {}
+        if traj_keys:
+            import pandas as pd
+
+            full = np.concatenate(traj_parts, axis=1)
+            t = np.arange(w.cycles)
+            for row, key in enumerate(traj_keys):
+                df = pd.DataFrame(full[row], columns=list(K.TRAJ_FIELDS))
+                df.insert(0, "cycle", t)
+                df["halted"] = df["halted"].astype(bool)
+                df["moved"] = df["moved"].astype(bool)
+                trajs[key] = df
+        return part, trajs

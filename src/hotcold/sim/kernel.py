@@ -1,15 +1,18 @@
-"""The compiled per-cycle loop of the batch simulator.
+"""The engine's compiled loop: one short pipeline of stages per run and cycle.
 
 Axis 0 of every per-run array is the run (one robot/target pair); runs are independent and
-are spread over the cores with ``prange``. One call advances all runs by ``nk`` cycles.
+spread over the cores with ``prange``. One call advances every run by ``nk`` cycles. Per run
+and cycle ``k``, with the target's positions at the start of cycles ``k`` and ``k + 1``
+prepared per seed (``hotcold.mobility``) and its fading draw (``hotcold.rng``):
 
-Order inside a cycle, for each run (as in the published simulator):
-  1. d = |robot - target| at the start of the cycle; KPIs use this d
-     (sum of d, d < range counts as in range);
-  2. reading = A - 10·n·log10(d) + σ·z, z ~ N(0, 1) from the run's radio stream; a reading
-     below the sensitivity is lost when dropping is on;
-  3. the policy decides (move, heading, halted) - halted cycles are counted;
-  4. the robot executes the command; the target's next position comes from mobility.
+  1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
+  2. the reading's distance: from the target at the start of the cycle (``reading_first``)
+     or after its move (``target_moves_first``, the published simulator's order);
+  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity;
+  4. ``policy_step``         the decision, from the reading and the robot's own pose only;
+  5. ``safety_filter``       the layer between decision and drive;
+  6. ``motion.drive``        turn time, free-turn rule, one step;
+  7. ``metrics.after_step``  halts, and the scoring of the Hot/Cold indication.
 """
 
 from __future__ import annotations
@@ -20,29 +23,25 @@ import numpy as np
 from numba import njit, prange
 
 from hotcold.policies.core import policy_step
-from hotcold.sim.motion import RB_HEADING, RB_X, RB_Y, drive
+from hotcold.radio import sample
+from hotcold.registry import CYCLE_ORDERS
+from hotcold.rng import normal
+from hotcold.safety import safety_filter
+from hotcold.sim.metrics import after_step, book_cycle
+from hotcold.sim.motion import drive
 
-# per-run float parameters
-RF_INTERCEPT = 0
-RF_SLOPE = 1
-RF_SIGMA = 2
-RF_SENSITIVITY = 3
-RF_RANGE = 4
-RF_STEP = 5
-RF_FREE_TURN = 6
-RF_SIZE = 7
-# per-run integer parameters
-RI_SEED = 0  # row of the run's seed in the per-seed target/noise arrays
-RI_DROP = 1  # drop readings below the sensitivity
-RI_TURN_CYCLES = 2
-RI_TRAJ = 3  # row in the trajectory buffer, or -1
-RI_SIZE = 4
-# KPI accumulators
-K_SUM_D = 0
-K_IN_RANGE = 1
-K_IN_HALT = 2
-K_SIZE = 3
-# trajectory fields
+__all__ = ["RUN_DTYPE", "TRAJ_FIELDS", "fading_draws", "run_chunk"]
+
+TARGET_MOVES_FIRST = CYCLE_ORDERS["target_moves_first"]
+
+#: what the engine needs to know of each run besides its stages' records
+RUN_DTYPE = np.dtype(
+    [
+        ("seed_row", np.int64),  # row of the run's seed in the per-seed target/fading arrays
+        ("traj_row", np.int64),  # row in the trajectory buffer, or -1
+        ("cycle_order", np.int64),  # CYCLE_ORDERS code
+    ]
+)
 TRAJ_FIELDS = (
     "target_x",
     "target_y",
@@ -53,75 +52,79 @@ TRAJ_FIELDS = (
     "halted",
     "moved",
 )
-MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
-LN10 = math.log(10.0)
 
 
-@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def fading_draws(keys: np.ndarray, k0: int, nk: int, out: np.ndarray) -> None:
+    """``out[s, j]`` = standard-normal draw ``k0 + j`` of the fading stream ``keys[s]``."""
+    for s in prange(keys.shape[0]):
+        key = keys[s]
+        for j in range(nk):
+            out[s, j] = normal(key, k0 + j)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def run_chunk(
+    k0: int,
     nk: int,
     targets: np.ndarray,
-    noise: np.ndarray,
-    rf: np.ndarray,
-    ri: np.ndarray,
-    pf: np.ndarray,
-    pi: np.ndarray,
-    sf: np.ndarray,
-    si: np.ndarray,
+    fading: np.ndarray,
+    runs: np.ndarray,
+    radio: np.ndarray,
+    policy: np.ndarray,
+    state: np.ndarray,
     buf: np.ndarray,
+    safety: np.ndarray,
     robot: np.ndarray,
-    kpi: np.ndarray,
+    drive_params: np.ndarray,
+    metrics_params: np.ndarray,
+    metrics: np.ndarray,
     traj: np.ndarray,
 ) -> None:
-    """Advance every run by ``nk`` cycles; ``targets[s, k, 2]`` and ``noise[s, k]`` per seed."""
-    n = rf.shape[0]
-    for r in prange(n):
-        s = ri[r, RI_SEED]
-        row = ri[r, RI_TRAJ]
-        pfr = pf[r]
-        pir = pi[r]
-        sfr = sf[r]
-        sir = si[r]
+    """Advance every run by ``nk`` cycles, from cycle ``k0``.
+
+    ``targets[s, j, 2]`` (``j`` in ``0..nk``) and ``fading[s, j]`` are per seed row; every
+    other array is a record array per run (module docstring); ``traj[row, j, field]``.
+    """
+    for r in prange(runs.shape[0]):
+        run = runs[r]
+        s = run.seed_row
+        row = run.traj_row
+        target_first = run.cycle_order == TARGET_MOVES_FIRST
+        rad = radio[r]
+        pol = policy[r]
+        st = state[r]
         bufr = buf[r]
+        saf = safety[r]
         rob = robot[r]
-        intercept = rf[r, RF_INTERCEPT]
-        slope_ln = rf[r, RF_SLOPE] / LN10  # log10(d) = ln(d) / ln(10)
-        sigma = rf[r, RF_SIGMA]
-        sens = rf[r, RF_SENSITIVITY]
-        rng_m = rf[r, RF_RANGE]
-        step = rf[r, RF_STEP]
-        free_turn = rf[r, RF_FREE_TURN]
-        drop = ri[r, RI_DROP] == 1
-        turn_cycles = ri[r, RI_TURN_CYCLES]
-        sum_d = kpi[r, K_SUM_D]
-        in_range = kpi[r, K_IN_RANGE]
-        in_halt = kpi[r, K_IN_HALT]
-        for k in range(nk):
-            tx = targets[s, k, 0]
-            ty = targets[s, k, 1]
-            dx = rob[RB_X] - tx
-            dy = rob[RB_Y] - ty
+        drv = drive_params[r]
+        mp = metrics_params[r]
+        m = metrics[r]
+        for j in range(nk):
+            tx = targets[s, j, 0]
+            ty = targets[s, j, 1]
+            dx = rob.x - tx
+            dy = rob.y - ty
             d = math.sqrt(dx * dx + dy * dy)
-            sum_d += d
-            if d < rng_m:
-                in_range += 1.0
-            z = intercept - slope_ln * math.log(max(d, MIN_DISTANCE_M)) + sigma * noise[s, k]
-            valid = not (drop and z < sens)
-            move, new_heading, halted = policy_step(
-                pfr, pir, sfr, sir, bufr, z, valid, rob[RB_X], rob[RB_Y], rob[RB_HEADING], d
+            book_cycle(m, mp, k0 + j, d)
+            d_read = d
+            if target_first:
+                ex = rob.x - targets[s, j + 1, 0]
+                ey = rob.y - targets[s, j + 1, 1]
+                d_read = math.sqrt(ex * ex + ey * ey)
+            reading, valid = sample(rad, d_read, fading[s, j])
+            move, heading, halted, win, ind = policy_step(
+                pol, st, bufr, reading, valid, rob.x, rob.y, rob.heading
             )
-            if halted:
-                in_halt += 1.0
-            moved = drive(rob, move, new_heading, step, turn_cycles, free_turn)
+            move, heading = safety_filter(saf, move, heading)
+            moved = drive(rob, drv, move, heading)
+            after_step(m, d_read, halted, win, ind)
             if row >= 0:
-                traj[row, k, 0] = tx
-                traj[row, k, 1] = ty
-                traj[row, k, 2] = tx + dx
-                traj[row, k, 3] = ty + dy
-                traj[row, k, 4] = d
-                traj[row, k, 5] = z if valid else np.nan
-                traj[row, k, 6] = 1.0 if halted else 0.0
-                traj[row, k, 7] = 1.0 if moved else 0.0
-        kpi[r, K_SUM_D] = sum_d
-        kpi[r, K_IN_RANGE] = in_range
-        kpi[r, K_IN_HALT] = in_halt
+                traj[row, j, 0] = tx
+                traj[row, j, 1] = ty
+                traj[row, j, 2] = tx + dx
+                traj[row, j, 3] = ty + dy
+                traj[row, j, 4] = d
+                traj[row, j, 5] = reading if valid else np.nan
+                traj[row, j, 6] = 1.0 if halted else 0.0
+                traj[row, j, 7] = 1.0 if moved else 0.0

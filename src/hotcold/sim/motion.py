@@ -1,10 +1,11 @@
-"""Robot motion: unicycle steps on a heading, with direction changes that take time.
+"""The drive stage: unicycle steps on a heading, with direction changes that take time.
 
-Robot state row: ``[x, y, heading, turn_left, cos(heading), sin(heading)]`` (m, m, rad,
-cycles); the cosine and sine are cached so a straight drive costs no trigonometry. A
-commanded heading that differs from the current one by more than ``free_turn`` [rad] is a
-direction change: the robot stands for ``turn_cycles`` cycles (the cycle of the command
-included) and then drives on the new heading. Smaller corrections are made while driving.
+A robot's pose is a ``ROBOT_DTYPE`` record (position [m], heading [rad] with its cached
+cosine and sine, so a straight drive costs no trigonometry, and the cycles left of a turn in
+progress); its drive is a ``DRIVE_DTYPE`` record. A commanded heading that differs from the
+current one by more than ``free_turn_rad`` is a direction change: the robot stands for
+``turn_cycles`` cycles (the cycle of the command included) and then drives on the new
+heading. Smaller corrections are made while driving, at no time cost.
 """
 
 from __future__ import annotations
@@ -14,15 +15,25 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["ROBOT_SIZE", "drive", "set_heading", "wrap_angle"]
+__all__ = ["DRIVE_DTYPE", "ROBOT_DTYPE", "drive", "set_heading", "wrap_angle"]
 
-RB_X = 0
-RB_Y = 1
-RB_HEADING = 2
-RB_TURN_LEFT = 3
-RB_COS = 4
-RB_SIN = 5
-ROBOT_SIZE = 6
+ROBOT_DTYPE = np.dtype(
+    [
+        ("x", np.float64),  # [m]
+        ("y", np.float64),  # [m]
+        ("heading", np.float64),  # [rad], in [0, 2π)
+        ("cos_h", np.float64),
+        ("sin_h", np.float64),
+        ("turn_left", np.int64),  # cycles left of a direction change in progress
+    ]
+)
+DRIVE_DTYPE = np.dtype(
+    [
+        ("step_m", np.float64),  # distance driven in one cycle
+        ("turn_cycles", np.int64),  # cycles a direction change takes
+        ("free_turn_rad", np.float64),  # heading changes up to this are made while driving
+    ]
+)
 
 TWO_PI = 2.0 * math.pi
 
@@ -34,34 +45,28 @@ def wrap_angle(a: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def set_heading(robot: np.ndarray, heading: float) -> None:
+def set_heading(robot, heading: float) -> None:
     """Set the heading [rad] (wrapped to [0, 2π)) and its cached cosine and sine."""
     h = heading % TWO_PI
-    robot[RB_HEADING] = h
-    robot[RB_COS] = math.cos(h)
-    robot[RB_SIN] = math.sin(h)
+    robot.heading = h
+    robot.cos_h = math.cos(h)
+    robot.sin_h = math.sin(h)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def drive(
-    robot: np.ndarray,
-    move: bool,
-    new_heading: float,
-    step_m: float,
-    turn_cycles: int,
-    free_turn: float,
-) -> bool:
-    """Execute one cycle's command on ``robot`` in place; return whether it translated."""
-    if new_heading != robot[RB_HEADING]:
-        dh = wrap_angle(new_heading - robot[RB_HEADING])
-        if turn_cycles > 0 and abs(dh) > free_turn:
-            robot[RB_TURN_LEFT] = turn_cycles
+def drive(robot, params, move: bool, new_heading: float) -> bool:
+    """Execute one cycle's command on the ``robot`` record in place; return whether it
+    translated."""
+    if new_heading != robot.heading:
+        dh = wrap_angle(new_heading - robot.heading)
+        if params.turn_cycles > 0 and abs(dh) > params.free_turn_rad:
+            robot.turn_left = params.turn_cycles
         set_heading(robot, new_heading)
-    if robot[RB_TURN_LEFT] > 0:
-        robot[RB_TURN_LEFT] -= 1
+    if robot.turn_left > 0:
+        robot.turn_left -= 1
         return False
     if move:
-        robot[RB_X] += step_m * robot[RB_COS]
-        robot[RB_Y] += step_m * robot[RB_SIN]
+        robot.x += params.step_m * robot.cos_h
+        robot.y += params.step_m * robot.sin_h
         return True
     return False

@@ -1,0 +1,63 @@
+"""The one registry of named parts: policies, their variants, estimators, mobility models,
+signal-loss rules, safety filters and configuration presets.
+
+Each name maps to the integer code that the compiled stages dispatch on. The typed
+configurations (their ``Literal`` choices), the command line's choices and the sweep grid
+all read these tables, so a new part is named here once. This module imports nothing heavy:
+the command line reads it to build its help without loading numba.
+
+Adding a policy: its name and code here, its compiled ``step`` in ``hotcold.policies`` (with
+its parameter and state fields), one dispatch line in ``hotcold.policies.core``, and its
+options in ``PolicyConfig``.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+__all__ = [
+    "CYCLE_ORDERS",
+    "ESTIMATORS",
+    "HOTCOLD_VARIANTS",
+    "MOBILITY_MODELS",
+    "POLICIES",
+    "PRESETS",
+    "RADIO_MODELS",
+    "SAFETY_FILTERS",
+    "SIGNAL_LOSS_RULES",
+]
+
+#: tracker policies
+POLICIES = MappingProxyType({"hotcold": 0, "trilateration": 1, "static": 2})
+#: Hot-Cold cycle logic: the paper's Algorithm 1, or the published simulator's per-cycle logic
+HOTCOLD_VARIANTS = MappingProxyType({"algorithm1": 0, "reference": 1})
+#: how a window of readings becomes one value
+ESTIMATORS = MappingProxyType({"mean": 0, "median": 1, "kalman": 2})
+#: what a robot does once the signal is lost
+SIGNAL_LOSS_RULES = MappingProxyType({"continue": 0, "stop": 1, "reverse": 2})
+#: the layer between a policy's decision and the drive
+SAFETY_FILTERS = MappingProxyType({"none": 0})
+#: how the monitored target moves
+MOBILITY_MODELS = MappingProxyType(
+    {"random_waypoint": 0, "random_walk": 1, "static": 2, "scripted": 3}
+)
+#: link budgets (``hotcold.radio``)
+RADIO_MODELS = ("paper", "reference")
+#: when, inside a cycle, the robot takes its reading
+CYCLE_ORDERS = MappingProxyType(
+    {
+        # the reading is taken where robot and target stand at the start of the cycle
+        "reading_first": 0,
+        # the target moves first, then the reading is taken (the published simulator)
+        "target_moves_first": 1,
+    }
+)
+#: configuration presets: name -> what it is (``SimConfig.preset(name)`` builds it)
+PRESETS = MappingProxyType(
+    {
+        "paper": "the paper's equation, Algorithm 1, turns taking two cycles, lost readings "
+        "below the sensitivity",
+        "reference": "the published simulator: its link budget, per-cycle logic and cycle "
+        "order, instant turns",
+    }
+)
