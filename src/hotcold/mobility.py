@@ -130,7 +130,8 @@ def advance_targets(
     ``nk + 1`` positions: the last one is where the target is after cycle ``k0+nk-1``'s move
     (the start of the next chunk). ``keys[n]`` are the mobility stream keys; ``state[n, 8]``
     holds ``x, y``, the waypoint, and the start point, start cycle and length of the leg
-    toward it, at the start of cycle ``k0``; it is advanced by ``nk`` cycles in place. ``script[p, 3]`` rows are ``t, x, y``.
+    toward it, at the start of cycle ``k0``; it is advanced by ``nk`` cycles in place.
+    ``script[p, 3]`` rows are ``t, x, y``.
     """
     n = state.shape[0]
     for s in prange(n):
