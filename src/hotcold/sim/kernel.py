@@ -103,18 +103,20 @@ def run_chunk(
         for j in range(nk):
             tx = targets[s, j, 0]
             ty = targets[s, j, 1]
-            dx = rob.x - tx
-            dy = rob.y - ty
+            rx = rob.x
+            ry = rob.y
+            dx = rx - tx
+            dy = ry - ty
             d = math.sqrt(dx * dx + dy * dy)
             book_cycle(m, mp, k0 + j, d)
             d_read = d
             if target_first:
-                ex = rob.x - targets[s, j + 1, 0]
-                ey = rob.y - targets[s, j + 1, 1]
+                ex = rx - targets[s, j + 1, 0]
+                ey = ry - targets[s, j + 1, 1]
                 d_read = math.sqrt(ex * ex + ey * ey)
             reading, valid = sample(rad, d_read, fading[s, j])
             move, heading, halted, win, ind = policy_step(
-                pol, st, bufr, reading, valid, rob.x, rob.y, rob.heading
+                pol, st, bufr, reading, valid, rx, ry, rob.heading
             )
             move, heading = safety_filter(saf, move, heading)
             moved = drive(rob, drv, move, heading)
@@ -122,8 +124,8 @@ def run_chunk(
             if row >= 0:
                 traj[row, j, 0] = tx
                 traj[row, j, 1] = ty
-                traj[row, j, 2] = tx + dx
-                traj[row, j, 3] = ty + dy
+                traj[row, j, 2] = rx
+                traj[row, j, 3] = ry
                 traj[row, j, 4] = d
                 traj[row, j, 5] = reading if valid else np.nan
                 traj[row, j, 6] = 1.0 if halted else 0.0
