@@ -25,7 +25,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
-clean-cache:
+clean-cache:  # never needed after an edit (the cache is keyed by the compiled sources)
+	rm -rf "$${HOTCOLD_CACHE_DIR:-$${XDG_CACHE_HOME:-$$HOME/.cache}/hotcold}"
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
 
 clean: clean-cache

@@ -5,7 +5,10 @@ rotation-angle analyses) of Lagkas et al., "Signal Strength based Scheme for Fol
 Mobile IoT Devices in Dynamic Environments".
 """
 
+from hotcold import _jit_cache
 from hotcold.errors import ConfigError, HotColdError, ReadingError
+
+_jit_cache.configure()
 
 __version__ = "0.1.0"
 

@@ -1,0 +1,81 @@
+"""Numba's on-disk cache, keyed by the package's compiled sources.
+
+Numba's own cache checks only the source file of each compiled function; a function that
+inlines or calls compiled code from another module keeps its stale machine code after that
+module is edited. So the package points numba at a cache folder named by a hash of every
+module that holds compiled code (the ``njit`` modules) and of every package module they
+import (constants such as registry codes are frozen into the compiled code): any edit in
+them selects a fresh folder, and the stale one is removed.
+
+The folder is ``$HOTCOLD_CACHE_DIR`` or ``$XDG_CACHE_HOME/hotcold`` (``~/.cache/hotcold``),
+then ``numba-<hash>``. A ``NUMBA_CACHE_DIR`` set by the user is respected as the parent.
+This runs at ``import hotcold`` and does not import numba.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import sys
+from pathlib import Path
+
+__all__ = ["compiled_sources", "configure", "sources_digest"]
+
+_PACKAGE = Path(__file__).resolve().parent
+_IMPORT = re.compile(r"^\s*(?:from|import)\s+hotcold((?:\.\w+)*)", re.MULTILINE)
+
+
+def compiled_sources(root: Path = _PACKAGE) -> list[Path]:
+    """The package modules whose text ends up in compiled code, sorted."""
+    texts = {p: p.read_text(encoding="utf-8") for p in root.rglob("*.py")}
+    by_name = {}
+    for p in texts:
+        parts = p.relative_to(root).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        by_name[".".join(parts)] = p
+    todo = [p for p, t in texts.items() if "njit" in t]
+    seen: set[Path] = set()
+    while todo:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        for m in _IMPORT.finditer(texts[p]):
+            dep = by_name.get(m.group(1).lstrip("."))
+            if dep is not None and dep not in seen:
+                todo.append(dep)
+    return sorted(seen)
+
+
+def sources_digest(root: Path = _PACKAGE) -> str:
+    """A short hash of :func:`compiled_sources` (their paths and contents)."""
+    h = hashlib.sha256()
+    for p in compiled_sources(root):
+        h.update(str(p.relative_to(root)).encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def configure() -> Path | None:
+    """Point numba's cache at the folder of the current compiled sources; return it."""
+    base = os.environ.get("HOTCOLD_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        base = os.path.join(xdg, "hotcold")
+    try:
+        folder = Path(base) / f"numba-{sources_digest()}"
+        if not folder.is_dir():
+            folder.mkdir(parents=True, exist_ok=True)
+            for old in folder.parent.glob("numba-*"):
+                if old != folder:
+                    shutil.rmtree(old, ignore_errors=True)
+    except OSError:
+        return None  # no writable cache: numba compiles in memory (correct, only slower)
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    numba_config = sys.modules.get("numba.core.config")
+    if numba_config is not None:  # numba was imported first: tell it directly
+        numba_config.CACHE_DIR = str(folder)
+    return folder

@@ -1,0 +1,46 @@
+"""The compiled-code cache is keyed by every source that ends up in compiled code."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import hotcold
+from hotcold._jit_cache import compiled_sources, sources_digest
+
+PACKAGE = Path(hotcold.__file__).parent
+
+
+def test_the_key_covers_compiled_modules_and_what_they_import(tmp_path: Path) -> None:
+    root = tmp_path / "hotcold"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    names = {str(p.relative_to(root)) for p in compiled_sources(root)}
+    # modules with compiled functions, and the plain modules whose constants they freeze
+    assert {"sim/kernel.py", "policies/hotcold.py", "rng.py", "registry.py"} <= names
+    assert "policies/decision.py" in names
+    assert "cli/simulate.py" not in names and "experiments/report.py" not in names
+    before = sources_digest(root)
+    # an edit in a module that compiled code only imports selects a new cache
+    reg = root / "registry.py"
+    reg.write_text(reg.read_text() + "\n# edited\n")
+    edited = sources_digest(root)
+    assert edited != before
+    # an edit in the command line does not
+    cli = root / "cli" / "simulate.py"
+    cli.write_text(cli.read_text() + "\n# edited\n")
+    assert sources_digest(root) == edited
+
+
+def test_numba_is_pointed_at_the_keyed_folder(tmp_path: Path) -> None:
+    code = (
+        "import hotcold, numba.core.config as c, hotcold._jit_cache as j; "
+        "print(c.CACHE_DIR); print(j.sources_digest())"
+    )
+    env = {"HOTCOLD_CACHE_DIR": str(tmp_path), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    ).stdout.split()
+    assert out[0] == str(tmp_path / f"numba-{out[1]}")
+    assert (tmp_path / f"numba-{out[1]}").is_dir()
