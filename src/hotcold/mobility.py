@@ -33,7 +33,11 @@ from numba import njit, prange
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from hotcold.errors import ConfigError
+from hotcold.registry import MOBILITY_MODELS
 from hotcold.rng import STREAM_MOBILITY, stream_key, uniform
+
+#: below this many target-cycles a batch is advanced on one thread
+PARALLEL_MIN_WORK = 65_536
 
 __all__ = [
     "MOBILITY_MODELS",
@@ -42,16 +46,11 @@ __all__ = [
     "TargetBatch",
 ]
 
-MOB_RANDOM_WAYPOINT = 0
-MOB_RANDOM_WALK = 1
-MOB_STATIC = 2
-MOB_SCRIPTED = 3
-MOBILITY_MODELS = {
-    "random_waypoint": MOB_RANDOM_WAYPOINT,
-    "random_walk": MOB_RANDOM_WALK,
-    "static": MOB_STATIC,
-    "scripted": MOB_SCRIPTED,
-}
+MOB_RANDOM_WAYPOINT = MOBILITY_MODELS["random_waypoint"]
+MOB_RANDOM_WALK = MOBILITY_MODELS["random_walk"]
+MOB_STATIC = MOBILITY_MODELS["static"]
+MOB_SCRIPTED = MOBILITY_MODELS["scripted"]
+MobilityName = Literal[tuple(MOBILITY_MODELS)]  # type: ignore[valid-type]
 
 
 class ScriptPoint(BaseModel):
@@ -68,7 +67,7 @@ class MobilityConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    model: Literal["random_waypoint", "random_walk", "static", "scripted"] = "random_waypoint"
+    model: MobilityName = "random_waypoint"
     speed_kmh: float = Field(3.6, gt=0, le=200, allow_inf_nan=False)
     waypoint_interval: int = Field(100, ge=1, description="cycles between waypoints")
     start: tuple[float, float] | None = Field(None, description="start [m]; None = centre")
@@ -110,6 +109,77 @@ def _script_position(script: np.ndarray, t: float) -> tuple[float, float]:
     return script[p - 1, 1], script[p - 1, 2]
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _advance_target(
+    s: int,
+    code: int,
+    k0: int,
+    nk: int,
+    step_m: float,
+    interval: int,
+    width: float,
+    height: float,
+    keys: np.ndarray,
+    state: np.ndarray,
+    script: np.ndarray,
+    cycle_s: float,
+    out: np.ndarray,
+) -> None:
+    key = keys[s]
+    x = state[s, 0]
+    y = state[s, 1]
+    wx = state[s, 2]
+    wy = state[s, 3]
+    # random waypoint: the leg from (ex, ey), left at cycle ek, toward the waypoint
+    ex = state[s, 4]
+    ey = state[s, 5]
+    ek = state[s, 6]
+    leg = state[s, 7]
+    next_event = -(-k0 // interval) * interval  # first waypoint cycle >= k0
+    for j in range(nk + 1):
+        k = k0 + j
+        if code == MOB_SCRIPTED:
+            x, y = _script_position(script, k * cycle_s)
+        out[s, j, 0] = x
+        out[s, j, 1] = y
+        if j == nk:
+            break
+        if code == MOB_RANDOM_WAYPOINT:
+            if k == next_event:
+                e = k // interval
+                wx = uniform(key, 2 * e) * width
+                wy = uniform(key, 2 * e + 1) * height
+                next_event += interval
+                ex = x
+                ey = y
+                ek = k
+                leg = math.sqrt((wx - x) ** 2 + (wy - y) ** 2)
+            # after n moves along a leg of length L the target is n·step along it, or
+            # on the waypoint once n·step >= L (where a step-by-step walk lands on it)
+            travelled = step_m * (k + 1 - ek)
+            if travelled >= leg:
+                x = wx
+                y = wy
+            else:
+                f = travelled / leg
+                x = ex + f * (wx - ex)
+                y = ey + f * (wy - ey)
+            x = _reflect(x, width)  # only a start outside the arena can leave it
+            y = _reflect(y, height)
+        elif code == MOB_RANDOM_WALK:
+            a = uniform(key, k) * 2.0 * math.pi
+            x = _reflect(x + step_m * math.cos(a), width)
+            y = _reflect(y + step_m * math.sin(a), height)
+    state[s, 0] = x
+    state[s, 1] = y
+    state[s, 2] = wx
+    state[s, 3] = wy
+    state[s, 4] = ex
+    state[s, 5] = ey
+    state[s, 6] = ek
+    state[s, 7] = leg
+
+
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def advance_targets(
     code: int,
@@ -133,61 +203,32 @@ def advance_targets(
     toward it, at the start of cycle ``k0``; it is advanced by ``nk`` cycles in place.
     ``script[p, 3]`` rows are ``t, x, y``.
     """
-    n = state.shape[0]
-    for s in prange(n):
-        key = keys[s]
-        x = state[s, 0]
-        y = state[s, 1]
-        wx = state[s, 2]
-        wy = state[s, 3]
-        # random waypoint: the leg from (ex, ey), left at cycle ek, toward the waypoint
-        ex = state[s, 4]
-        ey = state[s, 5]
-        ek = state[s, 6]
-        leg = state[s, 7]
-        next_event = -(-k0 // interval) * interval  # first waypoint cycle >= k0
-        for j in range(nk + 1):
-            k = k0 + j
-            if code == MOB_SCRIPTED:
-                x, y = _script_position(script, k * cycle_s)
-            out[s, j, 0] = x
-            out[s, j, 1] = y
-            if j == nk:
-                break
-            if code == MOB_RANDOM_WAYPOINT:
-                if k == next_event:
-                    e = k // interval
-                    wx = uniform(key, 2 * e) * width
-                    wy = uniform(key, 2 * e + 1) * height
-                    next_event += interval
-                    ex = x
-                    ey = y
-                    ek = k
-                    leg = math.sqrt((wx - x) ** 2 + (wy - y) ** 2)
-                # after n moves along a leg of length L the target is n·step along it, or
-                # on the waypoint once n·step >= L (where a step-by-step walk lands on it)
-                travelled = step_m * (k + 1 - ek)
-                if travelled >= leg:
-                    x = wx
-                    y = wy
-                else:
-                    f = travelled / leg
-                    x = ex + f * (wx - ex)
-                    y = ey + f * (wy - ey)
-                x = _reflect(x, width)  # only a start outside the arena can leave it
-                y = _reflect(y, height)
-            elif code == MOB_RANDOM_WALK:
-                a = uniform(key, k) * 2.0 * math.pi
-                x = _reflect(x + step_m * math.cos(a), width)
-                y = _reflect(y + step_m * math.sin(a), height)
-        state[s, 0] = x
-        state[s, 1] = y
-        state[s, 2] = wx
-        state[s, 3] = wy
-        state[s, 4] = ex
-        state[s, 5] = ey
-        state[s, 6] = ek
-        state[s, 7] = leg
+    for s in prange(state.shape[0]):
+        _advance_target(
+            s, code, k0, nk, step_m, interval, width, height, keys, state, script, cycle_s, out
+        )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def advance_targets_serial(
+    code: int,
+    k0: int,
+    nk: int,
+    step_m: float,
+    interval: int,
+    width: float,
+    height: float,
+    keys: np.ndarray,
+    state: np.ndarray,
+    script: np.ndarray,
+    cycle_s: float,
+    out: np.ndarray,
+) -> None:
+    """:func:`advance_targets` on one thread (small batches: no thread start-up)."""
+    for s in range(state.shape[0]):
+        _advance_target(
+            s, code, k0, nk, step_m, interval, width, height, keys, state, script, cycle_s, out
+        )
 
 
 @njit(cache=True, nogil=True)
@@ -237,7 +278,9 @@ class TargetBatch:
         n = self.keys.shape[0]
         if out is None:
             out = np.empty((n, nk + 1, 2))
-        advance_targets(
+        work = n * nk
+        fn = advance_targets if work >= PARALLEL_MIN_WORK else advance_targets_serial
+        fn(
             self.code,
             self.k,
             nk,

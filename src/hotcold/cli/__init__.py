@@ -15,6 +15,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # plain help: option texts hold units such as [dB] that rich markup would swallow
+    rich_markup_mode=None,
 )
 app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)

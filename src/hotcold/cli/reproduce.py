@@ -9,8 +9,6 @@ from typing import Annotated
 
 import typer
 
-from hotcold.experiments.sweep import check_scheduler_address
-
 __all__ = ["check_scheduler", "check_writable_dir", "reproduce"]
 
 
@@ -34,6 +32,8 @@ def check_scheduler(address: str | None) -> str | None:
     """``address`` if it is a Dask scheduler address, else a usage error on --scheduler."""
     if address is None:
         return None
+    from hotcold.experiments.sweep import check_scheduler_address
+
     try:
         return check_scheduler_address(address)
     except ValueError as exc:

@@ -6,53 +6,32 @@ import json
 import math
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
-from rich.console import Console
-from rich.table import Table
 
 from hotcold.cli.options import finite_float
-from hotcold.errors import ConfigError
-from hotcold.sim import KPI_COLUMNS, SimConfig, load_config
-from hotcold.sim import simulate as run_simulation
+from hotcold.registry import (
+    ESTIMATORS,
+    HOTCOLD_VARIANTS,
+    MOBILITY_MODELS,
+    POLICIES,
+    PRESETS,
+    SIGNAL_LOSS_RULES,
+)
+
+if TYPE_CHECKING:
+    from hotcold.sim import SimConfig
 
 __all__ = ["simulate"]
 
-
-class Policy(StrEnum):
-    hotcold = "hotcold"
-    trilateration = "trilateration"
-    static = "static"
-
-
-class Radio(StrEnum):
-    paper = "paper"
-    reference = "reference"
-
-
-class Estimator(StrEnum):
-    mean = "mean"
-    median = "median"
-    kalman = "kalman"
-
-
-class Variant(StrEnum):
-    algorithm1 = "algorithm1"
-    reference = "reference"
-
-
-class SignalLoss(StrEnum):
-    stop = "stop"
-    reverse = "reverse"
-    continue_ = "continue"
-
-
-class Mobility(StrEnum):
-    random_waypoint = "random_waypoint"
-    random_walk = "random_walk"
-    static = "static"
+# the choices come from the registry; the simulator itself is imported only when it runs
+Policy = StrEnum("Policy", {n: n for n in POLICIES})
+Radio = StrEnum("Radio", {n: n for n in PRESETS})
+Estimator = StrEnum("Estimator", {n: n for n in ESTIMATORS})
+Variant = StrEnum("Variant", {n: n for n in HOTCOLD_VARIANTS})
+SignalLoss = StrEnum("SignalLoss", {n: n for n in SIGNAL_LOSS_RULES})
+Mobility = StrEnum("Mobility", {n: n for n in MOBILITY_MODELS if n != "scripted"})
 
 
 def simulate(
@@ -165,21 +144,25 @@ def simulate(
         overrides["policy"]["variant"] = variant.value
     if turn_cycles is not None:
         overrides["robot"]["turn_cycles"] = turn_cycles
+    import numpy as np
+
+    from hotcold.errors import ConfigError
+    from hotcold.sim import KPI_COLUMNS, SimConfig, load_config
+    from hotcold.sim import simulate as run_simulation
+
     try:
         if config is not None:
             base = load_config(config, preset=radio.value)
             overrides = _only_given(overrides, given)
             cfg = base.with_(**overrides)
-        elif radio is Radio.reference:
-            cfg = SimConfig.reference(**overrides)
         else:
-            cfg = SimConfig.paper(**overrides)
+            cfg = SimConfig.preset(radio.value, **overrides)
     except (ConfigError, ValueError) as exc:
         raise typer.BadParameter(str(exc)) from exc
     result = run_simulation(cfg, range(seed, seed + runs))
-    table = result.runs
+    table = result.columns
     summary = {
-        col: {"mean": float(table[col].mean()), "std": float(np.std(table[col]))}
+        col: {"mean": float(np.mean(table[col])), "std": float(np.std(table[col]))}
         for col in KPI_COLUMNS
     }
     link = cfg.radio.link_budget()
@@ -193,12 +176,18 @@ def simulate(
             },
             "runs": [
                 {
-                    "seed": int(r.seed),
-                    "avg_distance_m": float(r.avg_distance_m),
-                    "cycles_in_range": int(r.cycles_in_range),
-                    "cycles_in_halt": int(r.cycles_in_halt),
+                    "seed": int(s),
+                    "avg_distance_m": float(d),
+                    "cycles_in_range": int(r),
+                    "cycles_in_halt": int(h),
                 }
-                for r in table.itertuples()
+                for s, d, r, h in zip(
+                    table["seed"],
+                    table["avg_distance_m"],
+                    table["cycles_in_range"],
+                    table["cycles_in_halt"],
+                    strict=True,
+                )
             ],
             "summary": summary,
         }
@@ -242,6 +231,9 @@ def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
 
 
 def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
     console = Console()
     p = cfg.policy
     title = (
@@ -258,10 +250,14 @@ def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float
     t.add_column("avg distance (m)", justify="right")
     t.add_column("cycles in range", justify="right")
     t.add_column("cycles in halt", justify="right")
-    for r in table.itertuples():
-        t.add_row(
-            str(r.seed), f"{r.avg_distance_m:.2f}", str(r.cycles_in_range), str(r.cycles_in_halt)
-        )
+    for s, d, r, h in zip(
+        table["seed"],
+        table["avg_distance_m"],
+        table["cycles_in_range"],
+        table["cycles_in_halt"],
+        strict=True,
+    ):
+        t.add_row(str(s), f"{d:.2f}", str(r), str(h))
     t.add_section()
     t.add_row(
         "mean",

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from pydantic import ValidationError
 
 from hotcold.cli.reproduce import check_scheduler, check_writable_dir
 
@@ -83,6 +82,8 @@ def sweep(
     ] = None,
 ) -> None:
     """Run every combination of the listed values, one row per run in --out."""
+    from pydantic import ValidationError
+
     from hotcold.experiments.grid import Grid
     from hotcold.experiments.sweep import run_sweep
 

@@ -229,12 +229,15 @@ class _World:
         fading = np.empty((ns, chunk))
         traj = np.empty((len(traj_keys), chunk, len(K.TRAJ_FIELDS)))
         traj_parts: list[np.ndarray] = []
+        parallel = n * chunk >= K.PARALLEL_MIN_WORK
+        run_chunk = K.run_chunk if parallel else K.run_chunk_serial
+        fading_draws = K.fading_draws if parallel else K.fading_draws_serial
         done = 0
         while done < w.cycles:
             nk = min(chunk, w.cycles - done)
             targets.advance(nk, out=pos[:, : nk + 1])
-            K.fading_draws(fading_keys, done, nk, fading)
-            K.run_chunk(
+            fading_draws(fading_keys, done, nk, fading)
+            run_chunk(
                 done,
                 nk,
                 pos,

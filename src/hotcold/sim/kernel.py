@@ -30,7 +30,19 @@ from hotcold.safety import safety_filter
 from hotcold.sim.metrics import after_step, book_cycle
 from hotcold.sim.motion import drive
 
-__all__ = ["RUN_DTYPE", "TRAJ_FIELDS", "fading_draws", "run_chunk"]
+__all__ = [
+    "PARALLEL_MIN_WORK",
+    "RUN_DTYPE",
+    "TRAJ_FIELDS",
+    "fading_draws",
+    "fading_draws_serial",
+    "run_chunk",
+    "run_chunk_serial",
+]
+
+#: below this many run-cycles (or seed-cycles) a call runs on one thread: starting the
+#: worker threads would cost more than the work
+PARALLEL_MIN_WORK = 65_536
 
 TARGET_MOVES_FIRST = CYCLE_ORDERS["target_moves_first"]
 
@@ -63,8 +75,18 @@ def fading_draws(keys: np.ndarray, k0: int, nk: int, out: np.ndarray) -> None:
             out[s, j] = normal(key, k0 + j)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def run_chunk(
+@njit(cache=True, nogil=True, error_model="numpy")
+def fading_draws_serial(keys: np.ndarray, k0: int, nk: int, out: np.ndarray) -> None:
+    """:func:`fading_draws` on one thread (small batches: no thread start-up)."""
+    for s in range(keys.shape[0]):
+        key = keys[s]
+        for j in range(nk):
+            out[s, j] = normal(key, k0 + j)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _advance_run(
+    r: int,
     k0: int,
     nk: int,
     targets: np.ndarray,
@@ -81,52 +103,131 @@ def run_chunk(
     metrics: np.ndarray,
     traj: np.ndarray,
 ) -> None:
-    """Advance every run by ``nk`` cycles, from cycle ``k0``.
+    """Advance run ``r`` by ``nk`` cycles, from cycle ``k0`` (the pipeline above)."""
+    run = runs[r]
+    s = run.seed_row
+    row = run.traj_row
+    target_first = run.cycle_order == TARGET_MOVES_FIRST
+    rad = radio[r]
+    pol = policy[r]
+    st = state[r]
+    bufr = buf[r]
+    saf = safety[r]
+    rob = robot[r]
+    drv = drive_params[r]
+    mp = metrics_params[r]
+    m = metrics[r]
+    for j in range(nk):
+        tx = targets[s, j, 0]
+        ty = targets[s, j, 1]
+        rx = rob.x
+        ry = rob.y
+        dx = rx - tx
+        dy = ry - ty
+        d = math.sqrt(dx * dx + dy * dy)
+        book_cycle(m, mp, k0 + j, d)
+        d_read = d
+        if target_first:
+            ex = rx - targets[s, j + 1, 0]
+            ey = ry - targets[s, j + 1, 1]
+            d_read = math.sqrt(ex * ex + ey * ey)
+        reading, valid = sample(rad, d_read, fading[s, j])
+        move, heading, halted, win, ind = policy_step(
+            pol, st, bufr, reading, valid, rx, ry, rob.heading
+        )
+        move, heading = safety_filter(saf, move, heading)
+        moved = drive(rob, drv, move, heading)
+        after_step(m, d_read, halted, win, ind)
+        if row >= 0:
+            traj[row, j, 0] = tx
+            traj[row, j, 1] = ty
+            traj[row, j, 2] = rx
+            traj[row, j, 3] = ry
+            traj[row, j, 4] = d
+            traj[row, j, 5] = reading if valid else np.nan
+            traj[row, j, 6] = 1.0 if halted else 0.0
+            traj[row, j, 7] = 1.0 if moved else 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def run_chunk(
+    k0,
+    nk,
+    targets,
+    fading,
+    runs,
+    radio,
+    policy,
+    state,
+    buf,
+    safety,
+    robot,
+    drive_params,
+    metrics_params,
+    metrics,
+    traj,
+):
+    """Advance every run by ``nk`` cycles, from cycle ``k0``, in parallel over runs.
 
     ``targets[s, j, 2]`` (``j`` in ``0..nk``) and ``fading[s, j]`` are per seed row; every
     other array is a record array per run (module docstring); ``traj[row, j, field]``.
     """
     for r in prange(runs.shape[0]):
-        run = runs[r]
-        s = run.seed_row
-        row = run.traj_row
-        target_first = run.cycle_order == TARGET_MOVES_FIRST
-        rad = radio[r]
-        pol = policy[r]
-        st = state[r]
-        bufr = buf[r]
-        saf = safety[r]
-        rob = robot[r]
-        drv = drive_params[r]
-        mp = metrics_params[r]
-        m = metrics[r]
-        for j in range(nk):
-            tx = targets[s, j, 0]
-            ty = targets[s, j, 1]
-            rx = rob.x
-            ry = rob.y
-            dx = rx - tx
-            dy = ry - ty
-            d = math.sqrt(dx * dx + dy * dy)
-            book_cycle(m, mp, k0 + j, d)
-            d_read = d
-            if target_first:
-                ex = rx - targets[s, j + 1, 0]
-                ey = ry - targets[s, j + 1, 1]
-                d_read = math.sqrt(ex * ex + ey * ey)
-            reading, valid = sample(rad, d_read, fading[s, j])
-            move, heading, halted, win, ind = policy_step(
-                pol, st, bufr, reading, valid, rx, ry, rob.heading
-            )
-            move, heading = safety_filter(saf, move, heading)
-            moved = drive(rob, drv, move, heading)
-            after_step(m, d_read, halted, win, ind)
-            if row >= 0:
-                traj[row, j, 0] = tx
-                traj[row, j, 1] = ty
-                traj[row, j, 2] = rx
-                traj[row, j, 3] = ry
-                traj[row, j, 4] = d
-                traj[row, j, 5] = reading if valid else np.nan
-                traj[row, j, 6] = 1.0 if halted else 0.0
-                traj[row, j, 7] = 1.0 if moved else 0.0
+        _advance_run(
+            r,
+            k0,
+            nk,
+            targets,
+            fading,
+            runs,
+            radio,
+            policy,
+            state,
+            buf,
+            safety,
+            robot,
+            drive_params,
+            metrics_params,
+            metrics,
+            traj,
+        )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_chunk_serial(
+    k0,
+    nk,
+    targets,
+    fading,
+    runs,
+    radio,
+    policy,
+    state,
+    buf,
+    safety,
+    robot,
+    drive_params,
+    metrics_params,
+    metrics,
+    traj,
+):
+    """:func:`run_chunk` on one thread (small batches: no thread start-up)."""
+    for r in range(runs.shape[0]):
+        _advance_run(
+            r,
+            k0,
+            nk,
+            targets,
+            fading,
+            runs,
+            radio,
+            policy,
+            state,
+            buf,
+            safety,
+            robot,
+            drive_params,
+            metrics_params,
+            metrics,
+            traj,
+        )
