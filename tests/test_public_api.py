@@ -38,3 +38,63 @@ def test_docstring_examples_run() -> None:
 
     result = doctest.testmod(controller)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_every_error_class_of_the_package_is_a_hotcold_error() -> None:
+    found = []
+    for name in MODULES:
+        mod = importlib.import_module(name)
+        for value in vars(mod).values():
+            if (
+                isinstance(value, type)
+                and issubclass(value, BaseException)
+                and value.__module__.startswith("hotcold")
+            ):
+                found.append(value)
+                assert issubclass(value, HotColdError), value
+    assert len({e.__name__ for e in found}) >= 4  # ConfigError, ReadingError, SweepError, ...
+
+
+def test_the_registry_names_the_choices_everywhere() -> None:
+    from typing import get_args
+
+    from hotcold import registry
+    cli_simulate = importlib.import_module("hotcold.cli.simulate")
+    from hotcold.experiments.grid import Grid
+    from hotcold.mobility import MobilityConfig
+    from hotcold.policies import PolicyConfig
+    from hotcold.sim import SimConfig
+
+    def choices(model, field: str) -> set[str]:
+        ann = model.model_fields[field].annotation
+        while get_args(ann) and not all(isinstance(a, str) for a in get_args(ann)):
+            ann = next(a for a in get_args(ann) if a is not type(None))
+        return set(get_args(ann))
+
+    assert choices(PolicyConfig, "name") == set(registry.POLICIES)
+    assert choices(PolicyConfig, "estimator") == set(registry.ESTIMATORS)
+    assert choices(PolicyConfig, "variant") == set(registry.HOTCOLD_VARIANTS)
+    assert choices(PolicyConfig, "on_signal_loss") == set(registry.SIGNAL_LOSS_RULES)
+    assert choices(MobilityConfig, "model") == set(registry.MOBILITY_MODELS)
+    assert choices(SimConfig, "cycle_order") == set(registry.CYCLE_ORDERS)
+    assert choices(Grid, "policy") == set(registry.POLICIES)
+    assert choices(Grid, "preset") == set(registry.PRESETS)
+    assert {p.value for p in cli_simulate.Policy} == set(registry.POLICIES)
+    assert {p.value for p in cli_simulate.Radio} == set(registry.PRESETS)
+    for name in registry.PRESETS:
+        assert isinstance(SimConfig.preset(name), SimConfig)
+    with pytest.raises(ConfigError, match="unknown preset"):
+        SimConfig.preset("nope")
+
+
+def test_the_command_line_help_loads_no_simulator() -> None:
+    code = (
+        "import sys; from hotcold.cli import app; "
+        "from typer.testing import CliRunner; "
+        "[CliRunner().invoke(app, a) for a in (['--help'], ['simulate', '--help'], "
+        "['sweep', '--help'], ['reproduce', '--help'], ['analyze', '--help'])]; "
+        "print(' '.join(m for m in ('numba', 'pandas', 'dask', 'matplotlib', 'pyarrow') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""

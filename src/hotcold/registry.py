@@ -55,9 +55,9 @@ CYCLE_ORDERS = MappingProxyType(
 #: configuration presets: name -> what it is (``SimConfig.preset(name)`` builds it)
 PRESETS = MappingProxyType(
     {
-        "paper": "the paper's equation, Algorithm 1, turns taking two cycles, lost readings "
-        "below the sensitivity",
         "reference": "the published simulator: its link budget, per-cycle logic and cycle "
         "order, instant turns",
+        "paper": "the paper's equation, Algorithm 1, turns taking two cycles, lost readings "
+        "below the sensitivity",
     }
 )

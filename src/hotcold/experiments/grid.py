@@ -23,21 +23,20 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from hotcold.registry import ESTIMATORS, POLICIES, PRESETS, RADIO_MODELS
 from hotcold.sim import SimConfig
 
 __all__ = ["PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "point_key"]
 
-#: preset name -> the simulator configuration it starts from
-PRESETS = ("reference", "paper")
+PresetName = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
+PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
+EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
+RadioName = Literal[RADIO_MODELS]  # type: ignore[valid-type]
 
 
 def base_config(preset: str) -> SimConfig:
-    """The preset's configuration: ``reference`` (published simulator) or ``paper``."""
-    if preset == "reference":
-        return SimConfig.reference()
-    if preset == "paper":
-        return SimConfig.paper()
-    raise ValueError(f"preset: unknown preset {preset!r}; valid: {list(PRESETS)}")
+    """The preset's configuration (``hotcold.registry.PRESETS``)."""
+    return SimConfig.preset(preset)
 
 
 class Grid(BaseModel):
@@ -45,16 +44,14 @@ class Grid(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    preset: list[Literal["reference", "paper"]] = Field(default_factory=lambda: ["reference"])
-    policy: list[Literal["hotcold", "trilateration", "static"]] = Field(
-        default_factory=lambda: ["hotcold"]
-    )
+    preset: list[PresetName] = Field(default_factory=lambda: ["reference"])
+    policy: list[PolicyName] = Field(default_factory=lambda: ["hotcold"])
     sws: list[int] | None = Field(None, description="None: the preset's SWS")
     sigma_db: list[float] | None = None
     robot_speed_kmh: list[float] | None = None
-    estimator: list[Literal["mean", "median", "kalman"]] | None = None
+    estimator: list[EstimatorName] | None = None
     kalman_r: list[float] | None = None
-    radio_model: list[Literal["paper", "reference"]] | None = Field(
+    radio_model: list[RadioName] | None = Field(
         None, description="None: the preset's link budget"
     )
     seeds: list[int] = Field(default_factory=lambda: list(range(1, 6)))

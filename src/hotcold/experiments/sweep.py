@@ -30,6 +30,7 @@ from typing import Any
 
 import pandas as pd
 
+from hotcold.errors import ConfigError, HotColdError
 from hotcold.experiments.grid import Grid, Point, expand, flatten
 from hotcold.sim import SimConfig, simulate
 
@@ -57,7 +58,7 @@ KPI_OUTPUTS = (
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d{1,5})?$|^[^\s/:]+:\d{1,5}$")
 
 
-class SweepError(RuntimeError):
+class SweepError(HotColdError, RuntimeError):
     """A sweep could not run or its stored results are inconsistent."""
 
 
@@ -79,7 +80,7 @@ class Task:
 def check_scheduler_address(address: str) -> str:
     """``address`` if it looks like a Dask scheduler address (``tcp://host:port``)."""
     if not _ADDRESS.match(address):
-        raise ValueError(
+        raise ConfigError(
             f"scheduler: {address!r} is not a scheduler address like tcp://127.0.0.1:8786"
         )
     return address
@@ -108,7 +109,7 @@ def plan_tasks(
     ``max_configs`` per task; seeds go in blocks of ``seed_block``.
     """
     if seed_block < 1 or max_configs < 1:
-        raise ValueError("seed_block and max_configs must be >= 1")
+        raise ConfigError("seed_block and max_configs must be >= 1")
     done = done or set()
     groups: dict[tuple[str, tuple[int, ...]], list[Point]] = {}
     for p in points:
