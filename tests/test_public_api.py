@@ -59,6 +59,7 @@ def test_the_registry_names_the_choices_everywhere() -> None:
     from typing import get_args
 
     from hotcold import registry
+
     cli_simulate = importlib.import_module("hotcold.cli.simulate")
     from hotcold.experiments.grid import Grid
     from hotcold.mobility import MobilityConfig

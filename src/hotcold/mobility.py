@@ -29,21 +29,23 @@ import math
 from typing import Literal
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from hotcold.errors import ConfigError
 from hotcold.registry import MOBILITY_MODELS
 from hotcold.rng import STREAM_MOBILITY, stream_key, uniform
 
-#: below this many target-cycles a batch is advanced on one thread
-PARALLEL_MIN_WORK = 65_536
-
 __all__ = [
+    "MOBILITY_DTYPE",
     "MOBILITY_MODELS",
     "MobilityConfig",
     "ScriptPoint",
     "TargetBatch",
+    "advance_target",
+    "pack_mobility",
+    "script_array",
+    "start_position",
 ]
 
 MOB_RANDOM_WAYPOINT = MOBILITY_MODELS["random_waypoint"]
@@ -110,38 +112,38 @@ def _script_position(script: np.ndarray, t: float) -> tuple[float, float]:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _advance_target(
-    s: int,
-    code: int,
-    k0: int,
-    nk: int,
-    step_m: float,
-    interval: int,
-    width: float,
-    height: float,
-    keys: np.ndarray,
-    state: np.ndarray,
-    script: np.ndarray,
-    cycle_s: float,
-    out: np.ndarray,
+def advance_target(
+    p, script: np.ndarray, key: np.uint64, state: np.ndarray, k0: int, nk: int, out: np.ndarray
 ) -> None:
-    key = keys[s]
-    x = state[s, 0]
-    y = state[s, 1]
-    wx = state[s, 2]
-    wy = state[s, 3]
+    """Write one target's positions at the start of cycles ``k0 .. k0+nk`` to ``out[nk+1, 2]``.
+
+    ``p`` is its ``MOBILITY_DTYPE`` record, ``key`` its mobility stream key. ``nk + 1``
+    positions: the last one is where the target is after cycle ``k0+nk-1``'s move (the start
+    of the next chunk). ``state[8]`` holds ``x, y``, the waypoint, and the start point,
+    start cycle and length of the leg toward it, at the start of cycle ``k0``; it is
+    advanced by ``nk`` cycles in place. ``script[p, 3]`` rows are ``t, x, y``.
+    """
+    code = p.model
+    step_m = p.step_m
+    interval = p.waypoint_interval
+    width = p.width_m
+    height = p.height_m
+    x = state[0]
+    y = state[1]
+    wx = state[2]
+    wy = state[3]
     # random waypoint: the leg from (ex, ey), left at cycle ek, toward the waypoint
-    ex = state[s, 4]
-    ey = state[s, 5]
-    ek = state[s, 6]
-    leg = state[s, 7]
+    ex = state[4]
+    ey = state[5]
+    ek = state[6]
+    leg = state[7]
     next_event = -(-k0 // interval) * interval  # first waypoint cycle >= k0
     for j in range(nk + 1):
         k = k0 + j
         if code == MOB_SCRIPTED:
-            x, y = _script_position(script, k * cycle_s)
-        out[s, j, 0] = x
-        out[s, j, 1] = y
+            x, y = _script_position(script, k * p.cycle_s)
+        out[j, 0] = x
+        out[j, 1] = y
         if j == nk:
             break
         if code == MOB_RANDOM_WAYPOINT:
@@ -170,71 +172,71 @@ def _advance_target(
             a = uniform(key, k) * 2.0 * math.pi
             x = _reflect(x + step_m * math.cos(a), width)
             y = _reflect(y + step_m * math.sin(a), height)
-    state[s, 0] = x
-    state[s, 1] = y
-    state[s, 2] = wx
-    state[s, 3] = wy
-    state[s, 4] = ex
-    state[s, 5] = ey
-    state[s, 6] = ek
-    state[s, 7] = leg
-
-
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def advance_targets(
-    code: int,
-    k0: int,
-    nk: int,
-    step_m: float,
-    interval: int,
-    width: float,
-    height: float,
-    keys: np.ndarray,
-    state: np.ndarray,
-    script: np.ndarray,
-    cycle_s: float,
-    out: np.ndarray,
-) -> None:
-    """Write the positions at the start of cycles ``k0 .. k0+nk`` to ``out[n, nk+1, 2]``.
-
-    ``nk + 1`` positions: the last one is where the target is after cycle ``k0+nk-1``'s move
-    (the start of the next chunk). ``keys[n]`` are the mobility stream keys; ``state[n, 8]``
-    holds ``x, y``, the waypoint, and the start point, start cycle and length of the leg
-    toward it, at the start of cycle ``k0``; it is advanced by ``nk`` cycles in place.
-    ``script[p, 3]`` rows are ``t, x, y``.
-    """
-    for s in prange(state.shape[0]):
-        _advance_target(
-            s, code, k0, nk, step_m, interval, width, height, keys, state, script, cycle_s, out
-        )
+    state[0] = x
+    state[1] = y
+    state[2] = wx
+    state[3] = wy
+    state[4] = ex
+    state[5] = ey
+    state[6] = ek
+    state[7] = leg
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def advance_targets_serial(
-    code: int,
-    k0: int,
-    nk: int,
-    step_m: float,
-    interval: int,
-    width: float,
-    height: float,
-    keys: np.ndarray,
-    state: np.ndarray,
-    script: np.ndarray,
-    cycle_s: float,
-    out: np.ndarray,
-) -> None:
-    """:func:`advance_targets` on one thread (small batches: no thread start-up)."""
+def _advance_targets(params, script, keys, state, k0, nk, out) -> None:
+    p = params[0]
     for s in range(state.shape[0]):
-        _advance_target(
-            s, code, k0, nk, step_m, interval, width, height, keys, state, script, cycle_s, out
-        )
+        advance_target(p, script, keys[s], state[s], k0, nk, out[s])
 
 
 @njit(cache=True, nogil=True)
 def _mobility_keys(seeds: np.ndarray, out: np.ndarray) -> None:
     for i in range(seeds.shape[0]):
         out[i] = stream_key(seeds[i], STREAM_MOBILITY)
+
+
+#: per-run parameters of the target's mobility
+MOBILITY_DTYPE = np.dtype(
+    [
+        ("model", np.int64),  # MOBILITY_MODELS code
+        ("step_m", np.float64),  # distance moved in one cycle
+        ("waypoint_interval", np.int64),  # cycles between waypoints
+        ("width_m", np.float64),  # the arena the target is kept in
+        ("height_m", np.float64),
+        ("cycle_s", np.float64),  # cycle length (scripted targets)
+    ]
+)
+
+
+def pack_mobility(cfg: MobilityConfig, *, width: float, height: float, cycle_s: float):
+    """The ``MOBILITY_DTYPE`` record (shape ``()``) of a target in a ``width × height`` arena."""
+    rec = np.zeros((), dtype=MOBILITY_DTYPE)
+    rec["model"] = MOBILITY_MODELS[cfg.model]
+    rec["step_m"] = cfg.speed_kmh / 3.6 * cycle_s
+    rec["waypoint_interval"] = cfg.waypoint_interval
+    rec["width_m"] = width
+    rec["height_m"] = height
+    rec["cycle_s"] = cycle_s
+    return rec
+
+
+def script_array(cfg: MobilityConfig) -> np.ndarray:
+    """The scripted waypoints as rows ``t, x, y`` (one dummy row for other models)."""
+    if cfg.model != "scripted":
+        return np.zeros((1, 3))
+    if not cfg.script:
+        raise ConfigError("mobility.script: a scripted target needs at least one point")
+    return np.array([[p.t_s, p.x, p.y] for p in cfg.script], dtype=float)
+
+
+def start_position(cfg: MobilityConfig, *, width: float, height: float) -> tuple[float, float]:
+    """Where the target starts: the first scripted point, ``start``, or the arena's centre."""
+    if cfg.model == "scripted":
+        script = script_array(cfg)
+        return float(script[0, 1]), float(script[0, 2])
+    if cfg.start is not None:
+        return float(cfg.start[0]), float(cfg.start[1])
+    return width / 2.0, height / 2.0
 
 
 class TargetBatch:
@@ -258,19 +260,14 @@ class TargetBatch:
         self.height = height
         self.cycle_s = cycle_s
         self.step_m = cfg.speed_kmh / 3.6 * cycle_s
-        if cfg.model == "scripted":
-            if not cfg.script:
-                raise ConfigError("mobility.script: a scripted target needs at least one point")
-            self.script = np.array([[p.t_s, p.x, p.y] for p in cfg.script], dtype=float)
-            start = (self.script[0, 1], self.script[0, 2])
-        else:
-            self.script = np.zeros((1, 3))
-            start = cfg.start if cfg.start is not None else (width / 2.0, height / 2.0)
+        self.script = script_array(cfg)
+        start = start_position(cfg, width=width, height=height)
         n = seeds.shape[0]
         self.state = np.zeros((n, 8))
         self.state[:, 0] = self.state[:, 2] = self.state[:, 4] = start[0]
         self.state[:, 1] = self.state[:, 3] = self.state[:, 5] = start[1]
         self.start = (float(start[0]), float(start[1]))
+        self.params = pack_mobility(cfg, width=width, height=height, cycle_s=cycle_s)[None]
         self.k = 0
 
     def advance(self, nk: int, out: np.ndarray | None = None) -> np.ndarray:
@@ -278,21 +275,6 @@ class TargetBatch:
         n = self.keys.shape[0]
         if out is None:
             out = np.empty((n, nk + 1, 2))
-        work = n * nk
-        fn = advance_targets if work >= PARALLEL_MIN_WORK else advance_targets_serial
-        fn(
-            self.code,
-            self.k,
-            nk,
-            self.step_m,
-            self.cfg.waypoint_interval,
-            self.width,
-            self.height,
-            self.keys,
-            self.state,
-            self.script,
-            self.cycle_s,
-            out,
-        )
+        _advance_targets(self.params, self.script, self.keys, self.state, self.k, nk, out)
         self.k += nk
         return out

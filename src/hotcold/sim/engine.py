@@ -12,10 +12,10 @@ together: the target positions and fading draws of each seed are prepared once (
 in parallel over seeds) and read by all the runs of that seed (``hotcold.sim.kernel``).
 
 Memory is bounded whatever the batch: seeds are processed in blocks of at most
-``block_runs`` runs and cycles in chunks of ``chunk_cycles``, so the working set is about
-``block_runs · (1 kB + 24 B · chunk_cycles)`` (about 30 MB with the defaults) plus the KPI
-columns (48 B a run), unless trajectories are requested (64 B per cycle of each requested
-run).
+``block_runs`` runs (4096), and each thread prepares a seed's target path and fading draws
+``chunk_cycles`` at a time (12 kB), so the working set is about ``block_runs · 1 kB`` of run
+state (about 4 MB) plus the result columns (56 B a run), unless trajectories are requested
+(64 B per cycle of each requested run).
 """
 
 from __future__ import annotations
@@ -28,12 +28,12 @@ from typing import Any
 import numpy as np
 
 from hotcold.errors import ConfigError
-from hotcold.mobility import TargetBatch
+from hotcold.mobility import pack_mobility, script_array, start_position
 from hotcold.policies.config import pack_policy
 from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
 from hotcold.radio import RADIO_DTYPE, pack_radio
 from hotcold.registry import CYCLE_ORDERS, SAFETY_FILTERS
-from hotcold.rng import STREAM_FADING, stream_keys
+from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, stream_keys
 from hotcold.safety import SAFETY_DTYPE
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
@@ -43,6 +43,8 @@ from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
 __all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "simulate"]
 
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
+#: cycles prepared at a time per seed (a thread's buffers: 24 B a cycle)
+DEFAULT_CHUNK_CYCLES = 512
 #: the columns of a result, in order
 RUN_COLUMNS = ("config", "seed", *KPI_COLUMNS, "decisions", "correct_decisions")
 
@@ -98,11 +100,13 @@ def simulate(
     seeds: Iterable[int],
     *,
     trajectories: bool | Iterable[tuple[int, int]] = False,
-    chunk_cycles: int = 256,
+    chunk_cycles: int | None = None,
     block_runs: int = 4096,
 ) -> SimResult:
     """Run every configuration with every seed.
 
+    ``chunk_cycles``: cycles of target path and fading prepared at a time per seed (``None``:
+    ``DEFAULT_CHUNK_CYCLES``); ``block_runs``: runs per block. Neither changes a result.
     ``trajectories``: ``True`` for all runs, or ``(config_index, seed)`` pairs; each is a
     pandas table of ``TRAJ_FIELDS`` per cycle. The result's columns are ``config``,
     ``seed``, ``avg_distance_m``, ``cycles_in_range``, ``cycles_in_halt``, and for Hot-Cold
@@ -115,8 +119,8 @@ def simulate(
     if not configs:
         raise ConfigError("configs: at least one configuration is required")
     seed_arr = _validate_seeds(seeds)
-    if chunk_cycles < 1:
-        raise ConfigError(f"chunk_cycles: must be >= 1, got {chunk_cycles}")
+    if chunk_cycles is not None and chunk_cycles < 1:
+        raise ConfigError(f"chunk_cycles: must be >= 1 or None, got {chunk_cycles}")
     if block_runs < 1:
         raise ConfigError(f"block_runs: must be >= 1, got {block_runs}")
     if trajectories is True:
@@ -192,13 +196,19 @@ class _World:
         ns = seeds.shape[0]
         nc = self.indices.shape[0]
         n = nc * ns
-        targets = TargetBatch(
-            w.mobility, seeds, width=w.arena.width_m, height=w.arena.height_m, cycle_s=w.cycle_s
-        )
+        mobility = pack_mobility(
+            w.mobility, width=w.arena.width_m, height=w.arena.height_m, cycle_s=w.cycle_s
+        )[None]
+        script = script_array(w.mobility)
+        target_start = start_position(w.mobility, width=w.arena.width_m, height=w.arena.height_m)
+        target_state = np.zeros((ns, 8))
+        target_state[:, [0, 2, 4]] = target_start[0]
+        target_state[:, [1, 3, 5]] = target_start[1]
+        mobility_keys = np.empty(ns, dtype=np.uint64)
+        stream_keys(seeds, STREAM_MOBILITY, mobility_keys)
         fading_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_FADING, fading_keys)
         runs = np.empty(n, dtype=K.RUN_DTYPE)
-        runs["seed_row"] = np.tile(np.arange(ns), nc)
         runs["cycle_order"] = np.repeat(self.order, ns)
         runs["traj_row"] = -1
         traj_keys: list[tuple[int, int]] = []
@@ -209,7 +219,7 @@ class _World:
                         runs["traj_row"][c * ns + j] = len(traj_keys)
                         traj_keys.append((ci, s))
         robot = np.zeros(n, dtype=ROBOT_DTYPE)
-        start = np.where(self.absolute[:, None], self.start, np.add(self.offset, targets.start))
+        start = np.where(self.absolute[:, None], self.start, np.add(self.offset, target_start))
         robot["x"] = np.repeat(start[:, 0], ns)
         robot["y"] = np.repeat(start[:, 1], ns)
         h = np.repeat(self.heading, ns)
@@ -224,39 +234,32 @@ class _World:
         safety = np.repeat(self.safety, ns)
         drive = np.repeat(self.drive, ns)
         mparams = np.repeat(self.metrics, ns)
+        if chunk_cycles is None:
+            chunk_cycles = DEFAULT_CHUNK_CYCLES
         chunk = min(chunk_cycles, w.cycles)
-        pos = np.empty((ns, chunk + 1, 2))
-        fading = np.empty((ns, chunk))
-        traj = np.empty((len(traj_keys), chunk, len(K.TRAJ_FIELDS)))
-        traj_parts: list[np.ndarray] = []
-        parallel = n * chunk >= K.PARALLEL_MIN_WORK
-        run_chunk = K.run_chunk if parallel else K.run_chunk_serial
-        fading_draws = K.fading_draws if parallel else K.fading_draws_serial
-        done = 0
-        while done < w.cycles:
-            nk = min(chunk, w.cycles - done)
-            targets.advance(nk, out=pos[:, : nk + 1])
-            fading_draws(fading_keys, done, nk, fading)
-            run_chunk(
-                done,
-                nk,
-                pos,
-                fading,
-                runs,
-                radio,
-                policy,
-                state,
-                buf,
-                safety,
-                robot,
-                drive,
-                mparams,
-                metrics,
-                traj,
-            )
-            if traj_keys:
-                traj_parts.append(traj[:, :nk].copy())
-            done += nk
+        traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
+        parallel = ns > 1 and n * w.cycles >= K.PARALLEL_MIN_WORK
+        block = K.simulate_block if parallel else K.simulate_block_serial
+        block(
+            w.cycles,
+            chunk,
+            mobility,
+            script,
+            mobility_keys,
+            fading_keys,
+            target_state,
+            runs,
+            radio,
+            policy,
+            state,
+            buf,
+            safety,
+            robot,
+            drive,
+            mparams,
+            metrics,
+            traj,
+        )
         part = {
             "config": np.repeat(self.indices, ns),
             "seed": np.tile(seeds, nc),
@@ -270,10 +273,9 @@ class _World:
         if traj_keys:
             import pandas as pd
 
-            full = np.concatenate(traj_parts, axis=1)
             t = np.arange(w.cycles)
             for row, key in enumerate(traj_keys):
-                df = pd.DataFrame(full[row], columns=list(K.TRAJ_FIELDS))
+                df = pd.DataFrame(traj[row], columns=list(K.TRAJ_FIELDS))
                 df.insert(0, "cycle", t)
                 df["halted"] = df["halted"].astype(bool)
                 df["moved"] = df["moved"].astype(bool)

@@ -1,9 +1,10 @@
 """The engine's compiled loop: one short pipeline of stages per run and cycle.
 
-Axis 0 of every per-run array is the run (one robot/target pair); runs are independent and
-spread over the cores with ``prange``. One call advances every run by ``nk`` cycles. Per run
-and cycle ``k``, with the target's positions at the start of cycles ``k`` and ``k + 1``
-prepared per seed (``hotcold.mobility``) and its fading draw (``hotcold.rng``):
+Axis 0 of every per-run array is the run (one robot/target pair); a block of ``nc``
+settings × ``ns`` seeds holds run ``c·ns + s``. Seeds are spread over the cores with
+``prange`` (one thread start-up per block); for each seed, chunk by chunk, the target's path
+(``hotcold.mobility``) and the fading draws (``hotcold.rng``) are prepared once and read by
+every run of that seed. Per run and cycle ``k``:
 
   1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
   2. the reading's distance: from the target at the start of the cycle (``reading_first``)
@@ -22,6 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from hotcold.mobility import advance_target
 from hotcold.policies.core import policy_step
 from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
@@ -30,18 +32,10 @@ from hotcold.safety import safety_filter
 from hotcold.sim.metrics import after_step, book_cycle
 from hotcold.sim.motion import drive
 
-__all__ = [
-    "PARALLEL_MIN_WORK",
-    "RUN_DTYPE",
-    "TRAJ_FIELDS",
-    "fading_draws",
-    "fading_draws_serial",
-    "run_chunk",
-    "run_chunk_serial",
-]
+__all__ = ["PARALLEL_MIN_WORK", "RUN_DTYPE", "TRAJ_FIELDS", "simulate_block"]
 
-#: below this many run-cycles (or seed-cycles) a call runs on one thread: starting the
-#: worker threads would cost more than the work
+#: below this many robot-cycles a block runs on one thread: starting the worker threads
+#: would cost more than the work
 PARALLEL_MIN_WORK = 65_536
 
 TARGET_MOVES_FIRST = CYCLE_ORDERS["target_moves_first"]
@@ -49,7 +43,6 @@ TARGET_MOVES_FIRST = CYCLE_ORDERS["target_moves_first"]
 #: what the engine needs to know of each run besides its stages' records
 RUN_DTYPE = np.dtype(
     [
-        ("seed_row", np.int64),  # row of the run's seed in the per-seed target/fading arrays
         ("traj_row", np.int64),  # row in the trajectory buffer, or -1
         ("cycle_order", np.int64),  # CYCLE_ORDERS code
     ]
@@ -64,24 +57,6 @@ TRAJ_FIELDS = (
     "halted",
     "moved",
 )
-
-
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def fading_draws(keys: np.ndarray, k0: int, nk: int, out: np.ndarray) -> None:
-    """``out[s, j]`` = standard-normal draw ``k0 + j`` of the fading stream ``keys[s]``."""
-    for s in prange(keys.shape[0]):
-        key = keys[s]
-        for j in range(nk):
-            out[s, j] = normal(key, k0 + j)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def fading_draws_serial(keys: np.ndarray, k0: int, nk: int, out: np.ndarray) -> None:
-    """:func:`fading_draws` on one thread (small batches: no thread start-up)."""
-    for s in range(keys.shape[0]):
-        key = keys[s]
-        for j in range(nk):
-            out[s, j] = normal(key, k0 + j)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -103,9 +78,9 @@ def _advance_run(
     metrics: np.ndarray,
     traj: np.ndarray,
 ) -> None:
-    """Advance run ``r`` by ``nk`` cycles, from cycle ``k0`` (the pipeline above)."""
+    """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
+    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[nk]``."""
     run = runs[r]
-    s = run.seed_row
     row = run.traj_row
     target_first = run.cycle_order == TARGET_MOVES_FIRST
     rad = radio[r]
@@ -118,8 +93,8 @@ def _advance_run(
     mp = metrics_params[r]
     m = metrics[r]
     for j in range(nk):
-        tx = targets[s, j, 0]
-        ty = targets[s, j, 1]
+        tx = targets[j, 0]
+        ty = targets[j, 1]
         rx = rob.x
         ry = rob.y
         dx = rx - tx
@@ -128,10 +103,10 @@ def _advance_run(
         book_cycle(m, mp, k0 + j, d)
         d_read = d
         if target_first:
-            ex = rx - targets[s, j + 1, 0]
-            ey = ry - targets[s, j + 1, 1]
+            ex = rx - targets[j + 1, 0]
+            ey = ry - targets[j + 1, 1]
             d_read = math.sqrt(ex * ex + ey * ey)
-        reading, valid = sample(rad, d_read, fading[s, j])
+        reading, valid = sample(rad, d_read, fading[j])
         move, heading, halted, win, ind = policy_step(
             pol, st, bufr, reading, valid, rx, ry, rob.heading
         )
@@ -139,22 +114,28 @@ def _advance_run(
         moved = drive(rob, drv, move, heading)
         after_step(m, d_read, halted, win, ind)
         if row >= 0:
-            traj[row, j, 0] = tx
-            traj[row, j, 1] = ty
-            traj[row, j, 2] = rx
-            traj[row, j, 3] = ry
-            traj[row, j, 4] = d
-            traj[row, j, 5] = reading if valid else np.nan
-            traj[row, j, 6] = 1.0 if halted else 0.0
-            traj[row, j, 7] = 1.0 if moved else 0.0
+            traj[row, k0 + j, 0] = tx
+            traj[row, k0 + j, 1] = ty
+            traj[row, k0 + j, 2] = rx
+            traj[row, k0 + j, 3] = ry
+            traj[row, k0 + j, 4] = d
+            traj[row, k0 + j, 5] = reading if valid else np.nan
+            traj[row, k0 + j, 6] = 1.0 if halted else 0.0
+            traj[row, k0 + j, 7] = 1.0 if moved else 0.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def run_chunk(
-    k0,
-    nk,
-    targets,
-    fading,
+@njit(cache=True, nogil=True, error_model="numpy")
+def _simulate_seed(
+    s,
+    ns,
+    nc,
+    cycles,
+    chunk,
+    mobility,
+    script,
+    mobility_keys,
+    fading_keys,
+    target_state,
     runs,
     radio,
     policy,
@@ -167,18 +148,83 @@ def run_chunk(
     metrics,
     traj,
 ):
-    """Advance every run by ``nk`` cycles, from cycle ``k0``, in parallel over runs.
+    """All the runs of seed row ``s`` (rows ``c·ns + s``), chunk by chunk: the seed's target
+    path and fading draws are prepared once per chunk and read by each of its runs."""
+    targets = np.empty((chunk + 1, 2))
+    fading = np.empty(chunk)
+    mob = mobility[0]
+    mkey = mobility_keys[s]
+    fkey = fading_keys[s]
+    k0 = 0
+    while k0 < cycles:
+        nk = min(chunk, cycles - k0)
+        advance_target(mob, script, mkey, target_state[s], k0, nk, targets)
+        for j in range(nk):
+            fading[j] = normal(fkey, k0 + j)
+        for c in range(nc):
+            _advance_run(
+                c * ns + s,
+                k0,
+                nk,
+                targets,
+                fading,
+                runs,
+                radio,
+                policy,
+                state,
+                buf,
+                safety,
+                robot,
+                drive_params,
+                metrics_params,
+                metrics,
+                traj,
+            )
+        k0 += nk
 
-    ``targets[s, j, 2]`` (``j`` in ``0..nk``) and ``fading[s, j]`` are per seed row; every
-    other array is a record array per run (module docstring); ``traj[row, j, field]``.
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def simulate_block(
+    cycles,
+    chunk,
+    mobility,
+    script,
+    mobility_keys,
+    fading_keys,
+    target_state,
+    runs,
+    radio,
+    policy,
+    state,
+    buf,
+    safety,
+    robot,
+    drive_params,
+    metrics_params,
+    metrics,
+    traj,
+):
+    """Run a block of ``nc`` settings × ``ns`` seeds (run ``c·ns + s``) for ``cycles``
+    cycles, in parallel over seeds: one thread start-up for the whole block.
+
+    ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
+    its scripted waypoints, ``*_keys[ns]`` the seeds' stream keys, ``target_state[ns, 8]``
+    the targets' state; every other array is a record array per run; ``traj[row, k, field]``.
     """
-    for r in prange(runs.shape[0]):
-        _advance_run(
-            r,
-            k0,
-            nk,
-            targets,
-            fading,
+    ns = mobility_keys.shape[0]
+    nc = runs.shape[0] // ns
+    for s in prange(ns):
+        _simulate_seed(
+            s,
+            ns,
+            nc,
+            cycles,
+            chunk,
+            mobility,
+            script,
+            mobility_keys,
+            fading_keys,
+            target_state,
             runs,
             radio,
             policy,
@@ -194,11 +240,14 @@ def run_chunk(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_chunk_serial(
-    k0,
-    nk,
-    targets,
-    fading,
+def simulate_block_serial(
+    cycles,
+    chunk,
+    mobility,
+    script,
+    mobility_keys,
+    fading_keys,
+    target_state,
     runs,
     radio,
     policy,
@@ -211,14 +260,21 @@ def run_chunk_serial(
     metrics,
     traj,
 ):
-    """:func:`run_chunk` on one thread (small batches: no thread start-up)."""
-    for r in range(runs.shape[0]):
-        _advance_run(
-            r,
-            k0,
-            nk,
-            targets,
-            fading,
+    """:func:`simulate_block` on one thread (small blocks: no thread start-up)."""
+    ns = mobility_keys.shape[0]
+    nc = runs.shape[0] // ns
+    for s in range(ns):
+        _simulate_seed(
+            s,
+            ns,
+            nc,
+            cycles,
+            chunk,
+            mobility,
+            script,
+            mobility_keys,
+            fading_keys,
+            target_state,
             runs,
             radio,
             policy,
