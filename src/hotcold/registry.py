@@ -25,10 +25,15 @@ __all__ = [
     "RADIO_MODELS",
     "SAFETY_FILTERS",
     "SIGNAL_LOSS_RULES",
+    "TRILATERATION_DESIGNS",
 ]
 
 #: tracker policies
 POLICIES = MappingProxyType({"hotcold": 0, "trilateration": 1, "static": 2})
+#: trilateration designs (``hotcold.policies.trilateration``): one antenna fitting the
+#: target's position and velocity, one antenna with eq. 1 over the last anchors, or three
+#: antennas giving three readings per broadcast
+TRILATERATION_DESIGNS = MappingProxyType({"moving_lsq": 0, "static_lls": 1, "three_probe": 2})
 #: Hot-Cold cycle logic: the paper's Algorithm 1, or the published simulator's per-cycle logic
 HOTCOLD_VARIANTS = MappingProxyType({"algorithm1": 0, "reference": 1})
 #: how a window of readings becomes one value

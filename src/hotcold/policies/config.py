@@ -9,7 +9,13 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hotcold.radio import LinkBudget
-from hotcold.registry import ESTIMATORS, HOTCOLD_VARIANTS, POLICIES, SIGNAL_LOSS_RULES
+from hotcold.registry import (
+    ESTIMATORS,
+    HOTCOLD_VARIANTS,
+    POLICIES,
+    SIGNAL_LOSS_RULES,
+    TRILATERATION_DESIGNS,
+)
 
 __all__ = ["POLICIES_NEEDING_POSE", "PolicyConfig", "pack_policy"]
 
@@ -20,6 +26,7 @@ PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
 VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
 EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
 SignalLossName = Literal[tuple(SIGNAL_LOSS_RULES)]  # type: ignore[valid-type]
+TrilaterationName = Literal[tuple(TRILATERATION_DESIGNS)]  # type: ignore[valid-type]
 
 
 class PolicyConfig(BaseModel):
@@ -43,14 +50,77 @@ class PolicyConfig(BaseModel):
         allow_inf_nan=False,
         description="halt threshold given directly; overrides halt_distance_m",
     )
-    anchors: int = Field(3, ge=3, le=256, description="trilateration: anchors per fix")
-    probe_leg: int = Field(2, ge=1, le=1000, description="trilateration: cycles per leg")
-    probe_deg: float = Field(
-        40.0,
-        ge=0,
-        lt=90,
+    trilateration: TrilaterationName = Field(
+        "moving_lsq",
+        description="trilateration design: one antenna fitting the target's position and "
+        "velocity (moving_lsq), one antenna with eq. 1 over the last anchors (static_lls), "
+        "or three antennas, three readings per broadcast (three_probe)",
+    )
+    anchors: int = Field(3, ge=3, le=256, description="static_lls: anchors per fix")
+    window: int = Field(24, ge=3, le=256, description="moving_lsq: readings per fit")
+    fit_sigma_db: float = Field(
+        2.0, gt=0, le=50, allow_inf_nan=False, description="moving_lsq: fading σ assumed [dB]"
+    )
+    prior_m: float = Field(
+        100.0,
+        gt=0,
+        le=1e4,
         allow_inf_nan=False,
-        description="trilateration: zig-zag offset from the estimate's bearing",
+        description="moving_lsq: predicted position std [m]",
+    )
+    prior_v: float = Field(
+        10.0,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="moving_lsq: predicted velocity std [m/cycle]",
+    )
+    gate_db: float = Field(
+        0.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="moving_lsq: reject readings this far from the prediction [dB]; 0 = off",
+    )
+    probe_std_m: float = Field(
+        1.0,
+        ge=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="moving_lsq: zig-zag while the lateral position std exceeds this [m]",
+    )
+    max_speed: float = Field(
+        0.75,
+        gt=0,
+        le=1000,
+        allow_inf_nan=False,
+        description="moving_lsq: largest target speed the fit accepts [m/cycle]",
+    )
+    lead_cycles: float = Field(
+        1.0, ge=0, le=1000, allow_inf_nan=False, description="moving_lsq: aim this far ahead"
+    )
+    antenna_spacing_m: float = Field(
+        1.0,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="three_probe: distance between the three antennas [m]",
+    )
+    probe_leg: int | None = Field(
+        None,
+        ge=1,
+        le=1000,
+        description="trilateration: cycles per zig-zag leg; None = the design's own "
+        "(moving_lsq 6, static_lls 2)",
+    )
+    probe_deg: float | None = Field(
+        None,
+        ge=0,
+        le=45,
+        allow_inf_nan=False,
+        description="trilateration: zig-zag offset ψ from the estimate's bearing [°]; the "
+        "flip (2ψ) stays within the 90° the default robot steers while driving; None = the "
+        "design's own (moving_lsq 30°, static_lls 40°)",
     )
     on_signal_loss: SignalLossName = Field(
         "stop",
@@ -62,8 +132,8 @@ class PolicyConfig(BaseModel):
     )
     range_constrained: bool = Field(
         True,
-        description="trilateration: place the fix on the newest measured range, "
-        "along the least-squares bearing",
+        description="static_lls and three_probe: place the fix on the newest measured "
+        "range, along the least-squares bearing",
     )
 
     def halt_threshold_dbm(self, link: LinkBudget) -> float:
@@ -74,7 +144,26 @@ class PolicyConfig(BaseModel):
 
     def buffer_size(self) -> int:
         """Scratch buffer length needed per robot."""
-        return max(self.sws, 3 * self.anchors)
+        return max(self.sws, 3 * self.anchors, 4 * self.window)
+
+    @property
+    def probe_leg_cycles(self) -> int:
+        """Cycles per zig-zag leg: ``probe_leg``, or the design's default."""
+        if self.probe_leg is not None:
+            return self.probe_leg
+        return 2 if self.trilateration == "static_lls" else 6
+
+    @property
+    def probe_angle_deg(self) -> float:
+        """Zig-zag offset ψ [°]: ``probe_deg``, or the design's default."""
+        if self.probe_deg is not None:
+            return self.probe_deg
+        return 40.0 if self.trilateration == "static_lls" else 30.0
+
+    @property
+    def antennas(self) -> int:
+        """Readings the radio delivers per broadcast: 3 for ``three_probe``, else 1."""
+        return 3 if self.name == "trilateration" and self.trilateration == "three_probe" else 1
 
     @property
     def needs_pose(self) -> bool:
@@ -100,8 +189,17 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
     p["phi"] = sign * math.radians(cfg.phi_deg)
     p["intercept_dbm"] = link.intercept_dbm
     p["slope_db"] = link.slope_db
-    p["probe"] = math.radians(cfg.probe_deg)
+    p["design"] = TRILATERATION_DESIGNS[cfg.trilateration]
+    p["probe"] = math.radians(cfg.probe_angle_deg)
+    p["leg"] = cfg.probe_leg_cycles
     p["anchors"] = cfg.anchors
-    p["leg"] = cfg.probe_leg
     p["range_clamp"] = 1 if cfg.range_constrained else 0
+    p["window"] = cfg.window
+    p["fit_sigma_db"] = cfg.fit_sigma_db
+    p["prior_m"] = cfg.prior_m
+    p["prior_v"] = cfg.prior_v
+    p["gate_db"] = cfg.gate_db
+    p["probe_std_m"] = cfg.probe_std_m
+    p["lead_cycles"] = cfg.lead_cycles
+    p["max_speed"] = cfg.max_speed
     return p

@@ -108,14 +108,18 @@ class ControllerBatch:
         x: Sequence[float] | np.ndarray | None = None,
         y: Sequence[float] | np.ndarray | None = None,
         heading: Sequence[float] | np.ndarray | None = None,
+        antennas: Sequence[Sequence[float]] | np.ndarray | None = None,
     ) -> BatchDecision:
         """Feed one reading per robot [dBm]; NaN or None marks a missing reading.
 
         ``x``, ``y`` (odometry position [m]) and ``heading`` [rad] give the robots' poses;
         without a heading the controller assumes that its last commanded heading was
         executed. A policy that needs the position raises :class:`ReadingError` without
-        ``x`` and ``y``. Infinite readings and wrong shapes raise :class:`ReadingError`;
-        nothing of the controller's state changes then.
+        ``x`` and ``y``. ``antennas``: for a three-antenna robot (trilateration
+        ``three_probe``), one row ``[x1, y1, z1, x2, y2, z2]`` per robot with the extra
+        antennas' positions and readings (NaN: missing); without it they count as missing.
+        Infinite readings and wrong shapes raise :class:`ReadingError`; nothing of the
+        controller's state changes then.
         """
         z = self._vector("readings", readings, allow_nan=True)
         if (x is None) != (y is None):
@@ -128,6 +132,18 @@ class ControllerBatch:
                 f"pose: policy {self.policy.name!r} needs the robot's position (x, y) "
                 "from odometry at every step"
             )
+        aux = np.full((self.n, 6), np.nan)
+        if antennas is not None:
+            try:
+                arr = np.asarray(antennas, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ReadingError(f"antennas: expected numbers, got {antennas!r}") from exc
+            if arr.shape != (self.n, 6) or np.isinf(arr).any():
+                raise ReadingError(
+                    f"antennas: expected finite values of shape ({self.n}, 6), "
+                    f"got shape {arr.shape}"
+                )
+            aux[:] = arr
         move = np.zeros(self.n, dtype=np.bool_)
         new_heading = np.zeros(self.n)
         halted = np.zeros(self.n, dtype=np.bool_)
@@ -144,6 +160,7 @@ class ControllerBatch:
             new_heading,
             halted,
             indication,
+            aux,
         )
         self.x, self.y = px.copy(), py.copy()
         turn = np.mod(new_heading - ph + math.pi, _TWO_PI) - math.pi
@@ -196,18 +213,27 @@ class Controller:
         """The heading the controller believes the robot has [rad]."""
         return float(self._batch.heading[0])
 
-    def step(self, reading: float | None, pose: Pose | None = None) -> Decision:
-        """Feed one broadcast's reading; return the decision."""
+    def step(
+        self,
+        reading: float | None,
+        pose: Pose | None = None,
+        antennas: Sequence[float] | None = None,
+    ) -> Decision:
+        """Feed one broadcast's reading; return the decision. ``antennas``: a three-antenna
+        robot's extra antennas, ``[x1, y1, z1, x2, y2, z2]`` (see :class:`ControllerBatch`)."""
         if reading is not None and (
             isinstance(reading, bool) or not isinstance(reading, (int, float, np.floating))
         ):
             raise ReadingError(f"reading: expected a number in dBm or None, got {reading!r}")
         if pose is not None and not isinstance(pose, Pose):
             raise ReadingError(f"pose: expected a Pose or None, got {pose!r}")
+        extra = None if antennas is None else [antennas]
         if pose is None:
-            d = self._batch.step([reading])
+            d = self._batch.step([reading], antennas=extra)
         else:
-            d = self._batch.step([reading], x=[pose.x], y=[pose.y], heading=[pose.heading])
+            d = self._batch.step(
+                [reading], x=[pose.x], y=[pose.y], heading=[pose.heading], antennas=extra
+            )
         return Decision(
             move=bool(d.move[0]),
             heading=float(d.heading[0]),

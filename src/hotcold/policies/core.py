@@ -65,18 +65,24 @@ STATE_DTYPE = np.dtype(
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def policy_step(p, s, buf: np.ndarray, reading: float, valid: bool, x: float, y: float, h: float):
+def policy_step(
+    p, s, buf: np.ndarray, reading: float, valid: bool, x: float, y: float, h: float, aux
+):
     """One decision of one robot: the tuple of ``hotcold.policies.decision``.
 
     ``p``/``s``: its ``PARAMS_DTYPE``/``STATE_DTYPE`` records; ``buf``: its scratch row;
     ``reading`` [dBm] and whether it is ``valid`` (not lost); ``x``, ``y`` [m] and ``h``
-    [rad]: its pose as it knows it.
+    [rad]: its pose as it knows it; ``aux``: the extra antennas of a three-antenna robot,
+    ``[x1, y1, z1, x2, y2, z2]`` (NaN readings are missing; only trilateration's
+    ``three_probe`` design reads it).
     """
     code = p.policy
     if code == POLICY_HOTCOLD:
         move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h)
     elif code == POLICY_TRILATERATION:
-        move, heading, halted, win, ind = trilateration_step(p, s, buf, reading, valid, x, y, h)
+        move, heading, halted, win, ind = trilateration_step(
+            p, s, buf, reading, valid, x, y, h, aux
+        )
     elif code == POLICY_STATIC:
         move, heading, halted, win, ind = static_step(p, s, reading, valid, h)
     else:
@@ -110,12 +116,14 @@ def policy_step_batch(
     out_heading: np.ndarray,
     out_halted: np.ndarray,
     out_indication: np.ndarray,
+    aux: np.ndarray,
 ) -> None:
-    """``policy_step`` for every robot of a batch; NaN readings are missing readings."""
+    """``policy_step`` for every robot of a batch; NaN readings are missing readings;
+    ``aux[r]``: robot ``r``'s extra antennas (see ``policy_step``)."""
     for r in range(readings.shape[0]):
         z = readings[r]
         move, new_heading, halted, _, ind = policy_step(
-            params[r], state[r], buf[r], z, not np.isnan(z), x[r], y[r], heading[r]
+            params[r], state[r], buf[r], z, not np.isnan(z), x[r], y[r], heading[r], aux[r]
         )
         out_move[r] = move
         out_heading[r] = new_heading

@@ -1,35 +1,85 @@
-"""Trilateration-based following: the paper's baseline (section 2.4, eq. 1).
+"""Trilateration-based following: the paper's baseline (section 2.4, eq. 1), three designs.
 
-Each valid reading is turned into a distance with the noise-free link budget,
-``d = 10^((A - RSS) / (10·n))``, and stored as an anchor together with the robot's own
-position at that cycle. From the last K anchors (x_i, y_i, d_i), subtracting the equation of
-the newest anchor k from the others linearises the circles
-(X - x_i)² + (Y - y_i)² = d_i² into ``A·p = b`` with::
+Notation: the robot is at ``r_i = (x_i, y_i)`` when it takes reading ``z_i`` [dBm] at cycle
+``t_i``; the noise-free link budget is ``h(d) = A - s·log10(d)`` (``A``: RSS at 1 m,
+``s = 10·n``), so a reading inverts to the distance ``d_i = 10^((A - z_i) / s)``. Policies
+see only their readings and the robot's own pose, never the true distance. All three designs
+halt by the rule of Hot-Cold: a reading at or above the halt threshold.
 
-    A_i = [2(x_i - x_k), 2(y_i - y_k)]
-    b_i = x_i² - x_k² + y_i² - y_k² - d_i² + d_k²
+eq. 1 (linear least squares, ``lls_fix``)
+    From anchors ``(x_i, y_i, d_i)``, subtracting the circle of the newest anchor ``k`` from
+    the others linearises ``(X - x_i)² + (Y - y_i)² = d_i²`` into ``A·p = b`` with::
 
-and the target estimate is the linear least-squares solution (eq. 1)
-``p̂ = (AᵀA)⁻¹ Aᵀ b``. A fix whose ``AᵀA`` is ill-conditioned (collinear anchors) is
-discarded and the previous estimate is kept.
+        A_i = [2(x_i - x_k), 2(y_i - y_k)]
+        b_i = x_i² - x_k² + y_i² - y_k² - d_i² + d_k²
 
-Range constraint (on by default): the fix is moved along its bearing from the robot to the
-newest measured distance ``d_k``, so the estimate is never farther than the newest reading
-says. The target keeps moving while the anchors are collected, so without fading the circles
-still disagree slightly, and over a short baseline the least-squares point can land tens or
-hundreds of metres away; its bearing is far more reliable than its range.
+    and ``p̂ = (AᵀA)⁻¹ Aᵀ b``. A fix whose ``AᵀA`` is ill-conditioned (collinear anchors)
+    is refused. The *range constraint* moves a fix along its bearing from the robot to the
+    newest measured distance ``d_k`` (``_on_range``): its bearing is far more reliable than
+    its range when the anchors span a short baseline.
 
-Probing motion: a robot heading straight at its estimate would lay its anchors on a line,
-which makes ``AᵀA`` singular. The robot therefore zig-zags: it heads at the bearing of the
-estimate offset by ±ψ (ψ = 40° by default), switching sides every L cycles (L = 2). With
-K = 3 anchors (the minimum for a 2-D fix, and the shortest time for the target to move
-while they are collected) every second window of three positions spans a corner of the
-zig-zag; the others are collinear, fail the conditioning test and keep the previous
-estimate. The zig-zag flips the heading by 2ψ = 80°, under the 90° that the default motion
-model steers while driving, so probing costs no standing turns. Before the first fix the
-zig-zag runs around the starting heading. Halting uses the same rule as Hot-Cold (a reading
-at or above the halt threshold); a missing reading adds no anchor and the robot keeps
-heading for its estimate, until the signal-loss rule of ``hotcold.policies.core`` takes over.
+``moving_lsq`` (default; one antenna, one reading per broadcast)
+    One antenna collects its anchors one per cycle while the target walks on, so a static
+    fix from circles taken at different times cannot agree even without fading. This design
+    makes the target's motion part of the model: the unknowns are the target's position
+    ``p`` and velocity ``v`` [m/cycle] now (cycle ``t``), the target was at ``p + v·τ_i``
+    (``τ_i = t_i - t``) when reading ``i`` was taken, and the fit minimises, over the last
+    W readings, ::
+
+        J(p, v) = Σ_i (z_i - h(|p + v·τ_i - r_i|))² / σ_f²
+                  + |p - p̂|² / σ_p² + |v - v̂|² / σ_v²
+
+    by Gauss-Newton (``moving_fix``), starting from the prediction ``p̂ = p_prev +
+    v_prev·(t - t_prev)``, ``v̂ = v_prev``. The residuals are in dB: with log-normal
+    shadowing the reading, not the inverted distance, carries Gaussian noise, so this is the
+    maximum-likelihood fit, and a deep fade is not blown up into a range outlier by the
+    exponential inversion. The prior terms (``σ_p``, ``σ_v``) keep the fit defined when the
+    window alone is degenerate (a halted robot takes all its readings at one point); by
+    default they are weak (100 m, 10 m/cycle): the prior's centre comes from fits of the same
+    readings, so a strong prior counts them twice and holds on to a wrong prediction.
+    Outliers: a reading whose innovation ``z - h(|p̂ - r|)`` exceeds the gate
+    (``gate_db``; off by default) is not stored and the prediction stands; after
+    ``MAX_REJECTS`` rejections in a row the model, not the readings, is taken to be wrong and
+    every reading is used until one passes the gate.
+
+    Starts: Gauss-Newton finds the minimum of the basin it starts in, and the prediction's
+    basin can be the wrong one (the mirror image across the robot's track, or a target that
+    has stopped while the fit still extrapolates its walk). Every fit therefore also starts
+    from a fresh fix, eq. 1 on the window's anchors as if the target stood still,
+    range-constrained to the newest reading, with ``v = 0`` (and no prior), and keeps the
+    solution with the smaller sum of squared dB residuals. The first estimate is that fresh
+    fix, as soon as three anchors are not collinear.
+
+    Probing only as much as the geometry needs: the Gauss-Newton normal matrix of the data
+    alone, ``N = JᵀJ / σ_f²`` (4×4), gives the Cramér-Rao standard deviation of the target's
+    position across the line of sight, ``σ_⊥ = sqrt(uᵀ N⁻¹ u)`` (u: the unit vector across
+    the bearing, in the position block). While ``σ_⊥`` exceeds ``probe_std_m`` the robot
+    zig-zags at ±ψ about the bearing (sides switching every L cycles); otherwise it heads
+    straight for the target's predicted position ``lead_cycles`` cycles ahead. A probing
+    command turns by at most 2ψ from the current heading (ψ = 30° by default: 60°, within the
+    90° the default robot steers while driving, so probing costs no standing turns). Before the
+    first estimate it zig-zags about its starting heading. The velocity is capped at
+    ``max_speed`` (a plausible walker's top speed): without the cap, under fading, an
+    estimate "fleeing" at the robot's own speed is consistent with growing ranges and the
+    robot chases it away.
+
+``static_lls`` (the previous default, kept for comparison)
+    eq. 1 over the last K anchors (``anchors``), optionally range-constrained; a fix
+    from collinear anchors is discarded and the previous estimate kept. The robot zig-zags
+    permanently at ±ψ about the estimate's bearing, switching sides every L cycles.
+
+``three_probe`` (three antennas: three readings per broadcast)
+    What the published simulator's source hints at: the robot carries antenna 0 at its
+    centre and antennas 1 and 2 one probe spacing from it and from each other (an equilateral
+    triangle pointing along the heading; the simulator places them, see
+    ``hotcold.sim.kernel``). Every broadcast gives three simultaneous anchors, so eq. 1
+    needs no motion model and no probing: the fix (range-constrained to antenna 0's range
+    when ``range_clamp``) is taken afresh every broadcast with all three readings and the
+    robot heads straight for it. Antenna 0's reading is the one every other policy gets.
+
+A missing reading adds no anchor and the robot keeps heading for its estimate (the moving
+design for its prediction), until the signal-loss rule of ``hotcold.policies.core`` takes
+over.
 """
 
 from __future__ import annotations
@@ -41,29 +91,62 @@ from numba import njit
 
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
 from hotcold.radio import rss_distance
+from hotcold.registry import TRILATERATION_DESIGNS
 
-__all__ = ["PARAM_FIELDS", "STATE_FIELDS", "lls_fix", "trilateration_step"]
+TRI_STATIC_LLS = TRILATERATION_DESIGNS["static_lls"]
+TRI_THREE_PROBE = TRILATERATION_DESIGNS["three_probe"]
 
 #: fields of the policy parameter record owned by trilateration
 PARAM_FIELDS = [
+    ("design", np.int64),  # TRILATERATION_DESIGNS code
     ("intercept_dbm", np.float64),  # the noise-free link budget it inverts: RSS at 1 m
     ("slope_db", np.float64),  # and dB per decade (10·n)
-    ("probe", np.float64),  # zig-zag offset from the estimate's bearing [rad]
-    ("anchors", np.int64),  # anchors used in a fix (K)
-    ("leg", np.int64),  # cycles per probing leg (L)
-    ("range_clamp", np.int64),  # 1: put the fix at the newest measured range
+    ("probe", np.float64),  # zig-zag offset ψ from the bearing [rad]
+    ("leg", np.int64),  # cycles per zig-zag leg (L)
+    ("anchors", np.int64),  # static_lls: anchors per fix (K)
+    ("range_clamp", np.int64),  # static_lls, three_probe: 1 = fix on the newest range
+    ("window", np.int64),  # moving_lsq: readings per fit (W)
+    ("fit_sigma_db", np.float64),  # moving_lsq: fading σ the fit assumes [dB]
+    ("prior_m", np.float64),  # moving_lsq: std of the predicted position [m]
+    ("prior_v", np.float64),  # moving_lsq: std of the predicted velocity [m/cycle]
+    ("gate_db", np.float64),  # moving_lsq: innovation gate [dB]; 0 = off
+    ("probe_std_m", np.float64),  # moving_lsq: zig-zag while the lateral std exceeds this
+    ("lead_cycles", np.float64),  # moving_lsq: aim at the prediction this many cycles on
+    ("max_speed", np.float64),  # moving_lsq: largest target speed accepted [m/cycle]
 ]
 #: fields of the policy state record owned by trilateration
 STATE_FIELDS = [
     ("est_x", np.float64),  # target estimate [m]
     ("est_y", np.float64),
+    ("est_vx", np.float64),  # moving_lsq: target velocity estimate [m/cycle]
+    ("est_vy", np.float64),
     ("base_heading", np.float64),  # heading to zig-zag around before the first fix
     ("ring", np.int64),  # next anchor slot
     ("nanch", np.int64),  # anchors stored
     ("legcount", np.int64),  # cycles into the current leg
     ("side", np.int64),  # side of the current leg (+1/-1)
     ("has_est", np.int64),  # 1 once an estimate exists
+    ("clock", np.int64),  # moving_lsq: cycles seen (one per broadcast, read or missed)
+    ("est_t", np.int64),  # moving_lsq: the cycle the estimate refers to
+    ("rejects", np.int64),  # moving_lsq: readings the gate rejected in a row
 ]
+
+__all__ = [
+    "PARAM_FIELDS",
+    "STATE_FIELDS",
+    "lateral_std",
+    "lls_fix",
+    "moving_fix",
+    "trilateration_step",
+]
+
+LN10 = math.log(10.0)
+GN_ITERATIONS = 6  # Gauss-Newton iterations per fit
+MAX_REJECTS = 2  # readings the gate may reject in a row; the next one is used regardless
+MIN_RANGE_M = 0.1  # the model is evaluated no closer than this to an anchor
+MAX_STEP_M = 20.0  # largest position change one Gauss-Newton iteration may make
+ANCHOR_COLS = 4  # moving design's window rows: [x, y, reading, cycle]
+AUX_SIZE = 6  # extra antennas of a three-antenna robot: [x1, y1, z1, x2, y2, z2]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -108,20 +191,181 @@ def _on_range(ex: float, ey: float, x: float, y: float, d: float) -> tuple[bool,
     return True, x + d * dx / norm, y + d * dy / norm
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _solve(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> bool:
+    """Solve the small symmetric system ``a·out = b`` by Gaussian elimination with partial
+    pivoting, on copies; false when ``a`` is (numerically) singular."""
+    n = b.shape[0]
+    m = np.empty((n, n + 1))
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            m[i, j] = a[i, j]
+            scale = max(scale, abs(a[i, j]))
+        m[i, n] = b[i]
+    if scale <= 0.0:
+        return False
+    for c in range(n):
+        p = c
+        for i in range(c + 1, n):
+            if abs(m[i, c]) > abs(m[p, c]):
+                p = i
+        if abs(m[p, c]) <= 1e-12 * scale:
+            return False
+        if p != c:
+            for j in range(n + 1):
+                m[c, j], m[p, j] = m[p, j], m[c, j]
+        for i in range(c + 1, n):
+            f = m[i, c] / m[c, c]
+            for j in range(c, n + 1):
+                m[i, j] -= f * m[c, j]
+    for i in range(n - 1, -1, -1):
+        acc = m[i, n]
+        for j in range(i + 1, n):
+            acc -= m[i, j] * out[j]
+        out[i] = acc / m[i, i]
+    return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def moving_fix(
+    window: np.ndarray,
+    n: int,
+    t_now: float,
+    intercept: float,
+    slope: float,
+    sigma_db: float,
+    prior_m: float,
+    prior_v: float,
+    guess: np.ndarray,
+) -> bool:
+    """Gauss-Newton fit of the target's position and velocity (module docstring).
+
+    ``window[:n]`` rows are ``[x, y, reading, cycle]``; ``guess`` = ``[px, py, vx, vy]`` is
+    the prediction for cycle ``t_now`` on entry (also the prior's centre) and the fit on
+    return. Returns false when a normal matrix was singular (``guess`` is then partly
+    updated and should be discarded).
+    """
+    k = slope / LN10
+    w = 1.0 / (sigma_db * sigma_db)
+    wp = 1.0 / (prior_m * prior_m)
+    wv = 1.0 / (prior_v * prior_v)
+    centre = guess.copy()
+    a = np.empty((4, 4))
+    g = np.empty(4)
+    step = np.empty(4)
+    for _ in range(GN_ITERATIONS):
+        a[:] = 0.0
+        g[:] = 0.0
+        for i in range(n):
+            tau = window[i, 3] - t_now
+            qx = guess[0] + guess[2] * tau - window[i, 0]
+            qy = guess[1] + guess[3] * tau - window[i, 1]
+            rho2 = max(qx * qx + qy * qy, MIN_RANGE_M * MIN_RANGE_M)
+            resid = window[i, 2] - (intercept - 0.5 * k * math.log(rho2))
+            jx = -k * qx / rho2  # ∂h/∂px
+            jy = -k * qy / rho2  # ∂h/∂py
+            row = (jx, jy, tau * jx, tau * jy)
+            for r in range(4):
+                g[r] += w * row[r] * resid
+                for c in range(4):
+                    a[r, c] += w * row[r] * row[c]
+        for r in range(4):
+            wr = wp if r < 2 else wv
+            a[r, r] += wr
+            g[r] += wr * (centre[r] - guess[r])
+        if not _solve(a, g, step):
+            return False
+        norm = math.hypot(step[0], step[1])
+        f = 1.0 if norm <= MAX_STEP_M else MAX_STEP_M / norm
+        for r in range(4):
+            guess[r] += f * step[r]
+        if norm < 1e-6:
+            break
+    return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def fit_cost(
+    window: np.ndarray,
+    n: int,
+    t_now: float,
+    intercept: float,
+    slope: float,
+    est: np.ndarray,
+) -> float:
+    """Sum of squared dB residuals of ``est = [px, py, vx, vy]`` over ``window[:n]``."""
+    k = slope / LN10
+    total = 0.0
+    for i in range(n):
+        tau = window[i, 3] - t_now
+        qx = est[0] + est[2] * tau - window[i, 0]
+        qy = est[1] + est[3] * tau - window[i, 1]
+        rho2 = max(qx * qx + qy * qy, MIN_RANGE_M * MIN_RANGE_M)
+        r = window[i, 2] - (intercept - 0.5 * k * math.log(rho2))
+        total += r * r
+    return total
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def lateral_std(
+    window: np.ndarray,
+    n: int,
+    t_now: float,
+    slope: float,
+    sigma_db: float,
+    est: np.ndarray,
+    ux: float,
+    uy: float,
+) -> float:
+    """Cramér-Rao std [m] of the position estimate along ``(ux, uy)`` from the window's
+    data alone (no prior): ``sqrt(uᵀ N⁻¹ u)``; infinite when ``N`` is singular."""
+    k = slope / LN10
+    w = 1.0 / (sigma_db * sigma_db)
+    a = np.zeros((4, 4))
+    for i in range(n):
+        tau = window[i, 3] - t_now
+        qx = est[0] + est[2] * tau - window[i, 0]
+        qy = est[1] + est[3] * tau - window[i, 1]
+        rho2 = max(qx * qx + qy * qy, MIN_RANGE_M * MIN_RANGE_M)
+        jx = -k * qx / rho2
+        jy = -k * qy / rho2
+        row = (jx, jy, tau * jx, tau * jy)
+        for r in range(4):
+            for c in range(4):
+                a[r, c] += w * row[r] * row[c]
+    u = np.array([ux, uy, 0.0, 0.0])
+    x = np.empty(4)
+    if not _solve(a, u, x):
+        return math.inf
+    var = ux * x[0] + uy * x[1]
+    return math.sqrt(var) if var > 0.0 else math.inf
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def trilateration_step(
-    p, s, buf: np.ndarray, reading: float, valid: bool, x: float, y: float, heading: float
-):
-    """Feed one reading and the robot's pose; return the decision tuple
-    (``hotcold.policies.decision``)."""
+def _zigzag_sign(p, s) -> float:
+    """Advance the probing leg counter; the side (+1/-1) of the current leg."""
+    s.legcount += 1
+    if s.legcount >= p.leg:
+        s.legcount = 0
+        s.side = -s.side
+    return float(s.side)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _static_lls_step(
+    p,
+    s,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+) -> float:
+    """``static_lls``: store the anchor, refit by eq. 1; return the commanded heading."""
     k_max = p.anchors
     anchors = buf[: 3 * k_max].reshape((k_max, 3))
-    if s.started == 0:
-        s.started = 1
-        s.side = 1
-        s.base_heading = heading
     if valid:
-        halted = reading >= p.halt_dbm
         slot = s.ring
         anchors[slot, 0] = x
         anchors[slot, 1] = y
@@ -137,12 +381,189 @@ def trilateration_step(
                 s.est_x = ex
                 s.est_y = ey
                 s.has_est = 1
-        s.halted = 1 if halted else 0
-    else:
-        halted = s.halted == 1
-    s.legcount += 1
-    if s.legcount >= p.leg:
-        s.legcount = 0
-        s.side = -s.side
+    sign = _zigzag_sign(p, s)
     bearing = math.atan2(s.est_y - y, s.est_x - x) if s.has_est == 1 else s.base_heading
-    return not halted, bearing + s.side * p.probe, halted, WINDOW_UNUSED, NO_INDICATION
+    return bearing + sign * p.probe
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _three_probe_step(
+    p,
+    s,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    aux: np.ndarray,
+) -> float:
+    """``three_probe``: eq. 1 on the three simultaneous readings; head for the fix.
+
+    ``aux = [x1, y1, z1, x2, y2, z2]``: positions and readings of antennas 1 and 2
+    (NaN: missing). Without all three readings the previous fix stands.
+    """
+    if valid and aux.shape[0] >= 6 and not (np.isnan(aux[2]) or np.isnan(aux[5])):
+        anchors = np.empty((3, 3))
+        anchors[0, 0] = aux[0]
+        anchors[0, 1] = aux[1]
+        anchors[0, 2] = rss_distance(p.intercept_dbm, p.slope_db, aux[2])
+        anchors[1, 0] = aux[3]
+        anchors[1, 1] = aux[4]
+        anchors[1, 2] = rss_distance(p.intercept_dbm, p.slope_db, aux[5])
+        anchors[2, 0] = x
+        anchors[2, 1] = y
+        anchors[2, 2] = rss_distance(p.intercept_dbm, p.slope_db, reading)
+        ok, ex, ey = lls_fix(anchors, 3, 2)
+        if ok and p.range_clamp == 1:
+            ok, ex, ey = _on_range(ex, ey, x, y, anchors[2, 2])
+        if ok:
+            s.est_x = ex
+            s.est_y = ey
+            s.has_est = 1
+    if s.has_est == 1:
+        return math.atan2(s.est_y - y, s.est_x - x)
+    return s.base_heading
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _moving_lsq_step(
+    p,
+    s,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    heading: float,
+) -> float:
+    """``moving_lsq``: gate, store, refit position and velocity; return the heading."""
+    w_max = p.window
+    window = buf[: ANCHOR_COLS * w_max].reshape((w_max, ANCHOR_COLS))
+    t_now = float(s.clock)
+    intercept = p.intercept_dbm
+    slope = p.slope_db
+    sigma_db = p.fit_sigma_db
+    has_est = s.has_est == 1
+    # the prediction for this cycle
+    est = np.empty(4)
+    dt = t_now - s.est_t
+    est[0] = s.est_x + s.est_vx * dt
+    est[1] = s.est_y + s.est_vy * dt
+    est[2] = s.est_vx
+    est[3] = s.est_vy
+    if valid and has_est and p.gate_db > 0.0:
+        rho = max(math.hypot(est[0] - x, est[1] - y), MIN_RANGE_M)
+        innovation = reading - (intercept - slope * math.log10(rho))
+        if abs(innovation) <= p.gate_db:
+            s.rejects = 0
+        elif s.rejects < MAX_REJECTS:
+            s.rejects += 1
+            valid = False
+    if valid:
+        slot = s.ring
+        window[slot, 0] = x
+        window[slot, 1] = y
+        window[slot, 2] = reading
+        window[slot, 3] = t_now
+        s.ring = (slot + 1) % w_max
+        if s.nanch < w_max:
+            s.nanch += 1
+        n = s.nanch
+        # a fresh start: eq. 1 on the window as if the target stood still, range-constrained
+        anchors = np.empty((n, 3))
+        for i in range(n):
+            anchors[i, 0] = window[i, 0]
+            anchors[i, 1] = window[i, 1]
+            anchors[i, 2] = rss_distance(p.intercept_dbm, p.slope_db, window[i, 2])
+        fresh_ok = False
+        ex = ey = 0.0
+        if n >= 3:
+            fresh_ok, ex, ey = lls_fix(anchors, n, slot)
+            if fresh_ok:
+                fresh_ok, ex, ey = _on_range(ex, ey, x, y, anchors[slot, 2])
+        if not has_est and fresh_ok:
+            est[0] = ex
+            est[1] = ey
+            est[2] = 0.0
+            est[3] = 0.0
+            has_est = True
+        if has_est:
+            prior_m = p.prior_m
+            prior_v = p.prior_v
+            fit = est.copy()
+            ok = moving_fix(window, n, t_now, intercept, slope, sigma_db, prior_m, prior_v, fit)
+            best = fit_cost(window, n, t_now, intercept, slope, fit) if ok else math.inf
+            if fresh_ok:
+                # the prediction's basin can be the wrong one (a mirror image, or a motion that
+                # stopped): also fit from the fresh start and keep the better of the two
+                other = np.array([ex, ey, 0.0, 0.0])
+                if moving_fix(window, n, t_now, intercept, slope, sigma_db, 1e3, 1e3, other):
+                    cost = fit_cost(window, n, t_now, intercept, slope, other)
+                    if cost < best:
+                        fit[:] = other
+                        best = cost
+                        ok = True
+            if ok:
+                est[:] = fit
+            speed = math.hypot(est[2], est[3])
+            if speed > p.max_speed:  # no faster than a plausible target
+                est[2] *= p.max_speed / speed
+                est[3] *= p.max_speed / speed
+            s.est_x = est[0]
+            s.est_y = est[1]
+            s.est_vx = est[2]
+            s.est_vy = est[3]
+            s.est_t = s.clock
+            s.has_est = 1
+    if not has_est:
+        return s.base_heading + _zigzag_sign(p, s) * p.probe
+    lead = p.lead_cycles
+    gx = est[0] + est[2] * lead - x
+    gy = est[1] + est[3] * lead - y
+    bearing = math.atan2(gy, gx)
+    norm = math.hypot(gx, gy)
+    if norm <= 0.0:
+        return bearing
+    sigma_perp = lateral_std(window, s.nanch, t_now, slope, sigma_db, est, -gy / norm, gx / norm)
+    if sigma_perp <= p.probe_std_m:
+        return bearing
+    # probe; a flip turns by at most 2ψ from the current heading, whatever the bearing did
+    probe = bearing + _zigzag_sign(p, s) * p.probe
+    turn = (probe - heading + math.pi) % (2.0 * math.pi) - math.pi
+    limit = 2.0 * p.probe
+    return heading + min(max(turn, -limit), limit)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def trilateration_step(
+    p,
+    s,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    heading: float,
+    aux: np.ndarray,
+) -> tuple[bool, float, bool, int, int]:
+    """Feed one reading and the robot's pose; return the decision tuple
+    (``hotcold.policies.decision``).
+
+    ``aux`` carries the extra antennas' positions and readings of ``three_probe``
+    (``[x1, y1, z1, x2, y2, z2]``); the single-antenna designs ignore it.
+    """
+    if s.started == 0:
+        s.started = 1
+        s.side = 1
+        s.base_heading = heading
+    design = p.design
+    if design == TRI_STATIC_LLS:
+        new_heading = _static_lls_step(p, s, buf, reading, valid, x, y)
+    elif design == TRI_THREE_PROBE:
+        new_heading = _three_probe_step(p, s, reading, valid, x, y, aux)
+    else:
+        new_heading = _moving_lsq_step(p, s, buf, reading, valid, x, y, heading)
+    s.clock += 1
+    if valid:
+        s.halted = 1 if reading >= p.halt_dbm else 0
+    halted = s.halted == 1
+    return not halted, new_heading, halted, WINDOW_UNUSED, NO_INDICATION

@@ -188,6 +188,9 @@ class _World:
                 self.offset[c] = cfg.robot.start_offset or (0.0, link.range_m / 2.0)
             self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
         self.buf_size = max(c.policy.buffer_size() for c in cfgs)
+        self.antenna_count = np.array([c.policy.antennas for c in cfgs], dtype=np.int64)
+        self.antenna_spacing = np.array([c.policy.antenna_spacing_m for c in cfgs])
+        self.antennas = int(self.antenna_count.max())
 
     def run(
         self, seeds: np.ndarray, wanted: set[tuple[int, int]], chunk_cycles: int
@@ -206,10 +209,13 @@ class _World:
         target_state[:, [1, 3, 5]] = target_start[1]
         mobility_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_MOBILITY, mobility_keys)
-        fading_keys = np.empty(ns, dtype=np.uint64)
-        stream_keys(seeds, STREAM_FADING, fading_keys)
+        fading_keys = np.empty((ns, self.antennas), dtype=np.uint64)
+        for a in range(self.antennas):  # antenna a: stream STREAM_FADING + a
+            stream_keys(seeds, STREAM_FADING + a, fading_keys[:, a])
         runs = np.empty(n, dtype=K.RUN_DTYPE)
         runs["cycle_order"] = np.repeat(self.order, ns)
+        runs["antennas"] = np.repeat(self.antenna_count, ns)
+        runs["antenna_spacing_m"] = np.repeat(self.antenna_spacing, ns)
         runs["traj_row"] = -1
         traj_keys: list[tuple[int, int]] = []
         if wanted:

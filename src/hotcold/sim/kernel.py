@@ -9,7 +9,10 @@ every run of that seed. Per run and cycle ``k``:
   1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
   2. the reading's distance: from the target at the start of the cycle (``reading_first``)
      or after its move (``target_moves_first``, the published simulator's order);
-  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity;
+  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity (a
+                             three-antenna robot also samples antennas 1 and 2, placed by
+                             ``motion.antenna_position``, with fading from streams of their
+                             own, so antenna 0 keeps every policy's common random numbers);
   4. ``policy_step``         the decision, from the reading and the robot's own pose only;
   5. ``safety_filter``       the layer between decision and drive;
   6. ``motion.drive``        turn time, free-turn rule, one step;
@@ -30,7 +33,7 @@ from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
 from hotcold.safety import safety_filter
 from hotcold.sim.metrics import after_step, book_cycle
-from hotcold.sim.motion import drive
+from hotcold.sim.motion import antenna_position, drive
 
 __all__ = ["PARALLEL_MIN_WORK", "RUN_DTYPE", "TRAJ_FIELDS", "simulate_block"]
 
@@ -45,6 +48,8 @@ RUN_DTYPE = np.dtype(
     [
         ("traj_row", np.int64),  # row in the trajectory buffer, or -1
         ("cycle_order", np.int64),  # CYCLE_ORDERS code
+        ("antennas", np.int64),  # readings per broadcast: 1, or 3 (trilateration three_probe)
+        ("antenna_spacing_m", np.float64),  # three antennas: distance between them
     ]
 )
 TRAJ_FIELDS = (
@@ -79,7 +84,7 @@ def _advance_run(
     traj: np.ndarray,
 ) -> None:
     """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
-    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[nk]``."""
+    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[nk, antenna]``."""
     run = runs[r]
     row = run.traj_row
     target_first = run.cycle_order == TARGET_MOVES_FIRST
@@ -92,6 +97,9 @@ def _advance_run(
     drv = drive_params[r]
     mp = metrics_params[r]
     m = metrics[r]
+    three = run.antennas == 3
+    spacing = run.antenna_spacing_m
+    aux = np.full(6, np.nan)  # antennas 1 and 2: x, y, reading (NaN: none or lost)
     for j in range(nk):
         tx = targets[j, 0]
         ty = targets[j, 1]
@@ -102,13 +110,24 @@ def _advance_run(
         d = math.sqrt(dx * dx + dy * dy)
         book_cycle(m, mp, k0 + j, d)
         d_read = d
+        qx = tx  # where the target is when the reading is taken
+        qy = ty
         if target_first:
-            ex = rx - targets[j + 1, 0]
-            ey = ry - targets[j + 1, 1]
+            qx = targets[j + 1, 0]
+            qy = targets[j + 1, 1]
+            ex = rx - qx
+            ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
-        reading, valid = sample(rad, d_read, fading[j])
+        reading, valid = sample(rad, d_read, fading[j, 0])
+        if three:
+            for a in range(2):
+                ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
+                za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[j, 1 + a])
+                aux[3 * a] = ax
+                aux[3 * a + 1] = ay
+                aux[3 * a + 2] = za if ok else np.nan
         move, heading, halted, win, ind = policy_step(
-            pol, st, bufr, reading, valid, rx, ry, rob.heading
+            pol, st, bufr, reading, valid, rx, ry, rob.heading, aux
         )
         move, heading = safety_filter(saf, move, heading)
         moved = drive(rob, drv, move, heading)
@@ -151,16 +170,18 @@ def _simulate_seed(
     """All the runs of seed row ``s`` (rows ``c·ns + s``), chunk by chunk: the seed's target
     path and fading draws are prepared once per chunk and read by each of its runs."""
     targets = np.empty((chunk + 1, 2))
-    fading = np.empty(chunk)
+    antennas = fading_keys.shape[1]
+    fading = np.zeros((chunk, 3))
     mob = mobility[0]
     mkey = mobility_keys[s]
-    fkey = fading_keys[s]
     k0 = 0
     while k0 < cycles:
         nk = min(chunk, cycles - k0)
         advance_target(mob, script, mkey, target_state[s], k0, nk, targets)
-        for j in range(nk):
-            fading[j] = normal(fkey, k0 + j)
+        for a in range(antennas):
+            fkey = fading_keys[s, a]
+            for j in range(nk):
+                fading[j, a] = normal(fkey, k0 + j)
         for c in range(nc):
             _advance_run(
                 c * ns + s,
@@ -208,7 +229,9 @@ def simulate_block(
     cycles, in parallel over seeds: one thread start-up for the whole block.
 
     ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
-    its scripted waypoints, ``*_keys[ns]`` the seeds' stream keys, ``target_state[ns, 8]``
+    its scripted waypoints, ``mobility_keys[ns]`` and ``fading_keys[ns, antennas]`` the
+    seeds' stream keys (one fading stream per antenna that any run of the block has: 1 or
+    3), ``target_state[ns, 8]``
     the targets' state; every other array is a record array per run; ``traj[row, k, field]``.
     """
     ns = mobility_keys.shape[0]

@@ -15,7 +15,15 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["DRIVE_DTYPE", "ROBOT_DTYPE", "drive", "set_heading", "wrap_angle"]
+__all__ = [
+    "ANTENNA_ANGLE",
+    "DRIVE_DTYPE",
+    "ROBOT_DTYPE",
+    "antenna_position",
+    "drive",
+    "set_heading",
+    "wrap_angle",
+]
 
 ROBOT_DTYPE = np.dtype(
     [
@@ -36,6 +44,16 @@ DRIVE_DTYPE = np.dtype(
 )
 
 TWO_PI = 2.0 * math.pi
+#: a three-antenna robot: antenna 0 at its centre, antennas 1 and 2 at ±30° about the
+#: heading, one antenna spacing from the centre (an equilateral triangle pointing ahead)
+ANTENNA_ANGLE = math.pi / 6.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def antenna_position(robot, side: float, spacing_m: float) -> tuple[float, float]:
+    """Where extra antenna ``side`` (+1: left, -1: right) of the ``robot`` record is."""
+    a = robot.heading + side * ANTENNA_ANGLE
+    return robot.x + spacing_m * math.cos(a), robot.y + spacing_m * math.sin(a)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
