@@ -1,10 +1,11 @@
 """Benchmark of the section-4 analyses: numba exhaustive solver vs. a plain NumPy loop.
 
-Run: ``.venv/bin/python benchmarks/bench_analysis.py [--baseline-runs N]``. Prints the time
-of the full default exhaustive analysis (7,534,800 walks; numba compile/cache load timed
-separately), the time of the full numerical analysis, and the speed-up over a plain loop
-over runs that uses NumPy scalars per walk. The baseline runs on a random subset of the
-walks and is extrapolated to the full count (said so in the output).
+Run: ``.venv/bin/python benchmarks/bench_analysis.py [--baseline-runs N] [--whole-range]``.
+Prints the time of the full default exhaustive analysis (7,534,800 walks; numba compile/cache
+load timed separately), of phi 90-179 (with ``--whole-range`` also of phi 1-359), of the full
+numerical analysis, and the speed-up over a plain loop over runs that uses NumPy scalars per
+walk. The baseline runs on a random subset of the walks and is extrapolated to the full count
+(said so in the output).
 """
 
 from __future__ import annotations
@@ -51,6 +52,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--baseline-runs", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--whole-range", action="store_true", help="also time phi 1-359 (about a minute)"
+    )
     args = parser.parse_args()
     print(f"cpus: {os.cpu_count()}, numba threads: {os.environ.get('NUMBA_NUM_THREADS', 'all')}")
 
@@ -68,6 +72,14 @@ def main() -> None:
         f"(runs: {', '.join(f'{t:.2f}' for t in times)}); best phi {res.best_phi}, "
         f"{res.best_mean:.5f} mean steps, capped {int(res.capped.sum())}"
     )
+    for lo, hi in ((90, 179),) + (((1, 359),) if args.whole_range else ()):
+        t0 = time.perf_counter()
+        wide = run_exhaustive(lo, hi)
+        print(
+            f"exhaustive phi {lo}-{hi}, {wide.runs:,} walks: {time.perf_counter() - t0:.2f} s; "
+            f"best phi {wide.best_phi} ({wide.best_mean:.5f}), never halt "
+            f"{int(wide.non_converging.sum()):,}, capped {int(wide.capped.sum()):,}"
+        )
 
     t0 = time.perf_counter()
     num = run_numerical()

@@ -49,6 +49,31 @@ def test_exhaustive_json(tmp_path: Path) -> None:
     assert header.startswith("phi,tau_1") and "mean" in header
 
 
+def test_exhaustive_reports_walks_that_never_halt(tmp_path: Path) -> None:
+    args = ["exhaustive", "--phi-min", "178", "--phi-max", "181", "--rho-max", "14"]
+    obj = run_json([*args, "--tau-min", "2", "--tau-max", "3", "--max-steps", "3000"], tmp_path)
+    rows = {row["phi"]: row for row in obj["per_phi"]}
+    # 180: on a line, proven never to halt; 178, 179, 181: slow spirals, some stopped at the cap
+    assert obj["non_converging_phis"] == [180] and rows[180]["non_converging_runs"] > 0
+    assert set(obj["capped_phis"]) <= {178, 179, 181} and obj["capped_runs"] > 0
+    assert obj["non_converging_runs"] == sum(r["non_converging_runs"] for r in rows.values())
+    for r in rows.values():
+        per_phi = 360 * 5 * 2
+        assert r["halted_runs"] + r["non_converging_runs"] + r["capped_runs"] == per_phi
+    assert obj["best_phi"] is None or obj["best_phi"] not in obj["non_converging_phis"]
+    assert obj["elapsed_s"] >= 0
+    lines = (tmp_path / "steps_per_phi.csv").read_text().splitlines()
+    assert lines[0] == "phi,mean_steps,halted_runs,non_converging_runs,capped_runs"
+    row180 = next(line for line in lines if line.startswith("180,")).split(",")
+    assert int(row180[3]) == rows[180]["non_converging_runs"]
+    heat = (tmp_path / "steps_heatmap.csv").read_text().splitlines()[0]
+    assert heat.endswith("mean,non_converging_runs,capped_runs")
+    assert (tmp_path / "steps_per_phi.png").stat().st_size > 1000
+    table = runner.invoke(app, [*args, "--tau-max", "2", "--out", str(tmp_path)])
+    assert table.exit_code == 0 and "never halt" in table.stdout
+    assert "at phi 180" in " ".join(table.stdout.split())
+
+
 def test_convergence_json(tmp_path: Path) -> None:
     obj = run_json(["convergence", "--phi", "137", "--cases", "2000", "--walks", "10"], tmp_path)
     assert obj["r1"]["s"] == pytest.approx(0.7331, abs=1e-4)

@@ -7,9 +7,11 @@ import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import numpy as np
+
 from hotcold.errors import ConfigError
 
-__all__ = ["check_angle", "check_int_range", "check_positive", "write_csv"]
+__all__ = ["check_angle", "check_int_range", "check_phi_list", "check_positive", "write_csv"]
 
 
 def check_int_range(name: str, lo: int, hi: int, *, minimum: int, maximum: int) -> None:
@@ -50,3 +52,18 @@ def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]
         writer.writerow(header)
         writer.writerows(rows)
     return path
+
+
+def check_phi_list(phis: Sequence[int]) -> np.ndarray:
+    """``phis`` as an int64 array if they are distinct whole degrees in [1, 359] (at least one)."""
+    values = list(phis)
+    if not values:
+        raise ConfigError("phi: at least one angle is required")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ConfigError(f"phi: angles must be whole degrees, got {v!r}")
+        if not 1 <= int(v) <= 359:
+            raise ConfigError(f"phi: angles must be in [1, 359], got {v}")
+    if len(set(int(v) for v in values)) != len(values):
+        raise ConfigError(f"phi: angles must be distinct, got {values}")
+    return np.array([int(v) for v in values], dtype=np.int64)

@@ -13,34 +13,32 @@ Conventions (the paper leaves them open; see docs/analysis.md for the alternativ
   previous one ("Cold"), the heading turns counter-clockwise by phi; equal distance is Hot;
 * headings are whole degrees, and cos/sin come from a table that is exact at multiples of
   90 degrees (as MATLAB's cosd/sind);
-* a walk that has not halted after ``max_steps`` steps is counted as capped (not converged)
-  and reported; it is excluded from the means.
+* a walk proven never to halt (an exact cycle of its state, or a closed orbit whose decisions
+  have margins that rounding cannot close before the cap; see :mod:`hotcold.analysis._walk`)
+  is counted as non-converging; one that has not halted after ``max_steps`` steps without such
+  a proof is counted as capped. Both are reported per phi and excluded from the means.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
-from numba import njit, prange
 
-from hotcold.analysis._common import check_int_range, write_csv
+from hotcold.analysis._common import check_int_range, check_phi_list
+from hotcold.analysis._walk import CAPPED, NON_CONVERGING, walk_kernel
 from hotcold.errors import ConfigError
 
 __all__ = [
     "CAPPED",
+    "NON_CONVERGING",
     "ExhaustiveResult",
     "degree_table",
-    "exhaustive_json",
+    "exhaustive_at",
     "run_exhaustive",
     "walk_steps",
-    "write_exhaustive_outputs",
 ]
-
-CAPPED = -1
 
 
 def degree_table() -> tuple[np.ndarray, np.ndarray]:
@@ -50,56 +48,6 @@ def degree_table() -> tuple[np.ndarray, np.ndarray]:
     for deg, (c, s) in {0: (1.0, 0.0), 90: (0.0, 1.0), 180: (-1.0, 0.0), 270: (0.0, -1.0)}.items():
         cos[deg], sin[deg] = c, s
     return cos, sin
-
-
-@njit(cache=True, parallel=True)
-def _kernel(
-    phis: np.ndarray,
-    betas: np.ndarray,
-    rhos: np.ndarray,
-    taus: np.ndarray,
-    max_steps: int,
-    cos_t: np.ndarray,
-    sin_t: np.ndarray,
-    halt_first: bool,
-    rotate_on_tie: bool,
-) -> np.ndarray:  # pragma: no cover - compiled
-    n_phi, n_beta, n_rho, n_tau = phis.size, betas.size, rhos.size, taus.size
-    out = np.empty((n_phi, n_beta, n_rho, n_tau), dtype=np.int32)
-    for job in prange(n_phi * n_beta):
-        ip = job // n_beta
-        ib = job - ip * n_beta
-        turn = phis[ip] % 360
-        b = betas[ib] % 360
-        for ir in range(n_rho):
-            tx = rhos[ir] * cos_t[b]
-            ty = rhos[ir] * sin_t[b]
-            for it in range(n_tau):
-                tau = taus[it]
-                x = 0.0
-                y = 0.0
-                h = 0
-                d = math.sqrt(tx * tx + ty * ty)
-                n = 0
-                if halt_first and d <= tau:
-                    out[ip, ib, ir, it] = 0
-                    continue
-                done = False
-                while n < max_steps:
-                    x += cos_t[h]
-                    y += sin_t[h]
-                    n += 1
-                    dx = tx - x
-                    dy = ty - y
-                    dn = math.sqrt(dx * dx + dy * dy)
-                    if dn <= tau:
-                        done = True
-                        break
-                    if dn > d or (rotate_on_tie and dn == d):
-                        h = (h + turn) % 360
-                    d = dn
-                out[ip, ib, ir, it] = n if done else -1
-    return out
 
 
 def walk_steps(
@@ -113,9 +61,11 @@ def walk_steps(
     rotate_on_tie: bool = False,
     clockwise: bool = False,
 ) -> np.ndarray:
-    """Steps of every walk, shape (phi, beta, rho, tau); ``CAPPED`` (-1) where not halted.
+    """Steps of every walk, shape (phi, beta, rho, tau).
 
-    ``phis`` and ``betas`` are whole degrees; ``rhos`` and ``taus`` are in step lengths.
+    ``NON_CONVERGING`` (-2) where the walk is proven never to halt, ``CAPPED`` (-1) where it
+    has not halted after ``max_steps`` steps without such a proof. ``phis`` and ``betas`` are
+    whole degrees; ``rhos`` and ``taus`` are in step lengths.
     """
     phis = np.ascontiguousarray(phis, dtype=np.int64)
     betas = np.ascontiguousarray(betas, dtype=np.int64)
@@ -129,22 +79,31 @@ def walk_steps(
         raise ConfigError("rho and tau must be >= 0")
     cos_t, sin_t = degree_table()
     turn = (-phis) % 360 if clockwise else phis % 360
-    return _kernel(
+    order = np.argsort(-taus, kind="stable")  # one walk serves every tau, largest first
+    desc = walk_kernel(
         turn,
         betas,
         rhos,
-        taus,
+        np.ascontiguousarray(taus[order]),
         int(max_steps),
         cos_t,
         sin_t,
         bool(halt_before_first_step),
         bool(rotate_on_tie),
     )
+    steps = np.empty_like(desc)
+    steps[..., order] = desc
+    return steps
 
 
 @dataclass(frozen=True)
 class ExhaustiveResult:
-    """Outcome of :func:`run_exhaustive`: ``mean[i, k]`` is the mean steps for phi i, tau k."""
+    """Outcome of :func:`run_exhaustive`.
+
+    ``mean[i, k]`` is the mean steps of the halted walks for ``phis[i]``, ``taus[k]``;
+    ``per_phi_mean[i]`` the mean over every halted walk of ``phis[i]``; ``non_converging[i]``
+    and ``capped[i]`` count its walks proven never to halt and those stopped at the cap.
+    """
 
     phis: np.ndarray
     betas: np.ndarray
@@ -153,6 +112,7 @@ class ExhaustiveResult:
     runs: int
     mean: np.ndarray
     per_phi_mean: np.ndarray
+    non_converging: np.ndarray
     capped: np.ndarray
     max_steps: int
     best_phi: int | None
@@ -176,19 +136,49 @@ def run_exhaustive(
     """Run every walk of the inclusive integer ranges and average the steps per (phi, tau).
 
     The per-phi overall mean is over all halted walks of that phi (equal to the mean of the
-    tau column means when nothing is capped). The best phi has the lowest overall mean.
+    tau column means when every walk halts). The best phi has the lowest overall mean among
+    the phi whose walks all halt (None if no phi qualifies): the mean over the halted walks of
+    a phi where some never halt counts only the easy cases and is not comparable.
     """
     check_int_range("phi", phi_min, phi_max, minimum=1, maximum=359)
+    return exhaustive_at(
+        list(range(phi_min, phi_max + 1)),
+        beta_min,
+        beta_max,
+        rho_min,
+        rho_max,
+        tau_min,
+        tau_max,
+        max_steps=max_steps,
+        halt_before_first_step=halt_before_first_step,
+        rotate_on_tie=rotate_on_tie,
+    )
+
+
+def exhaustive_at(
+    phis: Sequence[int],
+    beta_min: int = 0,
+    beta_max: int = 359,
+    rho_min: int = 10,
+    rho_max: int = 100,
+    tau_min: int = 1,
+    tau_max: int = 10,
+    *,
+    max_steps: int = 10_000,
+    halt_before_first_step: bool = True,
+    rotate_on_tie: bool = False,
+) -> ExhaustiveResult:
+    """:func:`run_exhaustive` for a list of distinct whole-degree angles in [1, 359]."""
+    phi_arr = check_phi_list(phis)
     check_int_range("beta", beta_min, beta_max, minimum=0, maximum=359)
     check_int_range("rho", rho_min, rho_max, minimum=1, maximum=1_000_000)
     check_int_range("tau", tau_min, tau_max, minimum=1, maximum=1_000_000)
     check_int_range("max_steps", max_steps, max_steps, minimum=1, maximum=10**9)
-    phis = np.arange(phi_min, phi_max + 1)
     betas = np.arange(beta_min, beta_max + 1)
     rhos = np.arange(rho_min, rho_max + 1)
     taus = np.arange(tau_min, tau_max + 1)
     steps = walk_steps(
-        phis,
+        phi_arr,
         betas,
         rhos,
         taus,
@@ -196,25 +186,23 @@ def run_exhaustive(
         halt_before_first_step=halt_before_first_step,
         rotate_on_tie=rotate_on_tie,
     )
-    ok = steps != CAPPED
+    ok = steps >= 0
     vals = np.where(ok, steps, 0).astype(np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = vals.sum(axis=(1, 2)) / ok.sum(axis=(1, 2))
         per_phi = vals.sum(axis=(1, 2, 3)) / ok.sum(axis=(1, 2, 3))
-    capped = (~ok).sum(axis=(1, 2, 3))
-    if np.isfinite(per_phi).any():
-        idx = int(np.nanargmin(per_phi))
-        best_phi, best_mean = int(phis[idx]), float(per_phi[idx])
-    else:  # every walk capped
-        best_phi, best_mean = None, None
+    never = (steps == NON_CONVERGING).sum(axis=(1, 2, 3))
+    capped = (steps == CAPPED).sum(axis=(1, 2, 3))
+    best_phi, best_mean = _best(phi_arr, per_phi, never + capped == 0)
     return ExhaustiveResult(
-        phis,
+        phi_arr,
         betas,
         rhos,
         taus,
         int(steps.size),
         mean,
         per_phi,
+        never,
         capped,
         int(max_steps),
         best_phi,
@@ -222,61 +210,11 @@ def run_exhaustive(
     )
 
 
-def exhaustive_json(res: ExhaustiveResult) -> dict[str, Any]:
-    """The JSON summary of :func:`run_exhaustive`."""
-
-    def f(x: float) -> float | None:
-        return round(float(x), 6) if math.isfinite(x) else None
-
-    return {
-        "analysis": "exhaustive",
-        "runs": res.runs,
-        "capped_runs": int(res.capped.sum()),
-        "max_steps": res.max_steps,
-        "ranges": {
-            "phi": [int(res.phis[0]), int(res.phis[-1])],
-            "beta": [int(res.betas[0]), int(res.betas[-1])],
-            "rho": [int(res.rhos[0]), int(res.rhos[-1])],
-            "tau": [int(res.taus[0]), int(res.taus[-1])],
-        },
-        "per_phi": [
-            {
-                "phi": int(p),
-                "mean_steps": f(m),
-                "capped_runs": int(c),
-                "mean_steps_per_tau": {
-                    str(int(t)): f(v) for t, v in zip(res.taus, res.mean[i], strict=True)
-                },
-            }
-            for i, (p, m, c) in enumerate(zip(res.phis, res.per_phi_mean, res.capped, strict=True))
-        ],
-        "best_phi": res.best_phi,
-        "best_mean_steps": None if res.best_mean is None else round(res.best_mean, 6),
-        "paper": {"best_phi": 135, "best_mean_steps": 75.87639, "runs": 7534800},
-    }
-
-
-def write_exhaustive_outputs(res: ExhaustiveResult, out: Path) -> list[Path]:
-    """Write the phi x tau heatmap (last column: per-phi mean) and its CSV under ``out``."""
-    from hotcold.analysis.plotting import heatmap, save
-
-    out = Path(out)
-    table = np.column_stack([res.mean, res.per_phi_mean])
-    cols = [str(int(t)) for t in res.taus] + ["mean"]
-    header = ["phi"] + [f"tau_{int(t)}" for t in res.taus] + ["mean", "capped_runs"]
-    rows = [
-        [int(p)] + [f"{v:.6f}" for v in table[i]] + [int(res.capped[i])]
-        for i, p in enumerate(res.phis)
-    ]
-    paths = [write_csv(out / "steps_heatmap.csv", header, rows)]
-    fig = heatmap(
-        table,
-        [int(p) for p in res.phis],
-        cols,
-        title="Mean steps required (last column: overall mean per phi)",
-        xlabel="halt distance tau (step lengths)",
-        ylabel="rotation angle phi (deg)",
-        fmt="{:.2f}",
-    )
-    paths.append(save(fig, out / "steps_heatmap.png"))
-    return paths
+def _best(
+    phis: np.ndarray, per_phi: np.ndarray, all_halt: np.ndarray
+) -> tuple[int | None, float | None]:
+    """The phi of lowest mean among those whose walks all halt (None if there is none)."""
+    if not all_halt.any():
+        return None, None
+    idx = int(np.flatnonzero(all_halt)[np.argmin(per_phi[all_halt])])
+    return int(phis[idx]), float(per_phi[idx])

@@ -10,9 +10,13 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-__all__ = ["heatmap", "save"]
+__all__ = ["MAX_ANNOTATED_ROWS", "heatmap", "save"]
+
+#: heatmaps with more rows than this are drawn without cell annotations, at a bounded height
+MAX_ANNOTATED_ROWS = 60
 
 
 def heatmap(
@@ -27,18 +31,30 @@ def heatmap(
     fmt: str = "{:.1f}",
     annotate: bool = True,
 ) -> Figure:
-    """A light-is-low heatmap of ``values`` (rows x cols); X where ``invalid`` is True."""
+    """A light-is-low heatmap of ``values`` (rows x cols); X where ``invalid`` is True.
+
+    Beyond ``MAX_ANNOTATED_ROWS`` rows the cells are not annotated, the figure's height is
+    bounded and only every n-th row is labelled, so that a whole-range phi scan stays legible.
+    """
     values = np.asarray(values, dtype=float)
-    fig, ax = plt.subplots(
-        figsize=(max(6.0, 0.42 * len(col_labels) + 2), 0.32 * len(row_labels) + 2)
-    )
+    many = len(row_labels) > MAX_ANNOTATED_ROWS
+    annotate = annotate and not many
+    height = 0.32 * len(row_labels) + 2 if not many else 0.32 * MAX_ANNOTATED_ROWS / 2 + 2
+    width = max(8.0 if many else 6.0, 0.42 * len(col_labels) + 2)
+    fig, ax = plt.subplots(figsize=(width, height))
     shown = np.ma.masked_invalid(
         np.where(invalid, np.nan, values) if invalid is not None else values
     )
-    im = ax.imshow(shown, cmap="Blues", aspect="auto")
-    fig.colorbar(im, ax=ax)
+    lo = float(shown.min()) if shown.count() else 0.0
+    hi = float(shown.max()) if shown.count() else 1.0
+    # a wide span (a whole-range phi scan) on a log scale, so that the low values stay readable
+    norm = LogNorm(lo, hi) if lo > 0 and hi > 20 * lo else None
+    im = ax.imshow(shown, cmap="Blues", aspect="auto", norm=norm)
+    fig.colorbar(im, ax=ax, label="log scale" if norm is not None else "")
     ax.set_xticks(range(len(col_labels)), col_labels, fontsize=7)
-    ax.set_yticks(range(len(row_labels)), [str(r) for r in row_labels], fontsize=7)
+    every = -(-len(row_labels) // (MAX_ANNOTATED_ROWS // 2)) if many else 1
+    ticks = list(range(0, len(row_labels), every))
+    ax.set_yticks(ticks, [str(row_labels[i]) for i in ticks], fontsize=7)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)

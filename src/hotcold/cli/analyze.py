@@ -146,15 +146,20 @@ def exhaustive(
     tau_min: Annotated[int, typer.Option("--tau-min", help="Lowest halt distance.")] = 1,
     tau_max: Annotated[int, typer.Option("--tau-max", help="Highest halt distance.")] = 10,
     max_steps: Annotated[
-        int, typer.Option("--max-steps", help="Step cap; capped walks are reported.")
+        int,
+        typer.Option(
+            "--max-steps",
+            help="Step cap; walks proven never to halt stop early, the others at the cap.",
+        ),
     ] = 10_000,
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Section 4.3: exhaustive fading-free Hot-Cold walks; mean steps per phi and tau."""
-    from hotcold.analysis.exhaustive import (
+    from hotcold.analysis.exhaustive import run_exhaustive
+    from hotcold.analysis.exhaustive_outputs import (
+        angle_ranges,
         exhaustive_json,
-        run_exhaustive,
         write_exhaustive_outputs,
     )
 
@@ -183,6 +188,7 @@ def exhaustive(
     for t in res.taus:
         table.add_column(f"τ{int(t)}", justify="right")
     table.add_column("mean", justify="right")
+    table.add_column("never halt", justify="right")
     table.add_column("capped", justify="right")
     for i, p in enumerate(res.phis):
         mark = " *" if int(p) == res.best_phi else ""
@@ -190,11 +196,17 @@ def exhaustive(
             f"{int(p)}{mark}",
             *(_fmt(float(v), 2) for v in res.mean[i]),
             _fmt(float(res.per_phi_mean[i]), 5),
+            str(int(res.non_converging[i])),
             str(int(res.capped[i])),
         )
+    never, capped = int(res.non_converging.sum()), int(res.capped.sum())
     table.caption = (
-        f"* best phi: {res.best_phi} ({_fmt(res.best_mean, 5)} mean steps); paper: 135 (75.87639); "
-        f"capped walks: {int(res.capped.sum())}; {elapsed:.2f} s"
+        f"* best phi whose walks all halt: {res.best_phi or 'none'} ({_fmt(res.best_mean, 5)} mean "
+        "steps); "
+        f"paper: 135 (75.87639). Means are over halted walks. Proven never to halt: {never:,} "
+        f"walks, at phi {angle_ranges(res.phis[res.non_converging > 0])}; stopped at the cap of "
+        f"{res.max_steps:,} steps: {capped:,}, at phi {angle_ranges(res.phis[res.capped > 0])}. "
+        f"Elapsed: {elapsed:.2f} s"
     )
     _emit(obj, as_json, table, files)
 
