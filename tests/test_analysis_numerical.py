@@ -63,6 +63,23 @@ def test_paper_numbers_phi_139() -> None:
     assert full == [p for p in range(121, 144) if math.gcd(p, 360) == 1]
 
 
+def test_whole_range() -> None:
+    """Every phi in 1..359 is solved; the best of eq. 4 is then no longer 139 deg."""
+    res = run_numerical(1, 359)
+    assert res.phis.tolist() == list(range(1, 360))
+    # phi reaches only multiples of g = gcd(phi, 360): no epsilon <= 30 is valid when g > 60
+    never_valid = [int(p) for p, v in zip(res.phis, res.valid_eps_fraction, strict=True) if v == 0]
+    assert never_valid == [p for p in range(1, 360) if math.gcd(p, 360) > 60]
+    assert all(np.isnan(res.per_phi_mean[p - 1]) for p in never_valid)
+    full = [int(p) for p, bad in zip(res.phis, res.invalid.any(axis=1), strict=True) if not bad]
+    assert full == [p for p in range(1, 360) if math.gcd(p, 360) == 1]
+    means = {p: float(res.per_phi_mean[p - 1]) for p in full}
+    assert res.best_phi == min(means, key=means.get)
+    assert res.best_phi != 139 and res.best_mean < means[139]
+    assert round(means[139], 4) == 16.7764  # the same as in the paper's range
+    assert (res.best_phi, round(res.best_mean, 4)) == (203, 16.5347)  # docs/analysis.md
+
+
 @pytest.mark.parametrize(
     "args", [(140, 130, 0, 30), (0, 10, 0, 30), (121, 143, 5, 2), (121, 360, 0, 1)]
 )

@@ -101,7 +101,7 @@ def write_exhaustive_outputs(res: ExhaustiveResult, out: Path) -> list[Path]:
         table,
         [int(p) for p in res.phis],
         cols,
-        title="Mean steps of the halted walks (last column: overall mean per phi)",
+        title="Mean steps of the halted walks (last column: mean per phi; red: none halted)",
         xlabel="halt distance tau (step lengths)",
         ylabel="rotation angle phi (deg)",
         fmt="{:.2f}",

@@ -153,6 +153,8 @@ def numerical_json(res: NumericalResult) -> dict[str, Any]:
                 strict=True,
             )
         ],
+        # phi with some unreachable (theta, epsilon) trial: eq. 4 leaves them out of the best
+        "phis_with_unreachable_angles": [int(p) for p in res.phis[res.invalid.any(axis=1)]],
         "best_phi": res.best_phi,
         "best_mean_rotations": None if res.best_mean is None else round(res.best_mean, 6),
         "paper": {"best_phi": 139, "best_mean_rotations": 16.78},
@@ -192,14 +194,26 @@ def write_numerical_outputs(res: NumericalResult, out: Path) -> list[Path]:
         res.mean,
         [int(p) for p in res.phis],
         [str(int(e)) for e in res.eps],
-        title="Mean rotations required (omega-bar); X = some theta unreachable",
+        title="Mean rotations required (omega-bar); red: some theta unreachable",
         xlabel="deviation epsilon (deg)",
         ylabel="rotation angle phi (deg)",
         invalid=res.invalid,
     )
     paths.append(save(fig, out / "rotations_heatmap.png"))
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(res.phis, res.per_phi_mean, "o-", color="tab:blue", label="mean rotations")
+    ms = 5 if res.phis.size <= 60 else 2.5
+    ax.plot(res.phis, res.per_phi_mean, "o-", ms=ms, lw=1, color="tab:blue", label="mean rotations")
+    if res.best_phi is not None:
+        ax.plot(
+            [res.best_phi],
+            [res.best_mean],
+            "*",
+            ms=12,
+            color="black",
+            zorder=5,
+            label=f"best phi: {res.best_phi} deg ({res.best_mean:.4f})",
+        )
+    ax.legend(fontsize=8, loc="upper center")
     ax.set_xlabel("rotation angle phi (deg)")
     ax.set_ylabel("overall mean rotations (valid epsilon)")
     ax2 = ax.twinx()

@@ -13,8 +13,10 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-__all__ = ["MAX_ANNOTATED_ROWS", "heatmap", "save"]
+__all__ = ["MAX_ANNOTATED_ROWS", "NO_VALUE_COLOR", "heatmap", "save"]
 
+#: colour of the cells without a value (invalid, or NaN)
+NO_VALUE_COLOR = "#f4b6b0"
 #: heatmaps with more rows than this are drawn without cell annotations, at a bounded height
 MAX_ANNOTATED_ROWS = 60
 
@@ -31,10 +33,12 @@ def heatmap(
     fmt: str = "{:.1f}",
     annotate: bool = True,
 ) -> Figure:
-    """A light-is-low heatmap of ``values`` (rows x cols); X where ``invalid`` is True.
+    """A light-is-low heatmap of ``values`` (rows x cols); invalid or NaN cells in light red,
+    marked X where ``invalid`` is True and the cells are annotated.
 
     Beyond ``MAX_ANNOTATED_ROWS`` rows the cells are not annotated, the figure's height is
-    bounded and only every n-th row is labelled, so that a whole-range phi scan stays legible.
+    bounded, only every n-th row is labelled and a span of more than 20x is drawn on a log
+    colour scale, so that a whole-range phi scan stays legible.
     """
     values = np.asarray(values, dtype=float)
     many = len(row_labels) > MAX_ANNOTATED_ROWS
@@ -47,9 +51,10 @@ def heatmap(
     )
     lo = float(shown.min()) if shown.count() else 0.0
     hi = float(shown.max()) if shown.count() else 1.0
-    # a wide span (a whole-range phi scan) on a log scale, so that the low values stay readable
-    norm = LogNorm(lo, hi) if lo > 0 and hi > 20 * lo else None
-    im = ax.imshow(shown, cmap="Blues", aspect="auto", norm=norm)
+    # a whole-range phi scan spans orders of magnitude: a log scale keeps the low values legible
+    norm = LogNorm(lo, hi) if many and lo > 0 and hi > 20 * lo else None
+    cmap = plt.get_cmap("Blues").with_extremes(bad=NO_VALUE_COLOR)  # invalid or NaN cells
+    im = ax.imshow(shown, cmap=cmap, aspect="auto", norm=norm)
     fig.colorbar(im, ax=ax, label="log scale" if norm is not None else "")
     ax.set_xticks(range(len(col_labels)), col_labels, fontsize=7)
     every = -(-len(row_labels) // (MAX_ANNOTATED_ROWS // 2)) if many else 1
