@@ -31,7 +31,8 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("repro")
-    return reproduce(out, seeds=2, cycles=300, workers=0, progress=False)
+    # the static phi analyses at the simulated phi only: the whole range takes about a minute
+    return reproduce(out, seeds=2, cycles=300, workers=0, progress=False, phi_whole_range=False)
 
 
 def test_every_figure_is_a_png_with_its_csv(run) -> None:
@@ -143,6 +144,7 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
             "--workers",
             "0",
             "--no-progress",
+            "--phi-grid-only",
         ],
     )
     assert r.exit_code == 0, r.output

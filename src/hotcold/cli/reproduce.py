@@ -80,6 +80,14 @@ def reproduce(
         ),
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    phi_whole_range: Annotated[
+        bool | None,
+        typer.Option(
+            "--phi-whole-range/--phi-grid-only",
+            help="Static phi analyses of the phi study at every whole degree 1-359 (about a "
+            "minute) or at the simulated phi only (default: whole range unless --quick).",
+        ),
+    ] = None,
 ) -> None:
     """Run the section 5.1 sweep (both radio models) and write figures, CSVs and a report.
 
@@ -99,6 +107,7 @@ def reproduce(
         progress=progress,
         cycles=cycles,
         command=cmd,
+        phi_whole_range=phi_whole_range,
     )
     held = sum(1 for c in result.claims if c.preset == "reference" and c.holds)
     total = sum(1 for c in result.claims if c.preset == "reference")

@@ -20,7 +20,7 @@ from hotcold.experiments.claims import Claim
 from hotcold.experiments.figures import FIGURES, FigureData, model_label
 from hotcold.experiments.grid import PRESETS
 
-__all__ = ["MATERIAL_DIFFERENCE", "model_difference", "write_report"]
+__all__ = ["MATERIAL_DIFFERENCE", "inline_html", "model_difference", "write_report"]
 
 #: median relative difference of the plotted values above which the models "differ materially"
 MATERIAL_DIFFERENCE = 0.10
@@ -147,7 +147,7 @@ def _difference_words(diff: float) -> str:
     )
 
 
-def _markdown(sections, claims, setup) -> str:
+def _markdown(sections, claims, setup, appendix=()) -> str:
     lines = ["# Hot-Cold: reproduction of the simulation evaluation (paper, section 5.1)", ""]
     lines += setup + ["", "## Claims", ""] + _claims_md(claims) + ["", "## Figures", ""]
     for s in sections:
@@ -174,10 +174,11 @@ def _markdown(sections, claims, setup) -> str:
         if not s.claims:
             lines.append("- no claim of the paper refers to this figure alone")
         lines.append("")
+    lines += [md for md, _ in appendix]
     return "\n".join(lines) + "\n"
 
 
-def _inline_md(text: str) -> str:
+def inline_html(text: str) -> str:
     """Escape text, render `code` and **bold** spans (the only inline markup used here)."""
     out = html.escape(text)
     parts = out.split("`")
@@ -192,7 +193,7 @@ def _yes_html(h: bool | None) -> str:
     ]
 
 
-def _html(sections, claims, setup) -> str:
+def _html(sections, claims, setup, appendix=()) -> str:
     e = html.escape
     body = ["<h1>Hot-Cold: reproduction of the simulation evaluation (paper, section 5.1)</h1>"]
     para: list[str] = []
@@ -202,13 +203,13 @@ def _html(sections, claims, setup) -> str:
             if not in_list:
                 body.append("<ul>")
                 in_list = True
-            body.append(f"<li>{_inline_md(line[2:])}</li>")
+            body.append(f"<li>{inline_html(line[2:])}</li>")
             continue
         if in_list:
             body.append("</ul>")
             in_list = False
         if line:
-            para.append(_inline_md(line))
+            para.append(inline_html(line))
         elif para:
             body.append("<p>" + " ".join(para) + "</p>")
             para = []
@@ -252,6 +253,7 @@ def _html(sections, claims, setup) -> str:
         if not s.claims:
             body.append("<li>no claim of the paper refers to this figure alone</li>")
         body.append("</ul>")
+    body += [page for _, page in appendix]
     style = (
         "body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}"
         "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #ccc;"
@@ -281,12 +283,16 @@ def write_report(
     seeds: Sequence[int],
     command: str,
     seconds: float,
+    appendix: Sequence[tuple[str, str]] = (),
 ) -> tuple[Path, Path]:
-    """Write ``report.md`` and ``report.html`` into ``out_dir``; return their paths."""
+    """Write ``report.md`` and ``report.html`` into ``out_dir``; return their paths.
+
+    ``appendix``: further sections, each as (Markdown, HTML), placed after the figures.
+    """
     out_dir = Path(out_dir)
     sections = _sections(figs, claims)
     setup = _setup_lines(table, seeds, command, seconds)
     md, page = out_dir / "report.md", out_dir / "report.html"
-    _write(md, _markdown(sections, claims, setup))
-    _write(page, _html(sections, claims, setup))
+    _write(md, _markdown(sections, claims, setup, appendix))
+    _write(page, _html(sections, claims, setup, appendix))
     return md, page

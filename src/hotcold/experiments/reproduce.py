@@ -27,6 +27,7 @@ from hotcold.experiments.figures import (
     render,
 )
 from hotcold.experiments.grid import PRESETS, Grid
+from hotcold.experiments.phi_study import PhiStudy, run_phi_study, study_grids
 from hotcold.experiments.report import write_report
 from hotcold.experiments.sweep import run_sweep
 
@@ -48,6 +49,7 @@ class ReproduceResult:
     report_html: Path
     rows: int
     seconds: float
+    phi_study: PhiStudy | None = None
 
 
 def reproduce_grids(
@@ -91,13 +93,18 @@ def reproduce(
     progress: bool = True,
     cycles: int | None = None,
     command: str = "hotcold reproduce",
+    phi_whole_range: bool | None = None,
 ) -> ReproduceResult:
-    """Run the sweep (resumable) and write every figure, its CSV and the report."""
+    """Run the sweep (resumable) and write every figure, its CSV and the report.
+
+    ``phi_whole_range``: run the static φ analyses of the φ study at every whole degree
+    (default: unless ``quick``), see :mod:`hotcold.experiments.phi_study`.
+    """
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     n = QUICK_SEEDS if quick else seeds
     seed_list = list(range(1, n + 1))
-    grids = reproduce_grids(seed_list, cycles=cycles)
+    grids = reproduce_grids(seed_list, cycles=cycles) + study_grids(seed_list, quick, cycles)
     table = run_sweep(
         grids,
         out_dir / "sweep.parquet",
@@ -117,6 +124,8 @@ def reproduce(
             pngs.append(render(f, fig_dir)[0])
         figs.extend(these)
         claims.extend(evaluate_claims(these, preset))
+    phi, phi_files, phi_md, phi_html = run_phi_study(table, fig_dir, quick, phi_whole_range)
+    pngs += [p for p in phi_files if p.suffix == ".png"]
     seconds = time.perf_counter() - t0
     md, html = write_report(
         out_dir,
@@ -126,5 +135,6 @@ def reproduce(
         seeds=seed_list,
         command=command,
         seconds=seconds,
+        appendix=[(phi_md, phi_html)],
     )
-    return ReproduceResult(out_dir, figs, pngs, claims, md, html, len(table), seconds)
+    return ReproduceResult(out_dir, figs, pngs, claims, md, html, len(table), seconds, phi)
