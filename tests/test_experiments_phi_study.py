@@ -61,6 +61,7 @@ def test_section_and_figures_exist(run) -> None:
         assert f"(figures/kpi_vs_phi-{preset}.png)" in md
         assert f'src="figures/kpi_vs_phi-{preset}.png"' in page
     assert "What it means for 137°" in md
+    assert '<a href="figures/kpi_vs_phi-reference.csv">CSV</a>' in page and "](" not in page
 
 
 def test_csv_has_the_right_series(run) -> None:

@@ -22,6 +22,7 @@ report section as Markdown and HTML.
 from __future__ import annotations
 
 import html
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -422,7 +423,10 @@ def _section_md(study: PhiStudy) -> str:
 
 def _md_to_html(md: str) -> str:
     """The section's Markdown (headings, tables, images, paragraphs) as HTML."""
-    from hotcold.experiments.report import inline_html
+    from hotcold.experiments.report import inline_html as _inline
+
+    def inline_html(text: str) -> str:  # the report's inline markup, plus [text](link)
+        return re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", r'<a href="\2">\1</a>', _inline(text))
 
     out, table, para = [], [], []
 
