@@ -113,6 +113,19 @@ def test_report_lists_every_figure_and_claim(run) -> None:
     assert page.startswith("<!DOCTYPE html>") and page.rstrip().endswith("</html>")
 
 
+def test_report_has_the_trilateration_design_space(run) -> None:
+    md = run.report_md.read_text()
+    page = run.report_html.read_text()
+    png = run.out_dir / "figures" / "trilateration-scan.png"
+    assert png.read_bytes()[:8] == PNG_MAGIC and png in run.pngs
+    assert "## Trilateration: design space and comparison" in md
+    assert "(figures/trilateration-scan.png)" in md
+    # the section says which design the figures use; its Markdown is rendered, not quoted
+    assert "use the default design, `moving_lsq`" in md
+    assert "<code>moving_lsq</code>" in page and 'src="figures/trilateration-scan.png"' in page
+    assert "<h2>Trilateration: design space and comparison</h2>" in page
+
+
 def test_claims_follow_the_data() -> None:
     """A claim's verdict is computed, not fixed: flipping the data flips it."""
 

@@ -274,6 +274,13 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def markdown_html(md: str) -> str:
+    """A Markdown section (CommonMark with tables) as HTML, rendered by markdown-it-py."""
+    from markdown_it import MarkdownIt
+
+    return MarkdownIt("commonmark", {"html": False}).enable("table").render(md)
+
+
 def write_report(
     out_dir: str | Path,
     figs: Sequence[FigureData],

@@ -28,13 +28,16 @@ from hotcold.experiments.figures import (
 )
 from hotcold.experiments.grid import PRESETS, Grid
 from hotcold.experiments.phi_study import PhiStudy, run_phi_study, study_grids
-from hotcold.experiments.report import write_report
+from hotcold.experiments.report import markdown_html, write_report
 from hotcold.experiments.sweep import run_sweep
+from hotcold.experiments.trilateration_study import run_study as run_trilateration_study
 
 __all__ = ["QUICK_SEEDS", "ReproduceResult", "reproduce", "reproduce_grids"]
 
 #: seeds of ``--quick``: the paper's own five runs per setting
 QUICK_SEEDS = 5
+#: seeds of the trilateration design-space study in a full run (it scans ~60 settings)
+TRILATERATION_SEEDS = 20
 
 
 @dataclass
@@ -126,6 +129,11 @@ def reproduce(
         claims.extend(evaluate_claims(these, preset))
     phi, phi_files, phi_md, phi_html = run_phi_study(table, fig_dir, quick, phi_whole_range)
     pngs += [p for p in phi_files if p.suffix == ".png"]
+    tri_seeds = seed_list[: QUICK_SEEDS if quick else TRILATERATION_SEEDS]
+    tri_md = run_trilateration_study(
+        fig_dir, tri_seeds, cycles or 2000, figure_href="figures/trilateration-scan.png"
+    )
+    pngs.append(fig_dir / "trilateration-scan.png")
     seconds = time.perf_counter() - t0
     md, html = write_report(
         out_dir,
@@ -135,6 +143,6 @@ def reproduce(
         seeds=seed_list,
         command=command,
         seconds=seconds,
-        appendix=[(phi_md, phi_html)],
+        appendix=[(phi_md, phi_html), (tri_md, markdown_html(tri_md))],
     )
     return ReproduceResult(out_dir, figs, pngs, claims, md, html, len(table), seconds, phi)

@@ -227,9 +227,18 @@ def _fmt(row: pd.Series) -> str:
     return f"{row.avg_distance_m:.2f} ± {row.sem_m:.2f}{mark}"
 
 
-def _markdown(scan: pd.DataFrame, comp: pd.DataFrame, seeds: int, cycles: int) -> str:
+def _markdown(scan: pd.DataFrame, comp: pd.DataFrame, seeds: int, cycles: int, figure: str) -> str:
     lines = [
         "## Trilateration: design space and comparison",
+        "",
+        "The trilateration curves of the figures above use the default design, `moving_lsq`: "
+        "one antenna and one reading per broadcast, like Hot-Cold, fitting the target's "
+        "position and velocity by least squares in dB. `static_lls` is the zig-zag eq. 1 "
+        "design of earlier releases; `three_probe` is a robot with three antennas (three "
+        "readings per broadcast), the variant the published simulator's source hints at. "
+        "Neither variant is used by the figures above.",
+        "",
+        f"![Trilateration design space]({figure})",
         "",
         f"Average distance [m], mean ± standard error over {seeds} seeds of {cycles} cycles; "
         "in parentheses the share of cycles in range where it is below 100 %.",
@@ -279,9 +288,10 @@ def run_study(
     seeds: Iterable[int] = range(1, 21),
     cycles: int = 2000,
     models: Sequence[str] = MODELS,
+    figure_href: str = "trilateration-scan.png",
 ) -> str:
     """Run the scan and the σ comparison; write the figure and CSVs to ``out_dir``;
-    return the markdown section for the report."""
+    return the markdown section for the report (``figure_href``: the figure's link)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(seeds)
@@ -290,4 +300,4 @@ def run_study(
     scan.to_csv(out / "trilateration-scan.csv", index=False)
     comp.to_csv(out / "trilateration-sigma.csv", index=False)
     _plot(scan, out / "trilateration-scan.png")
-    return _markdown(scan, comp, len(seeds), cycles)
+    return _markdown(scan, comp, len(seeds), cycles, figure_href)

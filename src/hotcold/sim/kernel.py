@@ -84,7 +84,7 @@ def _advance_run(
     traj: np.ndarray,
 ) -> None:
     """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
-    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[nk, antenna]``."""
+    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[antenna, nk]``."""
     run = runs[r]
     row = run.traj_row
     target_first = run.cycle_order == TARGET_MOVES_FIRST
@@ -118,11 +118,11 @@ def _advance_run(
             ex = rx - qx
             ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
-        reading, valid = sample(rad, d_read, fading[j, 0])
+        reading, valid = sample(rad, d_read, fading[0, j])
         if three:
             for a in range(2):
                 ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
-                za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[j, 1 + a])
+                za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j])
                 aux[3 * a] = ax
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
@@ -171,7 +171,7 @@ def _simulate_seed(
     path and fading draws are prepared once per chunk and read by each of its runs."""
     targets = np.empty((chunk + 1, 2))
     antennas = fading_keys.shape[1]
-    fading = np.zeros((chunk, 3))
+    fading = np.zeros((3, chunk))
     mob = mobility[0]
     mkey = mobility_keys[s]
     k0 = 0
@@ -181,7 +181,7 @@ def _simulate_seed(
         for a in range(antennas):
             fkey = fading_keys[s, a]
             for j in range(nk):
-                fading[j, a] = normal(fkey, k0 + j)
+                fading[a, j] = normal(fkey, k0 + j)
         for c in range(nc):
             _advance_run(
                 c * ns + s,
