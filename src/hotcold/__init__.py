@@ -10,6 +10,6 @@ from hotcold.errors import ConfigError, HotColdError, ReadingError
 
 _jit_cache.configure()
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["ConfigError", "HotColdError", "ReadingError", "__version__"]
