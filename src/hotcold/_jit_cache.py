@@ -5,7 +5,7 @@ inlines or calls compiled code from another module keeps its stale machine code 
 module is edited. So the package points numba at a cache folder named by a hash of every
 module that holds compiled code (the ``njit`` modules) and of every package module they
 import (constants such as registry codes are frozen into the compiled code): any edit in
-them selects a fresh folder, and the stale one is removed.
+them selects a fresh folder. Folders unused for ``STALE_DAYS`` days are removed.
 
 The folder is ``$HOTCOLD_CACHE_DIR`` or ``$XDG_CACHE_HOME/hotcold`` (``~/.cache/hotcold``),
 then ``numba-<hash>``. A ``NUMBA_CACHE_DIR`` set by the user is respected as the parent.
@@ -19,11 +19,13 @@ import os
 import re
 import shutil
 import sys
+import time
 from pathlib import Path
 
 __all__ = ["compiled_sources", "configure", "sources_digest"]
 
 _PACKAGE = Path(__file__).resolve().parent
+STALE_DAYS = 14  # a cache folder unused this long is removed when a new one is made
 _IMPORT = re.compile(r"^\s*(?:from|import)\s+hotcold((?:\.\w+)*)", re.MULTILINE)
 
 
@@ -59,6 +61,18 @@ def sources_digest(root: Path = _PACKAGE) -> str:
     return h.hexdigest()[:16]
 
 
+def _prune(keep: Path) -> None:
+    """Remove the caches of sources not used for ``STALE_DAYS`` days. Caches of other
+    checkouts in use (a second work tree, a CI clone) are kept: each run touches its own."""
+    cutoff = time.time() - STALE_DAYS * 86400
+    for old in keep.parent.glob("numba-*"):
+        try:
+            if old != keep and old.stat().st_mtime < cutoff:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            continue
+
+
 def configure() -> Path | None:
     """Point numba's cache at the folder of the current compiled sources; return it."""
     base = os.environ.get("HOTCOLD_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
@@ -69,9 +83,9 @@ def configure() -> Path | None:
         folder = Path(base) / f"numba-{sources_digest()}"
         if not folder.is_dir():
             folder.mkdir(parents=True, exist_ok=True)
-            for old in folder.parent.glob("numba-*"):
-                if old != folder:
-                    shutil.rmtree(old, ignore_errors=True)
+            _prune(folder)
+        else:
+            os.utime(folder)  # in use: keep it from being pruned
     except OSError:
         return None  # no writable cache: numba compiles in memory (correct, only slower)
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
