@@ -26,7 +26,7 @@ Python work.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from numba import njit
@@ -39,6 +39,7 @@ from hotcold.rng import STREAM_MOBILITY, stream_key, uniform
 __all__ = [
     "MOBILITY_DTYPE",
     "MOBILITY_MODELS",
+    "Coordinate",
     "MobilityConfig",
     "ScriptPoint",
     "TargetBatch",
@@ -55,13 +56,17 @@ MOB_SCRIPTED = MOBILITY_MODELS["scripted"]
 MobilityName = Literal[tuple(MOBILITY_MODELS)]  # type: ignore[valid-type]
 
 
+#: a coordinate [m]: finite, within a million metres of the origin
+Coordinate = Annotated[float, Field(ge=-1e6, le=1e6, allow_inf_nan=False)]
+
+
 class ScriptPoint(BaseModel):
     """A timed waypoint of a scripted target."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     t_s: float = Field(ge=0, allow_inf_nan=False)
-    x: float = Field(allow_inf_nan=False)
-    y: float = Field(allow_inf_nan=False)
+    x: float = Field(ge=-1e6, le=1e6, allow_inf_nan=False)
+    y: float = Field(ge=-1e6, le=1e6, allow_inf_nan=False)
 
 
 class MobilityConfig(BaseModel):
@@ -72,7 +77,9 @@ class MobilityConfig(BaseModel):
     model: MobilityName = "random_waypoint"
     speed_kmh: float = Field(3.6, gt=0, le=200, allow_inf_nan=False)
     waypoint_interval: int = Field(100, ge=1, description="cycles between waypoints")
-    start: tuple[float, float] | None = Field(None, description="start [m]; None = centre")
+    start: tuple[Coordinate, Coordinate] | None = Field(
+        None, description="start [m]; None = centre"
+    )
     script: tuple[ScriptPoint, ...] = ()
 
     @field_validator("script")

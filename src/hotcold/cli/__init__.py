@@ -10,6 +10,7 @@ from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
+from hotcold.errors import Interrupted
 
 app = typer.Typer(
     name="hotcold",
@@ -48,6 +49,66 @@ app.command("sweep")(sweep)
 app.add_typer(analyze_app, name="analyze")
 
 
-def main() -> None:
-    """Console entry point."""
-    app()
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: the one error boundary of the command line.
+
+    Exit status 0 on success; 2 with one line naming the input for every bad input (an
+    option, a config or grid key, an output path); 130 with one line on Ctrl-C; 1 with a
+    traceback and a request for a bug report only for a genuine internal error.
+    """
+    raise SystemExit(run(argv))
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
+    try:
+        status = app(args=argv, prog_name="hotcold", standalone_mode=False)
+    except typer.Exit as exc:
+        return int(exc.exit_code or 0)
+    except (KeyboardInterrupt, typer.Abort):
+        typer.echo("hotcold: interrupted", err=True)
+        return 130
+    except Interrupted as exc:  # a command that says what was kept and how to go on
+        typer.echo(f"hotcold: interrupted: {exc}", err=True)
+        return 130
+    except typer.TyperException as exc:  # usage errors: one line, with where to find help
+        ctx = getattr(exc, "ctx", None)
+        where = ctx.command_path if ctx is not None else "hotcold"
+        text = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+        typer.echo(f"{where}: error: {text} (see '{where} --help')", err=True)
+        return int(getattr(exc, "exit_code", 2))
+    except Exception as exc:  # noqa: BLE001 - this is the boundary
+        message = user_error(exc)
+        if message is None:
+            import traceback
+
+            traceback.print_exc()
+            _error(
+                "this is a bug in hotcold, not in your input; please report it with the "
+                "command line and the traceback above"
+            )
+            return 1
+        _error(message)
+        return 2
+    return int(status or 0) if isinstance(status, int) else 0
+
+
+def user_error(exc: BaseException) -> str | None:
+    """The one-line message for an error caused by the user's input, or None for a bug."""
+    from pydantic import ValidationError
+
+    from hotcold.errors import HotColdError
+
+    if isinstance(exc, HotColdError):
+        return str(exc)
+    if isinstance(exc, ValidationError):
+        from hotcold.sim.config import explain_validation
+
+        return explain_validation(exc)
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    return None
+
+
+def _error(message: str) -> None:
+    typer.echo(f"hotcold: error: {message}", err=True)

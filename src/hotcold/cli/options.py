@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
+from pathlib import Path
 
 import typer
 
-__all__ = ["finite_float"]
+__all__ = ["finite_float", "output_dir", "output_file"]
 
 
 def finite_float(
@@ -37,3 +39,45 @@ def finite_float(
         return value
 
     return check
+
+
+def _writable_ancestor(path: Path, option: str) -> None:
+    """The nearest existing ancestor of ``path`` must be a directory we may write in."""
+    probe = path.parent
+    while not probe.exists():
+        if probe == probe.parent:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise typer.BadParameter(f"{probe} is not a directory", param_hint=option)
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise typer.BadParameter(f"{probe} is not writable", param_hint=option)
+
+
+def output_dir(path: Path, option: str) -> Path:
+    """Check, without creating anything, that ``path`` can be (or is) a writable directory."""
+    if str(path).strip() == "":
+        raise typer.BadParameter("an empty path is not a directory", param_hint=option)
+    if path.exists():
+        if not path.is_dir():
+            raise typer.BadParameter(f"{path} exists and is not a directory", param_hint=option)
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise typer.BadParameter(f"{path} is not writable", param_hint=option)
+        return path
+    _writable_ancestor(path, option)
+    return path
+
+
+def output_file(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """Check, without creating anything, that ``path`` can be written as a file."""
+    if str(path).strip() == "" or path.name == "":
+        raise typer.BadParameter("an empty path is not a file", param_hint=option)
+    if suffixes and path.suffix not in suffixes:
+        raise typer.BadParameter(f"must end in {' or '.join(suffixes)}", param_hint=option)
+    if path.is_dir():
+        raise typer.BadParameter(f"{path} is a directory, not a file", param_hint=option)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise typer.BadParameter(f"{path} is not writable", param_hint=option)
+    if not path.exists():
+        _writable_ancestor(path, option)
+    return path

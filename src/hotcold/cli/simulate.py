@@ -158,7 +158,9 @@ def simulate(
         else:
             cfg = SimConfig.preset(radio.value, **overrides)
     except (ConfigError, ValueError) as exc:
-        raise typer.BadParameter(str(exc)) from exc
+        raise typer.BadParameter(
+            str(exc), param_hint="--config" if config is not None else None
+        ) from exc
     result = run_simulation(cfg, range(seed, seed + runs))
     table = result.columns
     summary = {

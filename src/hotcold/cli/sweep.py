@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
-from hotcold.cli.reproduce import check_scheduler, check_writable_dir
+from hotcold.cli.options import output_file
+from hotcold.cli.reproduce import check_scheduler
 
 __all__ = ["sweep"]
 
@@ -25,6 +27,9 @@ def _floats(text: str | None, option: str) -> list[float] | None:
         ) from exc
     if not values:
         raise typer.BadParameter("empty list", param_hint=option)
+    bad = [v for v in values if not math.isfinite(v)]
+    if bad:
+        raise typer.BadParameter(f"{bad[0]!r} is not a finite number", param_hint=option)
     return values
 
 
@@ -35,6 +40,37 @@ def _ints(text: str | None, option: str) -> list[int] | None:
     if any(v != int(v) for v in values):
         raise typer.BadParameter(f"{text!r} must list integers", param_hint=option)
     return [int(v) for v in values]
+
+
+#: grid key -> the option that sets it (for messages that name what the user typed)
+_OPTION_OF = {
+    "sws": "--sws",
+    "sigma_db": "--sigma",
+    "robot_speed_kmh": "--robot-speed",
+    "kalman_r": "--kalman-r",
+    "preset": "--preset",
+    "policy": "--policy",
+    "estimator": "--estimator",
+    "radio_model": "--radio-model",
+    "cycles": "--cycles",
+}
+#: a setting's configuration key -> the grid key that sets it
+_GRID_KEY_OF = {
+    "policy.sws": "sws",
+    "radio.sigma_db": "sigma_db",
+    "robot.speed_kmh": "robot_speed_kmh",
+    "policy.kalman_r": "kalman_r",
+    "policy.estimator": "estimator",
+    "radio.model": "radio_model",
+    "cycles": "cycles",
+}
+
+
+def _name(key: str, given: dict[str, Any]) -> str:
+    """How to name grid ``key`` to the user: its option if one was given, else the key."""
+    if given.get(key) is not None and key in _OPTION_OF:
+        return _OPTION_OF[key]
+    return f"grid key {key!r}"
 
 
 def _words(text: str | None) -> list[str] | None:
@@ -84,12 +120,12 @@ def sweep(
     """Run every combination of the listed values, one row per run in --out."""
     from pydantic import ValidationError
 
+    from hotcold.errors import ConfigError
     from hotcold.experiments.grid import Grid
     from hotcold.experiments.sweep import run_sweep
+    from hotcold.sim.config import explain_validation
 
-    if out.suffix not in (".parquet", ".csv"):
-        raise typer.BadParameter("must end in .parquet or .csv", param_hint="--out")
-    check_writable_dir(out.parent if str(out.parent) else Path("."), "--out")
+    output_file(out, "--out", (".parquet", ".csv"))
     scheduler = check_scheduler(scheduler)
     spec: dict[str, Any] = {}
     if grid_file is not None:
@@ -98,6 +134,11 @@ def sweep(
             spec = json.loads(text) if grid_file.suffix == ".json" else tomllib.loads(text)
         except (OSError, ValueError) as exc:
             raise typer.BadParameter(str(exc), param_hint="--grid") from exc
+        if not isinstance(spec, dict):
+            raise typer.BadParameter(
+                f"the top level must be an object of grid keys, got {type(spec).__name__}",
+                param_hint="--grid",
+            )
     given = {
         "preset": _words(preset),
         "policy": _words(policy),
@@ -114,8 +155,18 @@ def sweep(
     try:
         grid = Grid.model_validate(spec)
     except ValidationError as exc:
-        msg = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
-        raise typer.BadParameter(msg, param_hint="grid") from exc
+        top = {str(e["loc"][0]) for e in exc.errors() if e["loc"]}
+        hint = ", ".join(sorted(_name(k, given) for k in top)) or "grid"
+        raise typer.BadParameter(explain_validation(exc, Grid), param_hint=hint) from exc
+    try:  # every setting is validated before anything runs or is written
+        grid.points()
+    except ValidationError as exc:
+        keys = {".".join(map(str, e["loc"])) for e in exc.errors()}
+        names = sorted({_name(_GRID_KEY_OF[k], given) for k in keys if k in _GRID_KEY_OF})
+        hint = ", ".join(names) or "grid key 'overrides'"
+        raise typer.BadParameter(explain_validation(exc), param_hint=hint) from exc
+    except ConfigError as exc:
+        raise typer.BadParameter(str(exc), param_hint="grid") from exc
     table = run_sweep(
         grid,
         out,

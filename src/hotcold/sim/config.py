@@ -16,13 +16,14 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hotcold.errors import ConfigError
-from hotcold.mobility import MobilityConfig
+from hotcold.mobility import Coordinate, MobilityConfig
 from hotcold.policies.config import PolicyConfig
 from hotcold.radio import RadioConfig
 from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
 
 __all__ = ["ArenaConfig", "MetricsConfig", "RobotConfig", "SimConfig", "load_config"]
 
+Point = tuple[Coordinate, Coordinate]
 CycleOrderName = Literal[tuple(CYCLE_ORDERS)]  # type: ignore[valid-type]
 SafetyName = Literal[tuple(SAFETY_FILTERS)]  # type: ignore[valid-type]
 
@@ -50,10 +51,10 @@ class RobotConfig(BaseModel):
         allow_inf_nan=False,
         description="heading corrections up to this are made while driving, at no time cost",
     )
-    start: tuple[float, float] | None = Field(
+    start: Point | None = Field(
         None, description="absolute start [m]; None = target start + start_offset"
     )
-    start_offset: tuple[float, float] | None = Field(
+    start_offset: Point | None = Field(
         None, description="offset from the target's start [m]; None = (0, range/2)"
     )
     start_heading_deg: float = Field(0.0, ge=-360, le=360, allow_inf_nan=False)
@@ -141,15 +142,24 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _explain(exc: ValidationError, model: type[BaseModel]) -> str:
+def explain_validation(exc: ValidationError, model: type[BaseModel] | None = None) -> str:
+    """One line that names every invalid key, what is wrong with it and the value given."""
+    if model is None:
+        model = SimConfig if exc.title == "SimConfig" else None
+    return _explain(exc, model)
+
+
+def _explain(exc: ValidationError, model: type[BaseModel] | None) -> str:
     lines = []
     for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"])
+        loc = ".".join(str(p) for p in err["loc"]) or "(top level)"
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
-            known = _field_names(model, err["loc"][:-1])
+            known = _field_names(model, err["loc"][:-1]) if model is not None else []
             close = difflib.get_close_matches(str(err["loc"][-1]), known, n=1)
             msg = "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
+        elif not isinstance(err.get("input"), (dict, list)) and "input" in err:
+            msg += f" (got {err['input']!r})"
         lines.append(f"{loc}: {msg}")
     return "; ".join(lines)
 
@@ -174,6 +184,11 @@ def load_config(path: str | Path, *, preset: str = "paper") -> SimConfig:
         data = tomllib.loads(text) if p.suffix != ".json" else json.loads(text)
     except (OSError, ValueError) as exc:
         raise ConfigError(f"config file {p}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"config file {p}: the top level must be an object of configuration keys, "
+            f"got {type(data).__name__}"
+        )
     try:
         return SimConfig.preset(preset, **data)
     except ValidationError as exc:
