@@ -52,6 +52,19 @@ def test_chunking_does_not_change_results(configs: list[SimConfig], chunk: int) 
     assert np.array_equal(got.cycles_in_halt.to_numpy(), ref.cycles_in_halt.to_numpy())
 
 
+@pytest.mark.parametrize("block_runs", [1, 3, 7])
+def test_blocks_and_segments_do_not_change_results(
+    configs: list[SimConfig], block_runs: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hotcold.sim.engine as engine
+
+    ref = simulate(configs, [5, 6, 9]).runs
+    monkeypatch.setattr(engine, "SEGMENT_WORK", 700)  # a compiled call every few cycles
+    got = simulate(configs, [5, 6, 9], block_runs=block_runs, chunk_cycles=33).runs
+    for col in ("avg_distance_m", "cycles_in_range", "cycles_in_halt", "correct_decisions"):
+        assert np.array_equal(got[col].to_numpy(), ref[col].to_numpy()), col
+
+
 def test_trajectories_agree_with_kpis(configs: list[SimConfig]) -> None:
     res = simulate(configs, [4], trajectories=[(0, 4), (2, 4)], chunk_cycles=64)
     assert set(res.trajectories) == {(0, 4), (2, 4)}

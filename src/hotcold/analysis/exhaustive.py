@@ -21,7 +21,7 @@ Conventions (the paper leaves them open; see docs/analysis.md for the alternativ
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,6 +132,7 @@ def run_exhaustive(
     max_steps: int = 10_000,
     halt_before_first_step: bool = True,
     rotate_on_tie: bool = False,
+    progress: Callable[[int, int], None] | None = None,
 ) -> ExhaustiveResult:
     """Run every walk of the inclusive integer ranges and average the steps per (phi, tau).
 
@@ -152,6 +153,7 @@ def run_exhaustive(
         max_steps=max_steps,
         halt_before_first_step=halt_before_first_step,
         rotate_on_tie=rotate_on_tie,
+        progress=progress,
     )
 
 
@@ -167,8 +169,10 @@ def exhaustive_at(
     max_steps: int = 10_000,
     halt_before_first_step: bool = True,
     rotate_on_tie: bool = False,
+    progress: Callable[[int, int], None] | None = None,
 ) -> ExhaustiveResult:
-    """:func:`run_exhaustive` for a list of distinct whole-degree angles in [1, 359]."""
+    """:func:`run_exhaustive` for a list of distinct whole-degree angles in [1, 359];
+    ``progress(done, total)`` is called after each angle."""
     phi_arr = check_phi_list(phis)
     check_int_range("beta", beta_min, beta_max, minimum=0, maximum=359)
     check_int_range("rho", rho_min, rho_max, minimum=1, maximum=1_000_000)
@@ -177,15 +181,21 @@ def exhaustive_at(
     betas = np.arange(beta_min, beta_max + 1)
     rhos = np.arange(rho_min, rho_max + 1)
     taus = np.arange(tau_min, tau_max + 1)
-    steps = walk_steps(
-        phi_arr,
-        betas,
-        rhos,
-        taus,
-        max_steps=max_steps,
-        halt_before_first_step=halt_before_first_step,
-        rotate_on_tie=rotate_on_tie,
-    )
+    # one angle at a time (its walks still run in parallel): Ctrl-C is honoured between
+    # angles, and the caller can show progress
+    steps = np.empty((phi_arr.shape[0], betas.shape[0], rhos.shape[0], taus.shape[0]), np.int32)
+    for i in range(phi_arr.shape[0]):
+        steps[i] = walk_steps(
+            phi_arr[i : i + 1],
+            betas,
+            rhos,
+            taus,
+            max_steps=max_steps,
+            halt_before_first_step=halt_before_first_step,
+            rotate_on_tie=rotate_on_tie,
+        )[0]
+        if progress is not None:
+            progress(i + 1, phi_arr.shape[0])
     ok = steps >= 0
     vals = np.where(ok, steps, 0).astype(np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -6,11 +6,12 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.table import Table
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 __all__ = ["app"]
 
@@ -19,7 +20,43 @@ app = typer.Typer(
     no_args_is_help=True,
 )
 
-OutOpt = Annotated[Path | None, typer.Option("--out", help="Output folder for PNG and CSV files.")]
+OutOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--out",
+        help="Output folder for PNG and CSV files (default: out/analysis/NAME; with --json "
+        "and no --out no files are written).",
+    ),
+]
+
+#: the largest jobs the command line starts (estimated from the grid before any work)
+MAX_NUMERICAL_CELLS = 20_000_000  # phi x epsilon x theta trials: about 40 s here
+MAX_CASES = 5_000_000  # convergence: random geometries (about 0.5 GB)
+MAX_WALK_STEPS = 100_000_000  # convergence: walks x steps per walk
+
+
+def _outputs(out: Path | None, as_json: bool, name: str) -> Path | None:
+    """Where the files go (checked now, created only when written), or None for none."""
+    from hotcold.cli.options import output_dir
+
+    if out is None:
+        return None if as_json else Path("out/analysis") / name
+    return output_dir(out, "--out")
+
+
+def _progress(label: str, total: int):
+    """A progress bar on stderr when it is a terminal (for jobs of more than a moment)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=label, unit="phi", disable=None, leave=False)
+
+    def update(done: int, _total: int) -> None:
+        bar.n = done
+        bar.refresh()
+        if done >= total:
+            bar.close()
+
+    return update
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
 
 
@@ -43,7 +80,15 @@ def _angle(opt: str, v: float) -> float:
     return v
 
 
+def _table(title: str) -> Table:
+    from rich.table import Table
+
+    return Table(title=title)
+
+
 def _emit(obj: dict[str, Any], as_json: bool, table: Table, files: list[Path]) -> None:
+    from rich.console import Console
+
     if as_json:
         obj = {**obj, "files": [str(f) for f in files]}
         typer.echo(json.dumps(obj))
@@ -65,7 +110,9 @@ def geometric(
     phi: Annotated[
         list[float] | None, typer.Option("--phi", help="Angles to draw (deg, repeatable).")
     ] = None,
-    step: Annotated[float, typer.Option("--step", help="Step length (distance units).")] = 10.0,
+    step: Annotated[
+        float, typer.Option("--step", help="Step length (distance units), in (0, 1e6].")
+    ] = 10.0,
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -73,12 +120,13 @@ def geometric(
     from hotcold.analysis.geometric import geometric_json, run_geometric, write_geometric_outputs
 
     phis = tuple(_angle("--phi", p) for p in (phi or [120.0, 144.0]))
-    if not math.isfinite(step) or step <= 0:
-        raise typer.BadParameter(f"must be a finite number > 0, got {step}", param_hint="'--step'")
+    if not math.isfinite(step) or not 0 < step <= 1e6:
+        raise typer.BadParameter(f"must be a number in (0, 1e6], got {step}", param_hint="'--step'")
+    where = _outputs(out, as_json, "geometric")
     res = run_geometric(phis, step)
-    files = write_geometric_outputs(res, out or Path("out/analysis/geometric"))
+    files = write_geometric_outputs(res, where) if where is not None else []
     obj = geometric_json(res)
-    table = Table(title="Geometric analysis (section 4.1)")
+    table = _table("Geometric analysis (section 4.1)")
     for col in ("phi", "C", "D", "D strictly inside target area"):
         table.add_column(col)
     for c in obj["constructions"]:
@@ -112,12 +160,20 @@ def numerical(
     _int_range("--phi-min", "--phi-max", phi_min, phi_max, 1, 359)
     _int_range("--eps-min", "--eps-max", eps_min, eps_max, 0, 359)
     _int_range("--theta-min", "--theta-max", theta_min, theta_max, 0, 359)
+    cells = (phi_max - phi_min + 1) * (eps_max - eps_min + 1) * (theta_max - theta_min + 1)
+    if cells > MAX_NUMERICAL_CELLS:
+        raise typer.BadParameter(
+            f"{cells:,} phi x epsilon x theta trials is more than the {MAX_NUMERICAL_CELLS:,} "
+            "this command runs (about 40 s); narrow the phi or epsilon range",
+            param_hint="'--phi-min/--phi-max/--eps-min/--eps-max'",
+        )
+    where = _outputs(out, as_json, "numerical")
     t0 = time.perf_counter()
     res = run_numerical(phi_min, phi_max, eps_min, eps_max, theta_min, theta_max)
     elapsed = time.perf_counter() - t0
-    files = write_numerical_outputs(res, out or Path("out/analysis/numerical"))
+    files = write_numerical_outputs(res, where) if where is not None else []
     obj = numerical_json(res) | {"elapsed_s": round(elapsed, 3)}
-    table = Table(title="Numerical analysis (section 4.2): mean rotations over valid epsilon")
+    table = _table("Numerical analysis (section 4.2): mean rotations over valid epsilon")
     for col in ("phi", "mean rotations", "valid trials %", "valid epsilon %"):
         table.add_column(col, justify="right")
     for row in obj["per_phi"]:
@@ -168,6 +224,7 @@ def exhaustive(
     _int_range("--rho-min", "--rho-max", rho_min, rho_max, 1, 100_000)
     _int_range("--tau-min", "--tau-max", tau_min, tau_max, 1, 100_000)
     _int_range("--max-steps", "--max-steps", max_steps, max_steps, 1, 10**8)
+    where = _outputs(out, as_json, "exhaustive")
     t0 = time.perf_counter()
     res = run_exhaustive(
         phi_min,
@@ -179,11 +236,12 @@ def exhaustive(
         tau_min,
         tau_max,
         max_steps=max_steps,
+        progress=_progress("exhaustive", phi_max - phi_min + 1),
     )
     elapsed = time.perf_counter() - t0
-    files = write_exhaustive_outputs(res, out or Path("out/analysis/exhaustive"))
+    files = write_exhaustive_outputs(res, where) if where is not None else []
     obj = exhaustive_json(res) | {"elapsed_s": round(elapsed, 3)}
-    table = Table(title=f"Exhaustive analysis (section 4.3): {res.runs:,} walks")
+    table = _table(f"Exhaustive analysis (section 4.3): {res.runs:,} walks")
     table.add_column("phi", justify="right")
     for t in res.taus:
         table.add_column(f"τ{int(t)}", justify="right")
@@ -233,20 +291,33 @@ def convergence(
     )
 
     _angle("--phi", phi)
-    _int_range("--cases", "--cases", cases, cases, 0, 10**8)
+    if any(math.isclose(phi, deg, abs_tol=1e-9) for deg in (90.0, 180.0, 270.0)):
+        raise typer.BadParameter(
+            f"Lemma 2 is undefined at phi = {phi:g}: its thresholds divide by sin(phi) and "
+            "sin(2 phi), which vanish at 90, 180 and 270 deg",
+            param_hint="'--phi'",
+        )
+    _int_range("--cases", "--cases", cases, cases, 0, MAX_CASES)
     _int_range("--walks", "--walks", walks, walks, 0, 10**6)
     _int_range("--walk-steps", "--walk-steps", walk_steps, walk_steps, 1, 10**6)
+    if walks * walk_steps > MAX_WALK_STEPS:
+        raise typer.BadParameter(
+            f"{walks:,} walks x {walk_steps:,} steps is more than the {MAX_WALK_STEPS:,} "
+            "steps this command runs",
+            param_hint="'--walks/--walk-steps'",
+        )
     if not math.isfinite(target_step) or target_step < 0:
         raise typer.BadParameter(
             f"must be a finite number >= 0, got {target_step}", param_hint="'--target-step'"
         )
     if seed < 0:
         raise typer.BadParameter(f"must be >= 0, got {seed}", param_hint="'--seed'")
+    where = _outputs(out, as_json, "convergence")
     thr = thresholds_at(phi)
     chk = check_lemmas(phi, cases, walks, walk_steps, target_step, seed)
-    files = write_convergence_outputs(thr, chk, out or Path("out/analysis/convergence"))
+    files = write_convergence_outputs(thr, chk, where) if where is not None else []
     obj = convergence_json(thr, chk)
-    table = Table(title=f"Convergence analysis (section 4.4) at phi = {phi:g} deg")
+    table = _table(f"Convergence analysis (section 4.4) at phi = {phi:g} deg")
     for col in ("threshold", "computed", "paper (printed for 137)", "formula"):
         table.add_column(col)
     for name in ("r1", "r2", "r3"):
@@ -261,7 +332,10 @@ def convergence(
     table.caption = (
         f"r1 < r2 for t > s/2: {thr.r1_below_r2}; r1 < r3 for t > s/2: {thr.r1_below_r3}; "
         f"Lemma 2 conclusion holds: {thr.lemma2_holds}. Simulated: {chk.checked_cases} cases, "
-        f"{chk.violations} violations. The printed coefficients correspond to phi = {fit:.2f} "
-        "deg, not 137."
+        f"{chk.violations} violations."
     )
+    if abs(phi - 137.0) < 0.5:  # the paper prints its coefficients for 137 deg
+        table.caption += (
+            f" The paper's printed coefficients correspond to phi = {fit:.2f} deg, not 137."
+        )
     _emit(obj, as_json, table, files)

@@ -161,7 +161,11 @@ def simulate(
         raise typer.BadParameter(
             str(exc), param_hint="--config" if config is not None else None
         ) from exc
+    import time
+
+    t0 = time.perf_counter()
     result = run_simulation(cfg, range(seed, seed + runs))
+    seconds = time.perf_counter() - t0
     table = result.columns
     summary = {
         col: {"mean": float(np.mean(table[col])), "std": float(np.std(table[col]))}
@@ -169,33 +173,50 @@ def simulate(
     }
     link = cfg.radio.link_budget()
     if as_json:
-        payload = {
-            "params": {
-                **cfg.model_dump(mode="json"),
-                "seeds": [seed, seed + runs - 1],
-                "range_m": link.range_m,
-                "halt_threshold_dbm": cfg.policy.halt_threshold_dbm(link),
-            },
-            "runs": [
-                {
-                    "seed": int(s),
-                    "avg_distance_m": float(d),
-                    "cycles_in_range": int(r),
-                    "cycles_in_halt": int(h),
-                }
-                for s, d, r, h in zip(
-                    table["seed"],
-                    table["avg_distance_m"],
-                    table["cycles_in_range"],
-                    table["cycles_in_halt"],
-                    strict=True,
-                )
-            ],
-            "summary": summary,
-        }
-        typer.echo(json.dumps(payload, allow_nan=False))
+        _write_json(cfg, table, summary, link, seed, runs, seconds)
         return
     _print_table(cfg, table, summary, link.range_m, cfg.policy.halt_threshold_dbm(link))
+
+
+def _write_json(cfg, table, summary, link, seed: int, runs: int, seconds: float) -> None:
+    """One JSON object on stdout; the runs are written row by row (memory stays flat)."""
+    import sys
+
+    from hotcold.provenance import provenance
+
+    head = {
+        "params": {
+            **cfg.model_dump(mode="json"),
+            "seeds": [seed, seed + runs - 1],
+            "range_m": link.range_m,
+            "halt_threshold_dbm": cfg.policy.halt_threshold_dbm(link),
+        },
+        "summary": summary,
+        "provenance": provenance(seconds=seconds),
+    }
+    out = sys.stdout
+    out.write(json.dumps(head, allow_nan=False)[:-1] + ', "runs": [')
+    cols = zip(
+        table["seed"].tolist(),
+        table["avg_distance_m"].tolist(),
+        table["cycles_in_range"].tolist(),
+        table["cycles_in_halt"].tolist(),
+        strict=True,
+    )
+    for i, (s, d, r, h) in enumerate(cols):
+        out.write(
+            ("" if i == 0 else ", ")
+            + json.dumps(
+                {"seed": s, "avg_distance_m": d, "cycles_in_range": r, "cycles_in_halt": h},
+                allow_nan=False,
+            )
+        )
+    out.write("]}\n")
+    out.flush()
+
+
+#: the console table lists at most this many runs (the summary covers them all)
+TABLE_ROWS = 20
 
 
 def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
@@ -252,14 +273,17 @@ def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float
     t.add_column("avg distance (m)", justify="right")
     t.add_column("cycles in range", justify="right")
     t.add_column("cycles in halt", justify="right")
+    n = len(table["seed"])
     for s, d, r, h in zip(
-        table["seed"],
-        table["avg_distance_m"],
-        table["cycles_in_range"],
-        table["cycles_in_halt"],
+        table["seed"][:TABLE_ROWS],
+        table["avg_distance_m"][:TABLE_ROWS],
+        table["cycles_in_range"][:TABLE_ROWS],
+        table["cycles_in_halt"][:TABLE_ROWS],
         strict=True,
     ):
         t.add_row(str(s), f"{d:.2f}", str(r), str(h))
+    if n > TABLE_ROWS:
+        t.add_row(f"… {n - TABLE_ROWS:,} more", "(--json lists every run)", "", "")
     t.add_section()
     t.add_row(
         "mean",

@@ -30,7 +30,7 @@ from typing import Any
 
 import pandas as pd
 
-from hotcold.errors import ConfigError, HotColdError
+from hotcold.errors import ConfigError, HotColdError, Interrupted
 from hotcold.experiments.grid import Grid, Point, expand, flatten
 from hotcold.sim import SimConfig, simulate
 
@@ -56,6 +56,10 @@ KPI_OUTPUTS = (
 )
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d{1,5})?$|^[^\s/:]+:\d{1,5}$")
+
+
+#: how long to wait for an existing scheduler before giving up
+SCHEDULER_TIMEOUT = "5s"
 
 
 class SweepError(HotColdError, RuntimeError):
@@ -84,6 +88,24 @@ def check_scheduler_address(address: str) -> str:
             f"scheduler: {address!r} is not a scheduler address like tcp://127.0.0.1:8786"
         )
     return address
+
+
+def probe_scheduler(address: str, timeout_s: float = 2.0) -> None:
+    """Fail fast, before anything is written, when nothing listens at a TCP scheduler
+    address (a refused or timed-out connection); other protocols are left to Dask."""
+    import socket
+
+    m = re.match(r"^(?:tcp://)?\[?([^\s\]/]+?)\]?:(\d{1,5})$", address)
+    if m is None:
+        return
+    host, port = m.group(1), int(m.group(2))
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as exc:
+        raise SweepError(
+            f"scheduler: nothing answers at {address} ({exc.strerror or type(exc).__name__}); "
+            "start the scheduler or leave --scheduler out for a local cluster"
+        ) from None
 
 
 def parts_dir(out: str | Path) -> Path:
@@ -174,7 +196,13 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        client = Client(scheduler, timeout="20s")
+        try:
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(
+                f"scheduler: cannot reach the Dask scheduler at {scheduler} "
+                f"within {SCHEDULER_TIMEOUT} ({type(exc).__name__})"
+            ) from None
         try:
             yield client
         finally:
@@ -192,8 +220,8 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
     try:
         yield client
     finally:
-        client.close()
-        cluster.close()
+        client.close(timeout=2)
+        cluster.close(timeout=2)
 
 
 def run_sweep(
@@ -223,6 +251,8 @@ def run_sweep(
         points = expand(items) if items and isinstance(items[0], Grid) else items
     if not points:
         raise SweepError("the sweep has no settings")
+    if scheduler is not None:
+        probe_scheduler(check_scheduler_address(scheduler))
     out = Path(out)
     folder = parts_dir(out)
     folder.mkdir(parents=True, exist_ok=True)
@@ -245,7 +275,8 @@ def run_sweep(
         if crash_after is not None and written >= crash_after:
             os.kill(os.getpid(), signal.SIGKILL)
 
-    bar = _progress(progress, total, total - sum(t.rows for t in tasks), description)
+    initial = total - sum(t.rows for t in tasks)
+    bar = _progress(progress, total, initial, description)
     try:
         if tasks and workers == 0 and scheduler is None:
             for task in tasks:
@@ -263,6 +294,13 @@ def run_sweep(
                     store(task, fut.result())
                     bar.update(task.rows)
                     fut.release()
+    except KeyboardInterrupt:
+        bar.close()
+        saved = initial + sum(t.rows for t in tasks if (folder / f"part-{t.key}.parquet").exists())
+        raise Interrupted(
+            f"{saved:,} of {total:,} runs are saved in {folder}; run the same command again "
+            "to resume"
+        ) from None
     finally:
         bar.close()
     return _combine(points, folder, out)

@@ -45,6 +45,8 @@ __all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "simulate"]
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 #: cycles prepared at a time per seed (a thread's buffers: 24 B a cycle)
 DEFAULT_CHUNK_CYCLES = 512
+#: robot-cycles of one compiled call (about half a second): Ctrl-C waits for no more
+SEGMENT_WORK = 20_000_000
 #: the columns of a result, in order
 RUN_COLUMNS = ("config", "seed", *KPI_COLUMNS, "decisions", "correct_decisions")
 
@@ -78,6 +80,12 @@ class SimResult:
 
 
 def _validate_seeds(seeds: Iterable[int]) -> np.ndarray:
+    if isinstance(seeds, range) and seeds.step > 0:  # distinct by construction
+        if len(seeds) == 0:
+            raise ConfigError("seeds: at least one seed is required")
+        if seeds.start < 0 or seeds[-1] >= 2**63:
+            raise ConfigError(f"seeds: each seed must be an integer in [0, 2**63), got {seeds}")
+        return np.arange(seeds.start, seeds.stop, seeds.step, dtype=np.int64)
     out = []
     for s in seeds:
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= s < 2**63:
@@ -246,26 +254,30 @@ class _World:
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
         parallel = ns > 1 and n * w.cycles >= K.PARALLEL_MIN_WORK
         block = K.simulate_block if parallel else K.simulate_block_serial
-        block(
-            w.cycles,
-            chunk,
-            mobility,
-            script,
-            mobility_keys,
-            fading_keys,
-            target_state,
-            runs,
-            radio,
-            policy,
-            state,
-            buf,
-            safety,
-            robot,
-            drive,
-            mparams,
-            metrics,
-            traj,
-        )
+        # segments of at most SEGMENT_WORK robot-cycles: Ctrl-C is honoured between them
+        segment = max(chunk, SEGMENT_WORK // n // chunk * chunk)
+        for k_start in range(0, w.cycles, segment):
+            block(
+                k_start,
+                min(k_start + segment, w.cycles),
+                chunk,
+                mobility,
+                script,
+                mobility_keys,
+                fading_keys,
+                target_state,
+                runs,
+                radio,
+                policy,
+                state,
+                buf,
+                safety,
+                robot,
+                drive,
+                mparams,
+                metrics,
+                traj,
+            )
         part = {
             "config": np.repeat(self.indices, ns),
             "seed": np.tile(seeds, nc),

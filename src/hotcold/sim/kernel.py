@@ -148,7 +148,8 @@ def _simulate_seed(
     s,
     ns,
     nc,
-    cycles,
+    k_start,
+    k_end,
     chunk,
     mobility,
     script,
@@ -174,9 +175,9 @@ def _simulate_seed(
     fading = np.zeros((3, chunk))
     mob = mobility[0]
     mkey = mobility_keys[s]
-    k0 = 0
-    while k0 < cycles:
-        nk = min(chunk, cycles - k0)
+    k0 = k_start
+    while k0 < k_end:
+        nk = min(chunk, k_end - k0)
         advance_target(mob, script, mkey, target_state[s], k0, nk, targets)
         for a in range(antennas):
             fkey = fading_keys[s, a]
@@ -206,7 +207,8 @@ def _simulate_seed(
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def simulate_block(
-    cycles,
+    k_start,
+    k_end,
     chunk,
     mobility,
     script,
@@ -225,8 +227,9 @@ def simulate_block(
     metrics,
     traj,
 ):
-    """Run a block of ``nc`` settings × ``ns`` seeds (run ``c·ns + s``) for ``cycles``
-    cycles, in parallel over seeds: one thread start-up for the whole block.
+    """Run a block of ``nc`` settings × ``ns`` seeds (run ``c·ns + s``) from cycle
+    ``k_start`` to ``k_end`` (exclusive), in parallel over seeds: one thread start-up for
+    the whole segment; the state records carry over to the next segment.
 
     ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
     its scripted waypoints, ``mobility_keys[ns]`` and ``fading_keys[ns, antennas]`` the
@@ -241,7 +244,8 @@ def simulate_block(
             s,
             ns,
             nc,
-            cycles,
+            k_start,
+            k_end,
             chunk,
             mobility,
             script,
@@ -264,7 +268,8 @@ def simulate_block(
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def simulate_block_serial(
-    cycles,
+    k_start,
+    k_end,
     chunk,
     mobility,
     script,
@@ -291,7 +296,8 @@ def simulate_block_serial(
             s,
             ns,
             nc,
-            cycles,
+            k_start,
+            k_end,
             chunk,
             mobility,
             script,
