@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from hotcold.cli.options import nonempty_path
+
 if TYPE_CHECKING:
     from rich.table import Table
 
@@ -24,6 +26,7 @@ OutOpt = Annotated[
     Path | None,
     typer.Option(
         "--out",
+        parser=nonempty_path,
         help="Output folder for PNG and CSV files (default: out/analysis/NAME; with --json "
         "and no --out no files are written).",
     ),
@@ -57,6 +60,8 @@ def _progress(label: str, total: int):
             bar.close()
 
     return update
+
+
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
 
 

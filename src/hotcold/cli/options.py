@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-__all__ = ["finite_float", "output_dir", "output_file"]
+__all__ = ["finite_float", "nonempty_path", "output_dir", "output_file"]
 
 
 def finite_float(
@@ -39,6 +39,13 @@ def finite_float(
         return value
 
     return check
+
+
+def nonempty_path(text: str) -> Path:
+    """Parse a path option; an empty one is refused (it would mean the current folder)."""
+    if not str(text).strip():
+        raise typer.BadParameter("an empty path names no file or folder")
+    return Path(text)
 
 
 def _writable_ancestor(path: Path, option: str) -> None:

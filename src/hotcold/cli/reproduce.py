@@ -9,6 +9,8 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.options import nonempty_path
+
 __all__ = ["check_scheduler", "check_writable_dir", "reproduce"]
 
 
@@ -43,14 +45,17 @@ def check_scheduler(address: str | None) -> str | None:
 
 
 def reproduce(
+    ctx: typer.Context,
     out: Annotated[
-        Path, typer.Option("--out", help="Output directory (created if needed).")
-    ] = Path("reproduce-out"),
+        Path,
+        typer.Option("--out", parser=nonempty_path, help="Output directory (created if needed)."),
+    ] = Path("out/reproduce"),
     seeds: Annotated[
         int, typer.Option("--seeds", min=1, max=100_000, help="Runs per setting: seeds 1..N.")
     ] = 50,
     quick: Annotated[
-        bool, typer.Option("--quick", help="Small run for CI: the paper's own 5 seeds.")
+        bool,
+        typer.Option("--quick", help="Small run: the paper's own 5 seeds (not with --seeds)."),
     ] = False,
     scheduler: Annotated[
         str | None,
@@ -93,9 +98,15 @@ def reproduce(
 
     Resumable: running it again with the same --out computes only missing runs.
     """
+    from hotcold.cli.options import output_dir
     from hotcold.experiments.reproduce import reproduce as run
 
-    out = check_writable_dir(out, "--out")
+    if quick and ctx.get_parameter_source("seeds").name != "DEFAULT":
+        raise typer.BadParameter(
+            "--quick runs the paper's own 5 seeds; give either --quick or --seeds",
+            param_hint="--seeds",
+        )
+    out = output_dir(out, "--out")
     scheduler = check_scheduler(scheduler)
     cmd = "hotcold reproduce" + (" --quick" if quick else f" --seeds {seeds}")
     result = run(

@@ -10,7 +10,7 @@ from typing import Annotated, Any
 
 import typer
 
-from hotcold.cli.options import output_file
+from hotcold.cli.options import nonempty_path, output_file
 from hotcold.cli.reproduce import check_scheduler
 
 __all__ = ["sweep"]
@@ -79,7 +79,10 @@ def _words(text: str | None) -> list[str] | None:
 
 def sweep(
     out: Annotated[
-        Path, typer.Option("--out", help="Results table: .parquet or .csv (parts go beside).")
+        Path,
+        typer.Option(
+            "--out", parser=nonempty_path, help="Results table: .parquet or .csv (parts beside)."
+        ),
     ],
     grid_file: Annotated[
         Path | None,

@@ -1,0 +1,5 @@
+"""``python -m hotcold``: the command line."""
+
+from hotcold.cli import main
+
+main()
