@@ -13,7 +13,12 @@ import pytest
 import hotcold
 from hotcold.errors import ConfigError, HotColdError, ReadingError
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(hotcold.__path__, "hotcold."))
+# hotcold.__main__ runs the command line when imported (python -m hotcold)
+MODULES = sorted(
+    m.name
+    for m in pkgutil.walk_packages(hotcold.__path__, "hotcold.")
+    if m.name != "hotcold.__main__"
+)
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -90,7 +90,10 @@ def run(argv: list[str] | None = None) -> int:
             return 1
         _error(message)
         return 2
-    return int(status or 0) if isinstance(status, int) else 0
+    status = int(status or 0) if isinstance(status, int) else 0
+    if status == 130:  # typer turns Ctrl-C into a quiet exit status 130
+        typer.echo("hotcold: interrupted", err=True)
+    return status
 
 
 def user_error(exc: BaseException) -> str | None:

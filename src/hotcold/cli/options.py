@@ -57,8 +57,22 @@ def _writable_ancestor(path: Path, option: str) -> None:
         probe = probe.parent
     if not probe.is_dir():
         raise typer.BadParameter(f"{probe} is not a directory", param_hint=option)
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise typer.BadParameter(f"{probe} is not writable", param_hint=option)
+    _probe_write(probe, option)
+
+
+def _probe_write(folder: Path, option: str) -> None:
+    """Create and remove a temporary file in ``folder`` (permission bits do not tell, for
+    root or on special file systems, whether anything can be created there)."""
+    import tempfile
+
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".hotcold-write-test-")
+        os.close(fd)
+        os.unlink(name)
+    except OSError as exc:
+        raise typer.BadParameter(
+            f"cannot write in {folder} ({exc.strerror or exc})", param_hint=option
+        ) from None
 
 
 def output_dir(path: Path, option: str) -> Path:
@@ -68,8 +82,7 @@ def output_dir(path: Path, option: str) -> Path:
     if path.exists():
         if not path.is_dir():
             raise typer.BadParameter(f"{path} exists and is not a directory", param_hint=option)
-        if not os.access(path, os.W_OK | os.X_OK):
-            raise typer.BadParameter(f"{path} is not writable", param_hint=option)
+        _probe_write(path, option)
         return path
     _writable_ancestor(path, option)
     return path

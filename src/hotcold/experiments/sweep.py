@@ -191,6 +191,23 @@ def read_parts(folder: Path) -> pd.DataFrame | None:
     return pd.concat(frames, ignore_index=True) if frames else None
 
 
+def _forget_clusters(everything: bool = False) -> None:
+    """A local cluster whose start or close was interrupted (Ctrl-C) cannot be closed
+    cleanly; take it (or, with ``everything``, every cluster) out of distributed's list of
+    clusters to close at exit, which would wait and fail with a traceback on it. Its worker
+    processes are daemons and end with this process."""
+    try:
+        from distributed.deploy.spec import SpecCluster
+
+        instances = SpecCluster._instances  # a WeakSet of every SpecCluster
+    except (ImportError, AttributeError):  # pragma: no cover - other distributed versions
+        return
+    for cluster in list(instances):
+        status = getattr(getattr(cluster, "status", None), "name", "")
+        if everything or status in ("init", "created"):
+            instances.discard(cluster)
+
+
 @contextmanager
 def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
     from distributed import Client, LocalCluster
@@ -208,20 +225,31 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
         finally:
             client.close()
         return
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=40,
-    )
+    try:
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=40,
+        )
+    except BaseException:
+        _forget_clusters(everything=True)
+        raise
     client = Client(cluster)
     try:
         yield client
-    finally:
-        client.close(timeout=2)
-        cluster.close(timeout=2)
+    except BaseException:  # Ctrl-C or a failure: do not wait long for the workers
+        for closing in (client, cluster):
+            try:
+                closing.close(timeout=0.5)
+            except Exception:  # noqa: BLE001 - the workers end with this process anyway
+                pass
+        _forget_clusters(everything=True)
+        raise
+    client.close(timeout=5)
+    cluster.close(timeout=5)
 
 
 def run_sweep(

@@ -1,0 +1,213 @@
+"""The command line's error boundary: every bad input exits 2 with one line that names it,
+no traceback, and nothing written; Ctrl-C exits 130 within two seconds; memory stays
+bounded whatever --runs is."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+CLI = [sys.executable, "-m", "hotcold"]
+
+
+def run_cli(args: list[str], cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+def files_under(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.rglob("*"))
+
+
+# (arguments, text the one-line message must contain); {tmp} is a scratch folder
+BAD_INPUTS = [
+    (["simulate", "--sws", "0"], "--sws"),
+    (["simulate", "--sigma", "nan"], "--sigma"),
+    (["simulate", "--phi", "360"], "--phi"),
+    (["simulate", "--runs", "0"], "--runs"),
+    (["simulate", "--policy", "nope"], "--policy"),
+    (["simulate", "--config", "{tmp}/list.json"], "top level must be an object"),
+    (["simulate", "--config", "{tmp}/null.json"], "top level must be an object"),
+    (["simulate", "--config", "{tmp}/nan.toml"], "robot.start.0"),
+    (["simulate", "--config", "{tmp}/huge.toml"], "robot.start.0"),
+    (["simulate", "--config", "{tmp}/typo.toml"], "did you mean 'sigma_db'"),
+    (["simulate", "--nope"], "--nope"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--sws", "0"], "--sws"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--sigma", "-2"], "--sigma"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--sigma", "nan"], "--sigma"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--sws", "inf"], "--sws"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--robot-speed", "0"], "--robot-speed"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--kalman-r", "0", "--estimator", "kalman"], "--kalman-r"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/grid_sws.json"], "'sws'"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/grid_typo.json"], "sigm"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/list.json"], "--grid"),
+    (["sweep", "--out", "{tmp}/o/s.txt"], "--out"),
+    (["sweep", "--out", "{tmp}"], "--out"),
+    (["sweep", "--out", "{tmp}/afile/s.csv"], "--out"),
+    (["sweep", "--out", ""], "--out"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--scheduler", "tcp://127.0.0.1:1"], "scheduler"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--scheduler", "not an address"], "--scheduler"),
+    (["reproduce", "--out", "{tmp}/afile"], "--out"),
+    (["reproduce", "--out", ""], "--out"),
+    (["reproduce", "--quick", "--seeds", "7", "--out", "{tmp}/o"], "--seeds"),
+    (["analyze", "geometric", "--step", "1e308", "--out", "{tmp}/o"], "--step"),
+    (["analyze", "geometric", "--phi", "0", "--out", "{tmp}/o"], "--phi"),
+    (
+        ["analyze", "numerical", "--phi-min", "1", "--phi-max", "359", "--eps-max", "359"],
+        "--phi-min",
+    ),
+    (["analyze", "exhaustive", "--phi-min", "200", "--phi-max", "100"], "--phi-min"),
+    (["analyze", "convergence", "--phi", "180"], "--phi"),
+    (["analyze", "convergence", "--phi", "90"], "--phi"),
+    (["analyze", "convergence", "--cases", "100000000"], "--cases"),
+    (["analyze", "exhaustive", "--out", "{tmp}/afile"], "--out"),
+]
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("bad")
+    (tmp / "list.json").write_text("[1, 2, 3]")
+    (tmp / "null.json").write_text("null")
+    (tmp / "nan.toml").write_text("[robot]\nstart = [nan, 0]\n")
+    (tmp / "huge.toml").write_text("[robot]\nstart = [1e308, 1e308]\n")
+    (tmp / "typo.toml").write_text("[radio]\nsigma_d = 2\n")
+    (tmp / "grid_sws.json").write_text(json.dumps({"sws": [0]}))
+    (tmp / "grid_typo.json").write_text(json.dumps({"overrides": {"radio": {"sigm": 3}}}))
+    (tmp / "afile").write_text("not a folder")
+    return tmp
+
+
+@pytest.mark.parametrize(("args", "names"), BAD_INPUTS, ids=lambda v: " ".join(v)[:60])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(
+    args: list[str], names: str, scratch: Path, tmp_path: Path
+) -> None:
+    before = files_under(scratch)
+    argv = [a.replace("{tmp}", str(scratch)) for a in args]
+    res = run_cli(argv, cwd=tmp_path)
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip() and "%|" not in ln]
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+    assert len(lines) == 1, res.stderr
+    assert "error" in lines[0] and names in lines[0]
+    assert files_under(scratch) == before  # no output folder, no parts, no figures
+    assert files_under(tmp_path) == []  # nothing in the working directory either
+
+
+def test_help_shows_every_unit_and_default(tmp_path: Path) -> None:
+    out = run_cli(["simulate", "--help"], cwd=tmp_path).stdout
+    flat = " ".join(out.split())
+    for text in ("[dB]", "[km/h]", "[degrees]", "[m]", "[dB²]", "[default: 137.0]"):
+        assert text in flat, text
+    version = run_cli(["--version"], cwd=tmp_path)
+    assert version.returncode == 0 and version.stdout.startswith("hotcold ")
+
+
+def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: Path) -> None:
+    """1,000,000 runs (the --runs maximum) of 10 cycles: blocks keep the peak far below the
+    50 GB that one array per run per cycle needed; the docs state 500 MB."""
+    code = (
+        "import resource, sys; from hotcold.cli import run; "
+        "rc = run(['simulate', '--runs', '1000000', '--cycles', '10', '--json']); "
+        "print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); "
+        "sys.exit(rc)"
+    )
+    with open(os.devnull, "w") as sink:
+        res = subprocess.run(
+            [sys.executable, "-c", code],
+            cwd=tmp_path,
+            stdout=sink,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+        )
+    assert res.returncode == 0, res.stderr
+    peak_kib = int(res.stderr.split("PEAK")[-1].split()[0])
+    assert peak_kib < 500 * 1024
+
+
+def interrupt(args: list[str], cwd: Path, ready: str, warm: list[str] | None = None):
+    """Start ``args``, wait until its stderr shows ``ready`` and 1.5 s have passed, send
+    SIGINT, and return (status, seconds from the signal to the exit, stderr)."""
+    if warm is not None:  # compile or load the cache first, so that the run starts at once
+        run_cli(warm, cwd=cwd, timeout=600)
+    proc = subprocess.Popen(
+        [*CLI, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    seen: list[bytes] = []
+    reader = threading.Thread(target=lambda: seen.extend(iter(lambda: proc.stderr.read(1), b"")))
+    reader.start()
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 240:
+        text = b"".join(seen).decode(errors="replace")
+        if ready in text and time.monotonic() - t0 > 1.5:
+            break
+        assert proc.poll() is None, f"finished before it could be interrupted: {text}"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    try:
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    elapsed = time.monotonic() - t1
+    reader.join(timeout=10)
+    return proc.returncode, elapsed, b"".join(seen).decode(errors="replace")
+
+
+def test_ctrl_c_stops_simulate(tmp_path: Path) -> None:
+    status, elapsed, err = interrupt(
+        ["simulate", "--runs", "20000", "--cycles", "200000", "--radio", "reference"],
+        tmp_path,
+        ready="",
+        warm=["simulate", "--runs", "300", "--cycles", "300", "--radio", "reference"],
+    )
+    assert status == 130 and elapsed < 2.0, (elapsed, err)
+    assert "interrupted" in err and "Traceback" not in err
+
+
+def test_ctrl_c_stops_analyze_exhaustive(tmp_path: Path) -> None:
+    status, elapsed, err = interrupt(
+        ["analyze", "exhaustive", "--phi-min", "1", "--phi-max", "359", "--json"],
+        tmp_path,
+        ready="",
+        warm=["analyze", "exhaustive", "--phi-min", "135", "--phi-max", "135", "--json"],
+    )
+    assert status == 130 and elapsed < 2.0, (elapsed, err)
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("workers", ["0", "1"])
+def test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it(tmp_path: Path, workers: str) -> None:
+    out = tmp_path / "s.parquet"
+    args = ["sweep", "--out", str(out), "--sws", "1,2,3,4,5,6,7,8", "--sigma", "0,1,2,3,4,5"]
+    args += ["--seeds", "40", "--seed-block", "2", "--cycles", "20000", "--workers", workers]
+    status, elapsed, err = interrupt(args, tmp_path, ready="run/s")
+    assert status == 130 and elapsed < 2.0, (elapsed, err)
+    assert "runs are saved" in err and "again to resume" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()[-1]) < 300
+    assert run_cli([*args[:-2], "--workers", "0"], cwd=tmp_path, timeout=600).returncode == 0
+    resumed = pd.read_parquet(out)
+    fresh_out = tmp_path / "fresh.parquet"
+    fresh = [*args[:-2], "--workers", "0"]
+    fresh[2] = str(fresh_out)
+    assert run_cli(fresh, cwd=tmp_path, timeout=600).returncode == 0
+    pd.testing.assert_frame_equal(resumed, pd.read_parquet(fresh_out))
+
+
+def test_ctrl_c_stops_reproduce(tmp_path: Path) -> None:
+    status, elapsed, err = interrupt(
+        ["reproduce", "--out", str(tmp_path / "r"), "--workers", "0", "--phi-grid-only"],
+        tmp_path,
+        ready="reproduce",
+    )
+    assert status == 130 and elapsed < 2.0, (elapsed, err)
+    assert "again to resume" in err and "Traceback" not in err
