@@ -21,8 +21,6 @@ report section as Markdown and HTML.
 
 from __future__ import annotations
 
-import html
-import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -58,7 +56,7 @@ PHI_SIGMAS = (0.0, 2.0, 4.0, 6.0)
 MARKED_PHIS = (90.0, 135.0, 137.0)
 #: a φ is "near the best" if its KPI is within this share of the best φ's value
 NEAR_BEST = 0.05
-KPIS = {"avg_distance_m": "average distance [m]", "cycles_in_range": "cycles in range"}
+KPIS = {"avg_distance_m": "average distance [m]", "cycles_in_range": "cycles in range [cycles]"}
 #: per KPI: True if lower is better
 LOWER_IS_BETTER = {"avg_distance_m": True, "cycles_in_range": False}
 PRESET_NAMES = {"reference": "reference model", "paper": "paper's equation"}
@@ -275,17 +273,18 @@ def _draw(study: PhiStudy, preset: str, path: Path) -> None:
         ax.set_title(
             f"{KPIS[kpi].split(' [')[0].capitalize()} vs φ ({better} is better)", fontsize=10
         )
-    axes[0].legend(fontsize=7, loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=4, frameon=False)
     fig.suptitle(
         f"Hot-Cold SWS {PHI_SWS}, moving target: simulated KPIs vs rotation angle "
         f"(mean ± s.e. over {study.seeds} seeds; ★ best φ per σ)\n{PRESET_NAMES[preset]}",
         fontsize=10,
     )
-    fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    from hotcold.experiments.figures import save_figure
+
+    save_figure(fig, path)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def _fmt(v: float, nd: int = 2) -> str:
@@ -421,51 +420,6 @@ def _section_md(study: PhiStudy) -> str:
     return "\n".join(lines)
 
 
-def _md_to_html(md: str) -> str:
-    """The section's Markdown (headings, tables, images, paragraphs) as HTML."""
-    from hotcold.experiments.report import inline_html as _inline
-
-    def inline_html(text: str) -> str:  # the report's inline markup, plus [text](link)
-        return re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", r'<a href="\2">\1</a>', _inline(text))
-
-    out, table, para = [], [], []
-
-    def flush() -> None:
-        if para:
-            out.append("<p>" + " ".join(inline_html(p) for p in para) + "</p>")
-            para.clear()
-
-    for line in md.splitlines():
-        if line.startswith("|"):
-            flush()
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if set("".join(cells)) <= {"-"}:
-                continue
-            tag = "th" if not table else "td"
-            table.append("<tr>" + "".join(f"<{tag}>{inline_html(c)}</{tag}>" for c in cells))
-            continue
-        if table:
-            out.append("<table>" + "</tr>".join(table) + "</tr></table>")
-            table = []
-        if line.startswith("<a id="):
-            continue
-        if line.startswith("## "):
-            flush()
-            out.append(f'<h2 id="kpi_vs_phi">{html.escape(line[3:])}</h2>')
-        elif line.startswith("!["):
-            flush()
-            alt, src = line[2:].split("](")
-            out.append(
-                f'<figure><img src="{html.escape(src[:-1])}" alt="{html.escape(alt)}"></figure>'
-            )
-        elif line:
-            para.append(line)
-        else:
-            flush()
-    flush()
-    return "\n".join(out)
-
-
 def study_grids(seeds: Sequence[int], quick: bool, cycles: int | None = None) -> list[Grid]:
     """The sweep grids of the study: φ every 30° with ``quick``, else every 10°."""
     return phi_grids(seeds, phi_values(QUICK_STEP if quick else FULL_STEP), cycles=cycles)
@@ -503,7 +457,7 @@ def write_phi_study(study: PhiStudy, fig_dir: str | Path) -> tuple[list[Path], s
         )
         png = fig_dir / f"kpi_vs_phi-{preset}.png"
         _draw(study, preset, png)
-        paths += [png, csv]
+        paths += [png, png.with_suffix(".pdf"), csv]
     static = pd.DataFrame({"phi": study.static[0].phis})
     for s in study.static:
         static[s.analysis.split(" ")[0] + "_value"] = s.values
@@ -513,4 +467,6 @@ def write_phi_study(study: PhiStudy, fig_dir: str | Path) -> tuple[list[Path], s
     static.to_csv(static_csv, index=False)
     paths.append(static_csv)
     md = _section_md(study)
-    return paths, md, _md_to_html(md)
+    from hotcold.experiments.report import markdown_html
+
+    return paths, md, markdown_html(md, allow_html=True)

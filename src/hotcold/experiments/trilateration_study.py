@@ -10,7 +10,7 @@
 * the comparison: the defaults of ``moving_lsq`` and ``three_probe``, ``static_lls`` and
   Hot-Cold SWS 3-5 at σ = 0..6 dB.
 
-It writes ``trilateration-scan.png`` (distance against W, one line per L, one panel per
+It writes ``trilateration-scan.png`` and its PDF (distance against W, one line per L, one panel per
 model and σ, with the other designs and Hot-Cold's best SWS as reference lines),
 ``trilateration-scan.csv`` and ``trilateration-sigma.csv`` (one row per setting: mean,
 standard error over the seeds, cycles in range), and returns a markdown section.
@@ -211,14 +211,17 @@ def _plot(scan: pd.DataFrame, path: Path) -> None:
             ax.set_ylabel("average distance [m] (log)")
             ax.set_title(f"{model} radio model, σ = {sigma:g} dB")
             ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].legend(fontsize=7.5, loc="upper left")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=3, frameon=False)
     fig.suptitle(
         "Trilateration design space: average robot-target distance "
         f"(mean ± s.e. over {int(scan.seeds.iloc[0])} seeds; thin line: halt distance 3 m)",
         fontsize=10,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    from hotcold.experiments.figures import save_figure
+
+    save_figure(fig, path)
     plt.close(fig)
 
 
