@@ -1,7 +1,8 @@
-"""`hotcold reproduce` on a tiny run: every figure (valid PNG + its CSV), every claim, report."""
+"""`hotcold reproduce` on a tiny run: every figure (PNG + PDF + CSV), every claim, the report."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -10,17 +11,19 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from hotcold import __version__
 from hotcold.cli import app
-from hotcold.experiments.claims import CLAIMS, evaluate_claims
+from hotcold.experiments.claims import CLAIMS, Verdict
 from hotcold.experiments.figures import (
     EKF_SIGMAS,
     FIGURES,
     KALMAN_RS,
+    MEAN_OVER_SIGMA,
     SIGMAS,
     SPEEDS,
     SWS_ALL,
     SWS_COMPARE,
-    FigureData,
+    series_styles,
 )
 from hotcold.experiments.grid import PRESETS
 from hotcold.experiments.reproduce import reproduce
@@ -32,20 +35,47 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def run(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("repro")
     # the static phi analyses at the simulated phi only: the whole range takes about a minute
-    return reproduce(out, seeds=2, cycles=300, workers=0, progress=False, phi_whole_range=False)
+    return reproduce(
+        out,
+        seeds=2,
+        cycles=300,
+        workers=0,
+        progress=False,
+        phi_whole_range=False,
+        command="hotcold reproduce --seeds 2",
+    )
 
 
-def test_every_figure_is_a_png_with_its_csv(run) -> None:
+@pytest.fixture(scope="module")
+def rerun(run):
+    """The same sweep again, redrawing one figure: nothing computed, everything reused."""
+    before = run.report_md.read_text()
+    again = reproduce(
+        run.out_dir,
+        seeds=2,
+        cycles=300,
+        workers=0,
+        progress=False,
+        figures=["avg_distance_vs_sigma", "avg_distance_vs_sigma"],
+        command="hotcold reproduce --seeds 2 --figure avg_distance_vs_sigma",
+    )
+    return again, before
+
+
+def test_every_figure_is_a_png_and_a_pdf_with_its_csv(run) -> None:
     fig_dir = run.out_dir / "figures"
+    stems = [f"{n}-{p}" for n in FIGURES for p in PRESETS]
+    stems += [f"kpi_vs_phi-{p}" for p in PRESETS] + ["trilateration-scan"]
+    for stem in stems:
+        png = fig_dir / f"{stem}.png"
+        assert png.read_bytes()[:8] == PNG_MAGIC
+        img = mpimg.imread(png)
+        assert img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100
+        assert (fig_dir / f"{stem}.pdf").read_bytes()[:5] == b"%PDF-"
     for name in FIGURES:
         for preset in PRESETS:
-            png = fig_dir / f"{name}-{preset}.png"
-            csv = fig_dir / f"{name}-{preset}.csv"
-            assert png.read_bytes()[:8] == PNG_MAGIC
-            img = mpimg.imread(png)
-            assert img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100
-            data = pd.read_csv(csv)
-            assert list(data.columns) == ["series", "x", "y", "yerr"] and len(data)
+            data = pd.read_csv(fig_dir / f"{name}-{preset}.csv")
+            assert list(data.columns) == ["series", "x", "y", "ylo", "yhi"] and len(data)
 
 
 def _series(run, name: str, preset: str = "reference") -> pd.DataFrame:
@@ -54,12 +84,10 @@ def _series(run, name: str, preset: str = "reference") -> pd.DataFrame:
 
 def test_figures_have_the_expected_series(run) -> None:
     d = _series(run, "diff_avg_distance")
-    assert set(d.series) == {f"σ = {s:g}" for s in SIGMAS} | {"mean ± std over σ"}
+    assert set(d.series) == {f"σ = {s:g} dB" for s in SIGMAS} | {MEAN_OVER_SIGMA}
     assert sorted(d.x.unique()) == list(SWS_ALL)
-    assert (d.y >= 0).all() and (
-        d.groupby("series").y.min()[lambda s: s.index != "mean ± std over σ"] == 0
-    ).all()
-    assert d[d.series == "mean ± std over σ"].yerr.notna().all()
+    per_sigma = d[d.series != MEAN_OVER_SIGMA]
+    assert (per_sigma.y >= 0).all() and (per_sigma.groupby("series").y.min() == 0).all()
     for name in ("avg_distance_vs_sigma", "cycles_in_range_vs_sigma", "cycles_in_halt_vs_sigma"):
         d = _series(run, name)
         expected = {f"Hot-Cold SWS {w}" for w in SWS_COMPARE} | {
@@ -73,27 +101,68 @@ def test_figures_have_the_expected_series(run) -> None:
     assert {"trilateration", "control (static)"} <= set(d.series)
     assert {f"Hot-Cold SWS {w}" for w in SWS_ALL} <= set(d.series)
     d = _series(run, "ekf_correct_vs_r")
-    assert set(d.series) == {f"EKF σ = {s:g}" for s in EKF_SIGMAS} | {
-        f"window mean σ = {s:g}" for s in EKF_SIGMAS
+    assert set(d.series) == {f"EKF σ = {s:g} dB" for s in EKF_SIGMAS} | {
+        f"window mean σ = {s:g} dB" for s in EKF_SIGMAS
     }
     assert sorted(d.x.unique()) == list(KALMAN_RS)
     assert ((d.y >= 0) & (d.y <= 100)).all()
-    # the plotted values are the mean over seeds of the sweep table
+
+
+def test_plotted_values_are_seed_means_at_the_papers_phi(run) -> None:
+    """The φ study's runs (SWS 4 at other φ) must not leak into the SWS figures."""
     table = pd.read_parquet(run.out_dir / "sweep.parquet")
-    ctrl = table[
-        (table.preset == "reference")
-        & (table.policy == "static")
-        & (table.sigma_db == 2.0)
-        & (table.robot_speed_kmh == 7.2)
-    ]
+    ref = table[(table.preset == "reference") & (table.robot_speed_kmh == 7.2)]
+    assert (ref.phi_deg != 137.0).any()  # the φ study is in the same table
     d = _series(run, "avg_distance_vs_sigma")
-    v = d[(d.series == "control (static)") & (d.x == 2.0)].y.item()
-    assert v == pytest.approx(ctrl.avg_distance_m.mean())
+    for series, rows in (
+        ("control (static)", ref[ref.policy == "static"]),
+        ("Hot-Cold SWS 4", ref[(ref.policy == "hotcold") & (ref.sws == 4) & (ref.phi_deg == 137)]),
+    ):
+        rows = rows[(rows.sigma_db == 2.0) & (rows.estimator == "mean")]
+        v = d[(d.series == series) & (d.x == 2.0)].y.item()
+        assert v == pytest.approx(rows.avg_distance_m.mean())
+        assert len(rows) == 2
+
+
+def test_spread_is_honest(run) -> None:
+    """Diff figures: quartiles over σ, never below zero; KPI figures: a bootstrap interval
+    of the mean, inside the range of the seeds' values (so never below zero either)."""
+    for kpi in ("avg_distance", "cycles_in_range", "cycles_in_halt"):
+        d = _series(run, f"diff_{kpi}")
+        m = d[d.series == MEAN_OVER_SIGMA]
+        per = d[d.series != MEAN_OVER_SIGMA]
+        assert (m.ylo >= 0).all() and (m.ylo <= m.yhi).all()
+        for _, r in m.iterrows():
+            vals = per[per.x == r.x].y
+            assert r.ylo == pytest.approx(vals.quantile(0.25))
+            assert r.yhi == pytest.approx(vals.quantile(0.75))
+    table = pd.read_parquet(run.out_dir / "sweep.parquet")
+    d = _series(run, "cycles_in_halt_vs_sigma")
+    tri = table[
+        (table.preset == "reference") & (table.policy == "trilateration") & (table.sigma_db == 3.0)
+    ]
+    r = d[(d.series == "trilateration") & (d.x == 3.0)].iloc[0]
+    lo, hi = tri.cycles_in_halt.min(), tri.cycles_in_halt.max()
+    assert lo - 1e-9 <= r.ylo <= r.y <= r.yhi <= hi + 1e-9
+    assert (d.ylo.dropna() >= 0).all()
+
+
+def test_baselines_have_their_own_colours_and_markers() -> None:
+    series = [f"Hot-Cold SWS {w}" for w in SWS_ALL] + ["trilateration", "control (static)"]
+    styles = series_styles(series)
+    pairs = [(str(s["color"]), s["marker"]) for s in styles.values()]
+    colours = [c for c, _ in pairs]
+    markers = [m for _, m in pairs]
+    assert len(set(colours)) == len(series) and len(set(markers)) == len(series)
+    # the EKF's dashed reference shares its partner's colour
+    s = series_styles(["EKF σ = 1 dB", "window mean σ = 1 dB"])
+    assert s["EKF σ = 1 dB"]["color"] == s["window mean σ = 1 dB"]["color"]
 
 
 def test_figures_name_their_radio_model(run) -> None:
     for f in run.figures:
         assert ("reference model" if f.preset == "reference" else "paper's equation") in f.title
+        assert "[" in f.ylabel and "[" in f.xlabel  # units on every axis
 
 
 def test_report_lists_every_figure_and_claim(run) -> None:
@@ -103,44 +172,67 @@ def test_report_lists_every_figure_and_claim(run) -> None:
         for preset in PRESETS:
             assert f"(figures/{name}-{preset}.png)" in md
             assert f'src="figures/{name}-{preset}.png"' in page
-            assert f"figures/{name}-{preset}.csv" in md
-    for cid, _figure, paper, _criterion, _check in CLAIMS:
-        assert cid in md and paper in md
-        assert cid in page
-    assert {c.id for c in run.claims if c.preset == "reference"} == {c[0] for c in CLAIMS}
-    assert all(c.holds is not None for c in run.claims)
-    assert "| holds |" in md and "<table>" in page
+            assert f"figures/{name}-{preset}.csv" in md and f"figures/{name}-{preset}.pdf" in md
+    for spec in CLAIMS:
+        assert spec.id in md and spec.paper in md
+        assert f'id="claim-{spec.id}"' in page
+    assert {c.id for c in run.claims if c.preset == "reference"} == {s.id for s in CLAIMS}
+    assert all(c.verdict is not None for c in run.claims)
+    # two seeds cannot resolve much; every verdict is one of the three, spelled out
+    words = {"holds", "does not hold", "not resolved at 2 seeds"}
+    assert {c.verdict_text for c in run.claims} <= words
+    assert "| claim | the paper says | criterion | reference model | paper's equation |" in md
     assert page.startswith("<!DOCTYPE html>") and page.rstrip().endswith("</html>")
 
 
-def test_report_has_the_trilateration_design_space(run) -> None:
+def test_report_reads_cleanly(run) -> None:
     md = run.report_md.read_text()
     page = run.report_html.read_text()
-    png = run.out_dir / "figures" / "trilateration-scan.png"
-    assert png.read_bytes()[:8] == PNG_MAGIC and png in run.pngs
-    assert "## Trilateration: design space and comparison" in md
-    assert "(figures/trilateration-scan.png)" in md
-    # the section says which design the figures use; its Markdown is rendered, not quoted
-    assert "use the default design, `moving_lsq`" in md
-    assert "<code>moving_lsq</code>" in page and 'src="figures/trilateration-scan.png"' in page
-    assert "<h2>Trilateration: design space and comparison</h2>" in page
+    assert "**reference model**: reference model" not in md
+    assert "— reference model (" not in md
+    assert "σ = none" not in md
+    # the HTML is the Markdown rendered: no literal markup left, tables and emphasis rendered
+    assert "**" not in page and "*reference model*" not in page and "](" not in page
+    assert "<table>" in page and "<strong>" in page and "<em>not resolved" in page
+    # the claims table has short verdict cells; the measurements are in the prose below it
+    table = md.split("## Claims", 1)[1].split("\n\n", 2)[1]
+    for row in table.splitlines()[2:]:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[3].strip("*") in {"holds", "does not hold", "not resolved at 2 seeds"}
+    comparisons = pd.read_csv(run.out_dir / "claims.csv")
+    assert set(comparisons.claim) == {s.id for s in CLAIMS}
+    assert (comparisons.lo <= comparisons["mean"]).all()
+    assert (comparisons["mean"] <= comparisons.hi).all()
 
 
-def test_claims_follow_the_data() -> None:
-    """A claim's verdict is computed, not fixed: flipping the data flips it."""
+def test_report_records_provenance(run) -> None:
+    md = run.report_md.read_text()
+    assert "## Provenance" in md and f"| hotcold | {__version__} |" in md
+    for key in ("git commit", "Python, numpy, numba", "command", "compute time"):
+        assert f"| {key} |" in md
+    assert "`hotcold reproduce --seeds 2`" in md
+    assert f"{run.rows_computed} runs simulated in the sweep" in md
+    assert run.rows_computed == run.rows and run.rows_reused == 0
+    assert set(run.timings) == {"sweep", "figures and claims", "φ study", "trilateration study"}
+    log = [json.loads(x) for x in (run.out_dir / "provenance.jsonl").read_text().splitlines()]
+    assert log[0]["rows_computed"] == run.rows and log[0]["hotcold"] == __version__
+    assert log[0]["compute_seconds"] == pytest.approx(run.seconds, abs=0.01)
 
-    def diff_fig(best: int) -> FigureData:
-        rows = [("mean ± std over σ", w, abs(w - best) + 1.0, 0.5) for w in SWS_ALL]
-        data = pd.DataFrame(rows, columns=["series", "x", "y", "yerr"])
-        return FigureData("diff_avg_distance", "reference", "t", "x", "y", data)
 
-    for best, holds in ((5, True), (9, False), (2, False)):
-        claim = next(
-            c for c in evaluate_claims([diff_fig(best)], "reference") if c.id == "sws-distance"
-        )
-        assert claim.holds is holds and f"best SWS {best}" in claim.measured
-    missing = next(c for c in evaluate_claims([], "reference") if c.id == "control-30m")
-    assert missing.holds is None
+def test_rerun_with_figure_reuses_and_says_so(run, rerun) -> None:
+    again, before = rerun
+    assert again.rows_computed == 0 and again.rows_reused == run.rows
+    assert again.report_md.name == "report-figures.md"
+    assert run.report_md.read_text() == before  # the whole report is left alone
+    assert {f.name for f in again.figures} == {"avg_distance_vs_sigma"}
+    assert {c.figure for c in again.claims} == {"avg_distance_vs_sigma"}
+    assert set(again.timings) == {"sweep", "figures and claims"}
+    md = again.report_md.read_text()
+    assert "Partial report" in md and "`avg_distance_vs_sigma`" in md
+    assert "0 runs simulated in the sweep" in md and f"{run.rows} runs were reused" in md
+    # which earlier invocation computed the reused runs
+    assert f"{run.rows} runs by hotcold {__version__}" in md
+    assert "diff_avg_distance" not in md.split("## Figures", 1)[1].split("## Provenance")[0]
 
 
 def test_cli_quick_shape(tmp_path: Path) -> None:
@@ -157,9 +249,27 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
             "--workers",
             "0",
             "--no-progress",
-            "--phi-grid-only",
+            "--figure",
+            "ekf_correct_vs_r",
         ],
     )
     assert r.exit_code == 0, r.output
-    assert "claims hold" in r.output and (tmp_path / "report.html").exists()
+    assert "claims hold" in r.output and (tmp_path / "report-figures.html").exists()
+    assert not (tmp_path / "report.md").exists()
+    assert (tmp_path / "figures" / "ekf_correct_vs_r-paper.pdf").exists()
+    assert not (tmp_path / "figures" / "diff_avg_distance-paper.png").exists()
     assert np.isfinite(pd.read_parquet(tmp_path / "sweep.parquet").avg_distance_m).all()
+    md = (tmp_path / "report-figures.md").read_text()
+    # one seed gives no interval: the EKF claim cannot be resolved, in either model
+    assert md.count("not resolved at 1 seed*") >= 2
+
+
+def test_cli_rejects_an_unknown_figure(tmp_path: Path) -> None:
+    r = CliRunner().invoke(app, ["reproduce", "--out", str(tmp_path), "--figure", "no_such_figure"])
+    assert r.exit_code == 2
+    assert "--figure" in r.output and "no_such_figure" in r.output
+    assert not (tmp_path / "sweep.parquet").exists()
+
+
+def test_verdict_enum_is_the_report_vocabulary() -> None:
+    assert [v.value for v in Verdict] == ["holds", "does not hold", "not resolved"]

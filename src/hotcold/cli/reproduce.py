@@ -42,6 +42,16 @@ def check_scheduler(address: str | None) -> str | None:
         ) from exc
 
 
+def _check_figure(names: list[str] | None) -> list[str] | None:
+    """``--figure`` values if each names a figure, else a usage error on --figure."""
+    from hotcold.experiments.reproduce import check_figures
+
+    try:
+        return list(check_figures(names) or []) or None
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc).removeprefix("figure: "), param_hint="--figure") from exc
+
+
 def reproduce(
     out: Annotated[
         Path, typer.Option("--out", help="Output directory (created if needed).")
@@ -88,6 +98,16 @@ def reproduce(
             "minute) or at the simulated phi only (default: whole range unless --quick).",
         ),
     ] = None,
+    figure: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--figure",
+            callback=_check_figure,
+            help="Redraw only this figure (repeatable; e.g. avg_distance_vs_sigma, "
+            "kpi_vs_phi, trilateration-scan) and test only its claims; the report goes to "
+            "report-figures.md/.html.",
+        ),
+    ] = None,
 ) -> None:
     """Run the section 5.1 sweep (both radio models) and write figures, CSVs and a report.
 
@@ -108,6 +128,7 @@ def reproduce(
         cycles=cycles,
         command=cmd,
         phi_whole_range=phi_whole_range,
+        figures=figure,
     )
     held = sum(1 for c in result.claims if c.preset == "reference" and c.holds)
     total = sum(1 for c in result.claims if c.preset == "reference")

@@ -3,20 +3,33 @@
 :func:`reproduce_grids` lists every setting the figures need, for both presets (the
 reference-compatible mode and the paper's equation); :func:`reproduce` runs them as one
 resumable Dask sweep into ``DIR/sweep.parquet``, draws every figure for both presets
-(PNG + CSV), checks the paper's claims and writes ``DIR/report.md`` and ``DIR/report.html``.
+(PNG + PDF + CSV), tests the paper's claims and writes ``DIR/report.md`` and
+``DIR/report.html``. With ``figures`` it redraws only those figures and tests only their
+claims, into ``DIR/report-figures.md``/``.html`` (the sweep is still completed, so
+``sweep.parquet`` always holds every setting).
+
+Every invocation appends its provenance (version, commit, command, compute time, runs
+computed and reused) to ``DIR/provenance.jsonl``; the report says how many runs it computed
+and how many it reused from earlier invocations, and which earlier invocations computed them.
 """
 
 from __future__ import annotations
 
+import json
+import shlex
+import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 
-from hotcold.experiments.claims import Claim, evaluate_claims
+from hotcold.errors import ConfigError
+from hotcold.experiments.claims import Claim, comparisons_table, evaluate_claims
 from hotcold.experiments.figures import (
     EKF_SIGMAS,
     EKF_SWS,
+    FIGURES,
     KALMAN_RS,
     SIGMAS,
     SPEED_SIGMA,
@@ -26,18 +39,29 @@ from hotcold.experiments.figures import (
     build_figures,
     render,
 )
-from hotcold.experiments.grid import PRESETS, Grid
+from hotcold.experiments.grid import PRESETS, Grid, Point, expand
 from hotcold.experiments.phi_study import PhiStudy, run_phi_study, study_grids
-from hotcold.experiments.report import markdown_html, write_report
-from hotcold.experiments.sweep import run_sweep
+from hotcold.experiments.report import write_report
+from hotcold.experiments.sweep import parts_dir, read_parts, run_sweep
 from hotcold.experiments.trilateration_study import run_study as run_trilateration_study
+from hotcold.provenance import provenance
 
-__all__ = ["QUICK_SEEDS", "ReproduceResult", "reproduce", "reproduce_grids"]
+__all__ = [
+    "ALL_FIGURES",
+    "QUICK_SEEDS",
+    "ReproduceResult",
+    "check_figures",
+    "reproduce",
+    "reproduce_grids",
+]
 
 #: seeds of ``--quick``: the paper's own five runs per setting
 QUICK_SEEDS = 5
 #: seeds of the trilateration design-space study in a full run (it scans ~60 settings)
 TRILATERATION_SEEDS = 20
+#: every figure ``--figure`` can name: the section 5.1 figures and the two studies
+ALL_FIGURES = (*FIGURES, "kpi_vs_phi", "trilateration-scan")
+LOG = "provenance.jsonl"
 
 
 @dataclass
@@ -53,6 +77,10 @@ class ReproduceResult:
     rows: int
     seconds: float
     phi_study: PhiStudy | None = None
+    rows_computed: int = 0
+    rows_reused: int = 0
+    timings: dict[str, float] = field(default_factory=dict)
+    provenance: dict = field(default_factory=dict)
 
 
 def reproduce_grids(
@@ -86,6 +114,51 @@ def reproduce_grids(
     ]
 
 
+def check_figures(names: Sequence[str] | None) -> tuple[str, ...] | None:
+    """``names`` (duplicates dropped) if every one is a figure of :data:`ALL_FIGURES`."""
+    if not names:
+        return None
+    bad = [n for n in names if n not in ALL_FIGURES]
+    if bad:
+        raise ConfigError(
+            f"figure: {', '.join(map(repr, bad))} is not a figure; choose from "
+            + ", ".join(ALL_FIGURES)
+        )
+    return tuple(dict.fromkeys(names))
+
+
+def _reused(out: Path, points: Sequence[Point]) -> int:
+    """How many of the sweep's (setting, seed) rows are already in its part files."""
+    parts = read_parts(parts_dir(out))
+    if parts is None:
+        return 0
+    done = set(zip(parts["point_key"], parts["seed"].astype(int), strict=True))
+    return sum((p.key, s) in done for p in points for s in p.seeds)
+
+
+def _command(command: str | Sequence[str] | None) -> list[str] | None:
+    """The command line to record: this process's when it runs ``hotcold reproduce``."""
+    if command is None or sys.argv[1:2] == ["reproduce"]:
+        return None  # provenance() records sys.argv
+    return shlex.split(command) if isinstance(command, str) else list(command)
+
+
+def _earlier(out_dir: Path) -> list[dict]:
+    """Earlier invocations (from the log) that computed runs."""
+    path = out_dir / LOG
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            e = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if e.get("rows_computed"):
+            out.append(e)
+    return out
+
+
 def reproduce(
     out_dir: str | Path,
     *,
@@ -95,54 +168,115 @@ def reproduce(
     workers: int = 2,
     progress: bool = True,
     cycles: int | None = None,
-    command: str = "hotcold reproduce",
+    command: str | Sequence[str] | None = "hotcold reproduce",
     phi_whole_range: bool | None = None,
+    figures: Sequence[str] | None = None,
 ) -> ReproduceResult:
-    """Run the sweep (resumable) and write every figure, its CSV and the report.
+    """Run the sweep (resumable) and write the figures, their CSVs and the report.
 
     ``phi_whole_range``: run the static φ analyses of the φ study at every whole degree
-    (default: unless ``quick``), see :mod:`hotcold.experiments.phi_study`.
+    (default: unless ``quick``), see :mod:`hotcold.experiments.phi_study`. ``figures``:
+    redraw only these (names of :data:`ALL_FIGURES`) and test only their claims; the report
+    is then ``report-figures.md``. ``command``: the command line to record when the process
+    is not ``hotcold reproduce`` itself (whose own command line is recorded).
     """
+    names = check_figures(figures)
     t0 = time.perf_counter()
+    timings: dict[str, float] = {}
     out_dir = Path(out_dir)
     n = QUICK_SEEDS if quick else seeds
     seed_list = list(range(1, n + 1))
     grids = reproduce_grids(seed_list, cycles=cycles) + study_grids(seed_list, quick, cycles)
+    points = expand(grids)
+    sweep_out = out_dir / "sweep.parquet"
+    reused = _reused(sweep_out, points)
     table = run_sweep(
-        grids,
-        out_dir / "sweep.parquet",
+        points,
+        sweep_out,
         scheduler=scheduler,
         workers=workers,
         seed_block=max(1, -(-n // 4)),
         progress=progress,
         description="reproduce",
     )
+    timings["sweep"] = time.perf_counter() - t0
+    computed = len(table) - reused
+
+    t1 = time.perf_counter()
+    wanted = [f for f in FIGURES if names is None or f in names]
     figs: list[FigureData] = []
     pngs: list[Path] = []
     claims: list[Claim] = []
     fig_dir = out_dir / "figures"
     for preset in PRESETS:
-        these = build_figures(table, preset)
+        these = build_figures(table, preset, wanted)
         for f in these:
             pngs.append(render(f, fig_dir)[0])
         figs.extend(these)
-        claims.extend(evaluate_claims(these, preset))
-    phi, phi_files, phi_md, phi_html = run_phi_study(table, fig_dir, quick, phi_whole_range)
-    pngs += [p for p in phi_files if p.suffix == ".png"]
-    tri_seeds = seed_list[: QUICK_SEEDS if quick else TRILATERATION_SEEDS]
-    tri_md = run_trilateration_study(
-        fig_dir, tri_seeds, cycles or 2000, figure_href="figures/trilateration-scan.png"
-    )
-    pngs.append(fig_dir / "trilateration-scan.png")
+        if wanted:
+            claims.extend(evaluate_claims(table, preset, wanted))
+    timings["figures and claims"] = time.perf_counter() - t1
+    appendix: list[str] = []
+    phi = None
+    if names is None or "kpi_vs_phi" in names:
+        t1 = time.perf_counter()
+        phi, phi_files, phi_md, _ = run_phi_study(table, fig_dir, quick, phi_whole_range)
+        pngs += [p for p in phi_files if p.suffix == ".png"]
+        appendix.append(phi_md)
+        timings["φ study"] = time.perf_counter() - t1
+    if names is None or "trilateration-scan" in names:
+        t1 = time.perf_counter()
+        tri_seeds = seed_list[: QUICK_SEEDS if quick else TRILATERATION_SEEDS]
+        appendix.append(
+            run_trilateration_study(
+                fig_dir, tri_seeds, cycles or 2000, figure_href="figures/trilateration-scan.png"
+            )
+        )
+        pngs.append(fig_dir / "trilateration-scan.png")
+        timings["trilateration study"] = time.perf_counter() - t1
+    stem = "report" if names is None else "report-figures"
+    claims_csv = f"{stem}-claims.csv" if names else "claims.csv"
+    comparisons_table(claims).to_csv(out_dir / claims_csv, index=False)
+    earlier = _earlier(out_dir)
     seconds = time.perf_counter() - t0
+    prov = provenance(seconds=seconds, command=_command(command))
     md, html = write_report(
         out_dir,
         figs,
         claims,
         table,
+        stem=stem,
+        claims_csv=claims_csv,
         seeds=seed_list,
-        command=command,
-        seconds=seconds,
-        appendix=[(phi_md, phi_html), (tri_md, markdown_html(tri_md))],
+        provenance=prov,
+        rows_computed=computed,
+        rows_reused=reused,
+        timings=timings,
+        earlier=earlier,
+        appendix=appendix,
+        partial=names,
     )
-    return ReproduceResult(out_dir, figs, pngs, claims, md, html, len(table), seconds, phi)
+    entry = {
+        "time": datetime.now(UTC).isoformat(timespec="seconds"),
+        **prov,
+        "rows_computed": computed,
+        "rows_reused": reused,
+        "figures": list(names) if names else "all",
+    }
+    with open(out_dir / LOG, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(entry, ensure_ascii=False) + "\n")
+    return ReproduceResult(
+        out_dir,
+        figs,
+        pngs,
+        claims,
+        md,
+        html,
+        len(table),
+        seconds,
+        phi,
+        computed,
+        reused,
+        timings,
+        prov,
+    )
