@@ -413,7 +413,7 @@ def _tri_only_sigma0(t: pd.DataFrame):
         for w in SWS_COMPARE:
             d = _diff(tri, _hc(t, kpi, w, s))
             # at σ = 0 the claim is that trilateration is below every SWS; elsewhere that
-            # some SWS is at or below trilateration
+            # some SWS is below trilateration
             asks.append(
                 _Ask(f"trilateration − SWS {w} at σ = {s:g} dB", d, BELOW if s == 0 else ABOVE, "m")
             )
@@ -434,9 +434,7 @@ def _tri_only_sigma0(t: pd.DataFrame):
                 )
             else:
                 c = max(g, key=lambda c: c.mean)  # the SWS best against trilateration
-                parts.append(
-                    f"σ = {s:g} dB: some SWS 3–7 at or below trilateration {v.value}; {c.text()}"
-                )
+                parts.append(f"at σ = {s:g} dB some SWS below trilateration {v.value} ({c.text()})")
             keys.append((v, c))
         overall = verdict([c.verdict for c in cs])
         key = next((c for v, c in keys if v is overall), keys[0][1])
@@ -467,7 +465,7 @@ def _control_30(t: pd.DataFrame):
     asks = [_Ask("control's average distance (mean over σ)", per_seed.to_numpy(), region, "m")]
 
     def prose(cs: list[Comparison]) -> tuple[str, str]:
-        return cs[0].text(), cs[0].text()
+        return cs[0].text()[0].upper() + cs[0].text()[1:], cs[0].text()
 
     return asks, all_of, prose
 
@@ -590,7 +588,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "tri-only-sigma0",
         "avg_distance_vs_sigma",
         "trilateration wins only at σ = 0",
-        "trilateration below every SWS 3–7 at σ = 0; at every other σ some SWS 3–7 at or below it",
+        "trilateration below every SWS 3–7 at σ = 0; at every other σ some SWS 3–7 below it",
         _tri_only_sigma0,
     ),
     ClaimSpec(
@@ -653,7 +651,8 @@ def _evaluate(spec: ClaimSpec, t: pd.DataFrame, preset: str) -> Claim:
         measured, key = prose(cs)
         seeds = min((c.n for c in cs), default=seeds)
         k = len(cs)
-        measured += f" (paired differences over {seeds} seeds; " + (
+        what = "values" if spec.id == "control-30m" else "paired differences"
+        measured += f" ({what} over {seeds} seeds; " + (
             f"{k} simultaneous {100 * LEVEL:g} % intervals)"
             if k > 1
             else f"{100 * LEVEL:g} % interval)"

@@ -248,6 +248,11 @@ def _difference_words(diff: float) -> str:
     )
 
 
+def _details(f: FigureData) -> str:
+    """The model's details from a figure's title (its last line: "name (details)")."""
+    return f.title.splitlines()[-1].split(" (", 1)[-1].removesuffix(")")
+
+
 def _figures_md(sections: Sequence[_Section], claims: Sequence[Claim]) -> list[str]:
     by = {(c.id, c.preset): c for c in claims}
     lines = ["## Figures", ""]
@@ -262,7 +267,7 @@ def _figures_md(sections: Sequence[_Section], claims: Sequence[Claim]) -> list[s
             lines += [
                 "<figure>",
                 "",
-                f"**{_PRESET_NAMES[preset]}** ({f.title.split(chr(10))[-1].split(' (', 1)[-1]} "
+                f"**{_PRESET_NAMES[preset]}** ({_details(f)}): "
                 f"[PDF]({stem}.pdf), [CSV]({stem}.csv)",
                 "",
                 f"![{s.title} ({_PRESET_NAMES[preset]})]({stem}.png)",
