@@ -379,6 +379,15 @@ def _decisive(cs: list[Comparison], verdict: Verdict) -> Comparison:
     return max(same, key=lambda c: c.hi - c.lo)
 
 
+def _decisive_any(cs: list[Comparison], verdict: Verdict) -> Comparison:
+    """The comparison that decides a "some" group: the clearest win; if all fail, the
+    weakest failure; else one not resolved (the widest)."""
+    same = [c for c in cs if c.verdict is verdict] or list(cs)
+    if verdict is Verdict.UNRESOLVED:
+        return max(same, key=lambda c: c.hi - c.lo)
+    return max(same, key=lambda c: c.margin)
+
+
 def _all_prose(verdict_fn: Callable) -> Callable:
     def prose(cs: list[Comparison]) -> tuple[str, str]:
         v = verdict_fn([c.verdict for c in cs])
@@ -433,7 +442,7 @@ def _tri_only_sigma0(t: pd.DataFrame):
                     f"At σ = 0 dB trilateration below every SWS 3–7 {v.value} ({c.text()})"
                 )
             else:
-                c = max(g, key=lambda c: c.mean)  # the SWS best against trilateration
+                c = _decisive_any(g, v)
                 parts.append(f"at σ = {s:g} dB some SWS below trilateration {v.value} ({c.text()})")
             keys.append((v, c))
         overall = verdict([c.verdict for c in cs])
@@ -496,7 +505,7 @@ def _in_range(t: pd.DataFrame):
             g = cs[a:b]
             v = group_verdict(s, [c.verdict for c in g])
             if s < 6:
-                c = max(g, key=lambda c: c.mean)
+                c = _decisive_any(g, v)
                 parts.append(
                     f"{'At' if not parts else 'at'} σ = {s:g} dB some SWS above the control "
                     f"{v.value} ({c.text()})"
