@@ -18,6 +18,7 @@ alone, so the table does not depend on how the rows were split into tasks or wor
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
@@ -242,10 +243,8 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
         yield client
     except BaseException:  # Ctrl-C or a failure: do not wait long for the workers
         for closing in (client, cluster):
-            try:
+            with contextlib.suppress(Exception):  # the workers end with this process anyway
                 closing.close(timeout=0.5)
-            except Exception:  # noqa: BLE001 - the workers end with this process anyway
-                pass
         _forget_clusters(everything=True)
         raise
     client.close(timeout=5)
