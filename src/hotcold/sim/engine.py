@@ -45,8 +45,8 @@ __all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "simulate"]
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 #: cycles prepared at a time per seed (a thread's buffers: 24 B a cycle)
 DEFAULT_CHUNK_CYCLES = 512
-#: robot-cycles of one compiled call (about half a second): Ctrl-C waits for no more
-SEGMENT_WORK = 20_000_000
+#: robot-cycles of one compiled call (about 0.2 s): Ctrl-C waits for no more than that
+SEGMENT_WORK = 8_000_000
 #: the columns of a result, in order
 RUN_COLUMNS = ("config", "seed", *KPI_COLUMNS, "decisions", "correct_decisions")
 
