@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["compiled_sources", "configure", "sources_digest"]
+__all__ = ["compiled_sources", "configure", "is_cold", "sources_digest"]
 
 _PACKAGE = Path(__file__).resolve().parent
 STALE_DAYS = 14  # a cache folder unused this long is removed when a new one is made
@@ -73,6 +73,14 @@ def _prune(keep: Path) -> None:
             continue
 
 
+_FOLDER: Path | None = None
+
+
+def is_cold() -> bool:
+    """Whether nothing is cached yet for the current sources (the next run compiles)."""
+    return _FOLDER is None or not any(_FOLDER.rglob("*.nbi"))
+
+
 def configure() -> Path | None:
     """Point numba's cache at the folder of the current compiled sources; return it."""
     base = os.environ.get("HOTCOLD_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
@@ -88,6 +96,8 @@ def configure() -> Path | None:
             os.utime(folder)  # in use: keep it from being pruned
     except OSError:
         return None  # no writable cache: numba compiles in memory (correct, only slower)
+    global _FOLDER
+    _FOLDER = folder
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
     numba_config = sys.modules.get("numba.core.config")
     if numba_config is not None:  # numba was imported first: tell it directly

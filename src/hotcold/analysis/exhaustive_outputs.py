@@ -105,6 +105,7 @@ def write_exhaustive_outputs(res: ExhaustiveResult, out: Path) -> list[Path]:
         xlabel="halt distance tau (step lengths)",
         ylabel="rotation angle phi (deg)",
         fmt="{:.2f}",
+        value_label="mean steps to halt",
     )
     paths.append(save(fig, out / "steps_heatmap.png"))
     halted = _halted(res)

@@ -198,6 +198,7 @@ def write_numerical_outputs(res: NumericalResult, out: Path) -> list[Path]:
         xlabel="deviation epsilon (deg)",
         ylabel="rotation angle phi (deg)",
         invalid=res.invalid,
+        value_label="mean rotations required",
     )
     paths.append(save(fig, out / "rotations_heatmap.png"))
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -211,14 +212,20 @@ def write_numerical_outputs(res: NumericalResult, out: Path) -> list[Path]:
             ms=12,
             color="black",
             zorder=5,
-            label=f"best phi: {res.best_phi} deg ({res.best_mean:.4f})",
+            label=f"best phi with every trial valid: {res.best_phi} deg ({res.best_mean:.4f})",
         )
-    ax.legend(fontsize=8, loc="upper center")
     ax.set_xlabel("rotation angle phi (deg)")
     ax.set_ylabel("overall mean rotations (valid epsilon)")
     ax2 = ax.twinx()
-    ax2.bar(res.phis, 100 * res.valid_fraction, alpha=0.25, color="tab:orange", label="valid %")
+    ax2.bar(
+        res.phis, 100 * res.valid_fraction, alpha=0.25, color="tab:orange", label="valid trials"
+    )
     ax2.set_ylabel("valid trials (%)")
+    ax2.set_ylim(0, 105)
+    handles = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
+    ax.legend(handles=handles, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=3)
+    ax.set_zorder(ax2.get_zorder() + 1)  # the line over the bars
+    ax.patch.set_visible(False)
     ax.set_title("Rotations required and valid trials per rotation angle")
     fig.tight_layout()
     paths.append(save(fig, out / "rotations_per_phi.png"))

@@ -32,6 +32,7 @@ def heatmap(
     invalid: np.ndarray | None = None,
     fmt: str = "{:.1f}",
     annotate: bool = True,
+    value_label: str = "",
 ) -> Figure:
     """A light-is-low heatmap of ``values`` (rows x cols); invalid or NaN cells in light red,
     marked X where ``invalid`` is True and the cells are annotated.
@@ -55,7 +56,8 @@ def heatmap(
     norm = LogNorm(lo, hi) if many and lo > 0 and hi > 20 * lo else None
     cmap = plt.get_cmap("Blues").with_extremes(bad=NO_VALUE_COLOR)  # invalid or NaN cells
     im = ax.imshow(shown, cmap=cmap, aspect="auto", norm=norm)
-    fig.colorbar(im, ax=ax, label="log scale" if norm is not None else "")
+    label = value_label + (" (log scale)" if norm is not None else "")
+    fig.colorbar(im, ax=ax, label=label)
     ax.set_xticks(range(len(col_labels)), col_labels, fontsize=7)
     every = -(-len(row_labels) // (MAX_ANNOTATED_ROWS // 2)) if many else 1
     ticks = list(range(0, len(row_labels), every))
@@ -64,20 +66,20 @@ def heatmap(
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     if annotate:
-        vmax = float(np.nanmax(shown)) if shown.count() else 1.0
         for i in range(values.shape[0]):
             for j in range(values.shape[1]):
                 if invalid is not None and invalid[i, j]:
                     ax.text(j, i, "X", ha="center", va="center", fontsize=6, color="red")
                 elif np.isfinite(values[i, j]):
-                    color = "white" if values[i, j] > 0.6 * vmax else "black"
+                    # light text on the dark end of the colour scale, as the scale is drawn
+                    color = "white" if float(im.norm(values[i, j])) > 0.55 else "black"
                     ax.text(
                         j,
                         i,
                         fmt.format(values[i, j]),
                         ha="center",
                         va="center",
-                        fontsize=4.5,
+                        fontsize=6,
                         color=color,
                     )
     fig.tight_layout()

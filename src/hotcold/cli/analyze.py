@@ -40,8 +40,9 @@ MAX_WALK_STEPS = 100_000_000  # convergence: walks x steps per walk
 
 def _outputs(out: Path | None, as_json: bool, name: str) -> Path | None:
     """Where the files go (checked now, created only when written), or None for none."""
-    from hotcold.cli.options import output_dir
+    from hotcold.cli.options import announce_compile, output_dir
 
+    announce_compile()
     if out is None:
         return None if as_json else Path("out/analysis") / name
     return output_dir(out, "--out")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-__all__ = ["finite_float", "nonempty_path", "output_dir", "output_file"]
+__all__ = ["announce_compile", "finite_float", "nonempty_path", "output_dir", "output_file"]
 
 
 def finite_float(
@@ -101,3 +101,16 @@ def output_file(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path
     if not path.exists():
         _writable_ancestor(path, option)
     return path
+
+
+def announce_compile() -> None:
+    """Say so on stderr when the compiled code is not cached yet: the first run after an
+    install or an edit compiles for 20-60 s before any progress shows."""
+    from hotcold._jit_cache import is_cold
+
+    if is_cold():
+        typer.echo(
+            "hotcold: compiling the simulator (first run after installing or editing it: "
+            "20-60 s; cached afterwards)...",
+            err=True,
+        )

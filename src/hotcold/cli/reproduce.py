@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from hotcold.cli.options import nonempty_path
+from hotcold.cli.options import announce_compile, nonempty_path
 
 __all__ = ["check_scheduler", "check_writable_dir", "reproduce"]
 
@@ -129,6 +129,7 @@ def reproduce(
     out = output_dir(out, "--out")
     scheduler = check_scheduler(scheduler)
     cmd = "hotcold reproduce" + (" --quick" if quick else f" --seeds {seeds}")
+    announce_compile()
     result = run(
         out,
         seeds=seeds,
@@ -141,10 +142,13 @@ def reproduce(
         phi_whole_range=phi_whole_range,
         figures=figure,
     )
-    held = sum(1 for c in result.claims if c.preset == "reference" and c.holds)
-    total = sum(1 for c in result.claims if c.preset == "reference")
+    from collections import Counter
+
+    ref = [c for c in result.claims if c.preset == "reference"]
+    counts = Counter(c.verdict.value if c.verdict is not None else "not evaluated" for c in ref)
+    verdicts = ", ".join(f"{n} {v}" for v, n in counts.most_common())
     typer.echo(
         f"{result.rows} runs, {len(result.pngs)} figures in {out / 'figures'}; "
-        f"{held}/{total} claims hold (reference model); report: {result.report_md} "
-        f"and {result.report_html} ({result.seconds:.1f} s)"
+        f"{len(ref)} claims in the reference model: {verdicts}; report: {result.report_html} "
+        f"(and .md) ({result.seconds:.1f} s)"
     )

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from hotcold.cli.options import finite_float
+from hotcold.cli.options import announce_compile, finite_float
 from hotcold.registry import (
     ESTIMATORS,
     HOTCOLD_VARIANTS,
@@ -163,6 +163,7 @@ def simulate(
         ) from exc
     import time
 
+    announce_compile()
     t0 = time.perf_counter()
     result = run_simulation(cfg, range(seed, seed + runs))
     seconds = time.perf_counter() - t0

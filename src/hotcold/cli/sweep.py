@@ -10,7 +10,7 @@ from typing import Annotated, Any
 
 import typer
 
-from hotcold.cli.options import nonempty_path, output_file
+from hotcold.cli.options import announce_compile, nonempty_path, output_file
 from hotcold.cli.reproduce import check_scheduler
 
 __all__ = ["sweep"]
@@ -170,6 +170,7 @@ def sweep(
         raise typer.BadParameter(explain_validation(exc), param_hint=hint) from exc
     except ConfigError as exc:
         raise typer.BadParameter(str(exc), param_hint="grid") from exc
+    announce_compile()
     table = run_sweep(
         grid,
         out,
