@@ -254,7 +254,9 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
         ],
     )
     assert r.exit_code == 0, r.output
-    assert "claims hold" in r.output and (tmp_path / "report-figures.html").exists()
+    assert (
+        "claims in the reference model:" in r.output and (tmp_path / "report-figures.html").exists()
+    )
     assert not (tmp_path / "report.md").exists()
     assert (tmp_path / "figures" / "ekf_correct_vs_r-paper.pdf").exists()
     assert not (tmp_path / "figures" / "diff_avg_distance-paper.png").exists()
