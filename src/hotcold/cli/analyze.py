@@ -92,9 +92,23 @@ def _table(title: str) -> Table:
     return Table(title=title)
 
 
-def _emit(obj: dict[str, Any], as_json: bool, table: Table, files: list[Path]) -> None:
+def _emit(
+    obj: dict[str, Any],
+    as_json: bool,
+    table: Table,
+    files: list[Path],
+    seconds: float | None = None,
+) -> None:
+    """Print the result; record its provenance in the JSON and beside the files."""
     from rich.console import Console
 
+    from hotcold.provenance import provenance
+
+    obj = {**obj, "provenance": provenance(seconds=seconds)}
+    if files:
+        record = files[0].parent / "provenance.json"
+        record.write_text(json.dumps(obj["provenance"], indent=2) + "\n")
+        files = [*files, record]
     if as_json:
         obj = {**obj, "files": [str(f) for f in files]}
         typer.echo(json.dumps(obj))
@@ -179,6 +193,7 @@ def numerical(
     elapsed = time.perf_counter() - t0
     files = write_numerical_outputs(res, where) if where is not None else []
     obj = numerical_json(res) | {"elapsed_s": round(elapsed, 3)}
+    seconds = elapsed
     table = _table("Numerical analysis (section 4.2): mean rotations over valid epsilon")
     for col in ("phi", "mean rotations", "valid trials %", "valid epsilon %"):
         table.add_column(col, justify="right")
@@ -194,7 +209,7 @@ def numerical(
         f"* best phi with no invalid trial: {res.best_phi} ({_fmt(res.best_mean)}); "
         "paper: 139 (16.78)"
     )
-    _emit(obj, as_json, table, files)
+    _emit(obj, as_json, table, files, seconds)
 
 
 @app.command("exhaustive")
@@ -247,6 +262,7 @@ def exhaustive(
     elapsed = time.perf_counter() - t0
     files = write_exhaustive_outputs(res, where) if where is not None else []
     obj = exhaustive_json(res) | {"elapsed_s": round(elapsed, 3)}
+    seconds = elapsed
     table = _table(f"Exhaustive analysis (section 4.3): {res.runs:,} walks")
     table.add_column("phi", justify="right")
     for t in res.taus:
@@ -272,7 +288,7 @@ def exhaustive(
         f"{res.max_steps:,} steps: {capped:,}, at phi {angle_ranges(res.phis[res.capped > 0])}. "
         f"Elapsed: {elapsed:.2f} s"
     )
-    _emit(obj, as_json, table, files)
+    _emit(obj, as_json, table, files, seconds)
 
 
 @app.command("convergence")

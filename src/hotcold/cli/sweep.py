@@ -171,6 +171,14 @@ def sweep(
     except ConfigError as exc:
         raise typer.BadParameter(str(exc), param_hint="grid") from exc
     announce_compile()
+    import time
+
+    from hotcold.experiments.sweep import parts_dir, read_parts
+    from hotcold.provenance import provenance
+
+    before = read_parts(parts_dir(out))
+    reused = 0 if before is None else len(before)
+    t0 = time.perf_counter()
     table = run_sweep(
         grid,
         out,
@@ -180,4 +188,15 @@ def sweep(
         progress=progress,
         crash_after=crash_after,
     )
-    typer.echo(f"{len(table)} runs -> {out}")
+    seconds = time.perf_counter() - t0
+    record = provenance(seconds=seconds) | {
+        "runs": len(table),
+        "runs_reused": min(reused, len(table)),
+        "runs_computed": len(table) - min(reused, len(table)),
+    }
+    side = out.with_name(out.name + ".provenance.json")
+    side.write_text(json.dumps(record, indent=2) + "\n")
+    typer.echo(
+        f"{len(table)} runs -> {out} ({record['runs_computed']} computed, "
+        f"{record['runs_reused']} reused, {seconds:.1f} s; provenance: {side})"
+    )
