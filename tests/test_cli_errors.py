@@ -141,13 +141,21 @@ def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: P
     assert peak_kib < 500 * 1024
 
 
-def interrupt(args: list[str], cwd: Path, ready: str, warm: list[str] | None = None):
+def interrupt(
+    args: list[str], cwd: Path, ready: str, warm: list[str] | None = None, group: bool = False
+):
     """Start ``args``, wait until its stderr shows ``ready`` and 1.5 s have passed, send
-    SIGINT, and return (status, seconds from the signal to the exit, stderr)."""
+    SIGINT (to its whole process group with ``group``, as Ctrl-C in a terminal does, so
+    Dask's worker processes get it too), and return (status, seconds from the signal to the
+    exit, stderr)."""
     if warm is not None:  # compile or load the cache first, so that the run starts at once
         run_cli(warm, cwd=cwd, timeout=600)
     proc = subprocess.Popen(
-        [*CLI, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        [*CLI, *args],
+        cwd=cwd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=group,
     )
     seen: list[bytes] = []
     reader = threading.Thread(target=lambda: seen.extend(iter(lambda: proc.stderr.read(1), b"")))
@@ -159,7 +167,10 @@ def interrupt(args: list[str], cwd: Path, ready: str, warm: list[str] | None = N
             break
         assert proc.poll() is None, f"finished before it could be interrupted: {text}"
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
     t1 = time.monotonic()
     try:
         proc.wait(timeout=30)
@@ -197,7 +208,7 @@ def test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it(tmp_path: Path, workers: st
     out = tmp_path / "s.parquet"
     args = ["sweep", "--out", str(out), "--sws", "1,2,3,4,5,6,7,8", "--sigma", "0,1,2,3,4,5"]
     args += ["--seeds", "40", "--seed-block", "2", "--cycles", "20000", "--workers", workers]
-    status, elapsed, err = interrupt(args, tmp_path, ready="run/s")
+    status, elapsed, err = interrupt(args, tmp_path, ready="run/s", group=workers != "0")
     assert status == 130 and elapsed < 2.0, (elapsed, err)
     assert "runs are saved" in err and "again to resume" in err and "Traceback" not in err
     assert len(err.strip().splitlines()[-1]) < 300
