@@ -120,7 +120,8 @@ def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: P
     50 GB that one array per run per cycle needed; the docs state 500 MB."""
     # warm the compiled-code cache first: compiling is a one-time cost of ~300 MB that does
     # not grow with the number of runs
-    run_cli(["simulate", "--runs", "2", "--cycles", "10", "--json"], cwd=tmp_path, timeout=600)
+    # (3000 runs of 30 cycles take the parallel path, as the 1,000,000 runs do)
+    run_cli(["simulate", "--runs", "3000", "--cycles", "30", "--json"], cwd=tmp_path, timeout=600)
     code = (
         "import resource, sys; from hotcold.cli import run; "
         "rc = run(['simulate', '--runs', '1000000', '--cycles', '10', '--json']); "
