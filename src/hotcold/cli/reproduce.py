@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
@@ -11,23 +9,7 @@ import typer
 
 from hotcold.cli.options import announce_compile, nonempty_path
 
-__all__ = ["check_scheduler", "check_writable_dir", "reproduce"]
-
-
-def check_writable_dir(path: Path, option: str) -> Path:
-    """Create ``path`` if needed and make sure files can be written in it."""
-    try:
-        if path.exists() and not path.is_dir():
-            raise OSError(f"{path} exists and is not a directory")
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=path, prefix=".write-test-")
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise typer.BadParameter(
-            f"{path} is not a writable directory ({exc})", param_hint=option
-        ) from exc
-    return path
+__all__ = ["check_scheduler", "reproduce"]
 
 
 def check_scheduler(address: str | None) -> str | None:
