@@ -8,6 +8,7 @@ the interval of eq. 3 contains an integer omega >= 0.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,8 +83,10 @@ def run_numerical(
     eps_max: int = 30,
     theta_min: int = 0,
     theta_max: int = 359,
+    progress: Callable[[int, int], None] | None = None,
 ) -> NumericalResult:
-    """Solve eq. 3 for every integer phi, epsilon and theta of the given inclusive ranges.
+    """Solve eq. 3 for every integer phi, epsilon and theta of the given inclusive ranges;
+    ``progress(done, total)`` is called after each phi.
 
     A (phi, epsilon) cell is invalid when some theta is unreachable. Per phi, the overall
     mean is the mean of omega-bar over the valid epsilon cells; the valid fraction is the
@@ -96,7 +99,12 @@ def run_numerical(
     phis = np.arange(phi_min, phi_max + 1)
     eps = np.arange(eps_min, eps_max + 1)
     thetas = np.arange(theta_min, theta_max + 1)
-    omega = np.stack([rotations_required(int(p), thetas[None, :], eps[:, None]) for p in phis])
+    rows = []
+    for i, p in enumerate(phis):
+        rows.append(rotations_required(int(p), thetas[None, :], eps[:, None]))
+        if progress is not None:
+            progress(i + 1, phis.shape[0])
+    omega = np.stack(rows)
     reached = omega != UNREACHABLE
     invalid = ~reached.all(axis=2)
     # eq. 9: omega-bar = sum_i omega_i / n over the n target angles.

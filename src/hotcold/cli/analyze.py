@@ -189,7 +189,15 @@ def numerical(
         )
     where = _outputs(out, as_json, "numerical")
     t0 = time.perf_counter()
-    res = run_numerical(phi_min, phi_max, eps_min, eps_max, theta_min, theta_max)
+    res = run_numerical(
+        phi_min,
+        phi_max,
+        eps_min,
+        eps_max,
+        theta_min,
+        theta_max,
+        progress=_progress("numerical", phi_max - phi_min + 1),
+    )
     elapsed = time.perf_counter() - t0
     files = write_numerical_outputs(res, where) if where is not None else []
     obj = numerical_json(res) | {"elapsed_s": round(elapsed, 3)}
