@@ -197,21 +197,18 @@ def _write_json(cfg, table, summary, link, seed: int, runs: int, seconds: float)
     }
     out = sys.stdout
     out.write(json.dumps(head, allow_nan=False)[:-1] + ', "runs": [')
-    cols = zip(
-        table["seed"].tolist(),
-        table["avg_distance_m"].tolist(),
-        table["cycles_in_range"].tolist(),
-        table["cycles_in_halt"].tolist(),
-        strict=True,
-    )
-    for i, (s, d, r, h) in enumerate(cols):
-        out.write(
-            ("" if i == 0 else ", ")
-            + json.dumps(
-                {"seed": s, "avg_distance_m": d, "cycles_in_range": r, "cycles_in_halt": h},
-                allow_nan=False,
-            )
+    n = len(table["seed"])
+    for start in range(0, n, 10_000):  # a block of rows at a time: memory stays flat
+        cols = zip(
+            table["seed"][start : start + 10_000].tolist(),
+            table["avg_distance_m"][start : start + 10_000].tolist(),
+            table["cycles_in_range"][start : start + 10_000].tolist(),
+            table["cycles_in_halt"][start : start + 10_000].tolist(),
+            strict=True,
         )
+        for i, (s, d, r, h) in enumerate(cols, start):
+            row = {"seed": s, "avg_distance_m": d, "cycles_in_range": r, "cycles_in_halt": h}
+            out.write(("" if i == 0 else ", ") + json.dumps(row, allow_nan=False))
     out.write("]}\n")
     out.flush()
 

@@ -226,6 +226,11 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
         finally:
             client.close()
         return
+    # The worker processes are started with SIGINT ignored (a disposition they inherit, and
+    # with which Python installs no KeyboardInterrupt handler): Ctrl-C in a terminal reaches
+    # the whole process group, and only this process should answer it; the workers end when
+    # the cluster closes. (A Ctrl-C in the second or two of the start-up itself is lost.)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         cluster = LocalCluster(
             n_workers=workers,
@@ -238,6 +243,8 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
     except BaseException:
         _forget_clusters(everything=True)
         raise
+    finally:
+        signal.signal(signal.SIGINT, previous)
     client = Client(cluster)
     try:
         yield client

@@ -47,6 +47,18 @@ KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 DEFAULT_CHUNK_CYCLES = 512
 #: robot-cycles of one compiled call (about 0.2 s): Ctrl-C waits for no more than that
 SEGMENT_WORK = 8_000_000
+#: compute per robot-cycle relative to Hot-Cold's (measured: 26 ns, moving_lsq 4.9 µs,
+#: static_lls 0.17 µs, three_probe 0.32 µs on 2 threads), so that a segment of a costly
+#: policy is shorter
+TRILATERATION_COST = {"moving_lsq": 200, "static_lls": 7, "three_probe": 13}
+
+
+def _relative_cost(cfg: SimConfig) -> int:
+    if cfg.policy.name == "trilateration":
+        return TRILATERATION_COST[cfg.policy.trilateration]
+    return 1
+
+
 #: the columns of a result, in order
 RUN_COLUMNS = ("config", "seed", *KPI_COLUMNS, "decisions", "correct_decisions")
 
@@ -196,6 +208,7 @@ class _World:
                 self.offset[c] = cfg.robot.start_offset or (0.0, link.range_m / 2.0)
             self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
         self.buf_size = max(c.policy.buffer_size() for c in cfgs)
+        self.cost = max(_relative_cost(c) for c in cfgs)
         self.antenna_count = np.array([c.policy.antennas for c in cfgs], dtype=np.int64)
         self.antenna_spacing = np.array([c.policy.antenna_spacing_m for c in cfgs])
         self.antennas = int(self.antenna_count.max())
@@ -254,8 +267,13 @@ class _World:
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
         parallel = ns > 1 and n * w.cycles >= K.PARALLEL_MIN_WORK
         block = K.simulate_block if parallel else K.simulate_block_serial
-        # segments of at most SEGMENT_WORK robot-cycles: Ctrl-C is honoured between them
-        segment = max(chunk, SEGMENT_WORK // n // chunk * chunk)
+        # segments of at most SEGMENT_WORK Hot-Cold-equivalent robot-cycles: Ctrl-C is
+        # honoured between them
+        segment = max(1, SEGMENT_WORK // (n * self.cost))
+        if segment < chunk:
+            chunk = segment
+        else:
+            segment = segment // chunk * chunk
         for k_start in range(0, w.cycles, segment):
             block(
                 k_start,
