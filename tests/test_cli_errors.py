@@ -125,9 +125,12 @@ def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: P
     warm = run_cli(["simulate", "--runs", "3000", "--cycles", "30"], cwd=tmp_path, timeout=600)
     assert warm.returncode == 0, warm.stderr
     code = (
-        "import resource, sys; from hotcold.cli import run; "
+        "import re, sys; from hotcold.cli import run; "
         "rc = run(['simulate', '--runs', '1000000', '--cycles', '10', '--json']); "
-        "print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); "
+        # VmHWM: this process's own peak (getrusage would also count the memory of the
+        # pytest process it was forked from, before the exec)
+        "hwm = re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read()).group(1); "
+        "print('PEAK', hwm, file=sys.stderr); "
         "sys.exit(rc)"
     )
     with open(os.devnull, "w") as sink:
