@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from hotcold.errors import ConfigError
 from hotcold.registry import MOBILITY_MODELS
-from hotcold.rng import STREAM_MOBILITY, stream_key, uniform
+from hotcold.rng import STREAM_MOBILITY, stream_keys, uniform
 
 __all__ = [
     "MOBILITY_DTYPE",
@@ -44,6 +44,7 @@ __all__ = [
     "ScriptPoint",
     "TargetBatch",
     "advance_target",
+    "initial_target_state",
     "pack_mobility",
     "script_array",
     "start_position",
@@ -196,12 +197,6 @@ def _advance_targets(params, script, keys, state, k0, nk, out) -> None:
         advance_target(p, script, keys[s], state[s], k0, nk, out[s])
 
 
-@njit(cache=True, nogil=True)
-def _mobility_keys(seeds: np.ndarray, out: np.ndarray) -> None:
-    for i in range(seeds.shape[0]):
-        out[i] = stream_key(seeds[i], STREAM_MOBILITY)
-
-
 #: per-run parameters of the target's mobility
 MOBILITY_DTYPE = np.dtype(
     [
@@ -246,6 +241,15 @@ def start_position(cfg: MobilityConfig, *, width: float, height: float) -> tuple
     return width / 2.0, height / 2.0
 
 
+def initial_target_state(start: tuple[float, float], n: int) -> np.ndarray:
+    """The ``state[n, 8]`` of :func:`advance_target` for ``n`` targets at ``start``: at the
+    start point, with no waypoint yet (the first is drawn at cycle 0)."""
+    state = np.zeros((n, 8))
+    state[:, [0, 2, 4]] = start[0]  # x, waypoint x, leg start x
+    state[:, [1, 3, 5]] = start[1]
+    return state
+
+
 class TargetBatch:
     """The targets of a batch of independent runs, one seed each, advanced by chunks."""
 
@@ -259,20 +263,12 @@ class TargetBatch:
         cycle_s: float,
     ) -> None:
         self.cfg = cfg
-        self.code = MOBILITY_MODELS[cfg.model]
         seeds = np.asarray(seeds, dtype=np.int64)
         self.keys = np.empty(seeds.shape[0], dtype=np.uint64)
-        _mobility_keys(seeds, self.keys)
-        self.width = width
-        self.height = height
-        self.cycle_s = cycle_s
-        self.step_m = cfg.speed_kmh / 3.6 * cycle_s
+        stream_keys(seeds, STREAM_MOBILITY, self.keys)
         self.script = script_array(cfg)
         start = start_position(cfg, width=width, height=height)
-        n = seeds.shape[0]
-        self.state = np.zeros((n, 8))
-        self.state[:, 0] = self.state[:, 2] = self.state[:, 4] = start[0]
-        self.state[:, 1] = self.state[:, 3] = self.state[:, 5] = start[1]
+        self.state = initial_target_state(start, seeds.shape[0])
         self.start = (float(start[0]), float(start[1]))
         self.params = pack_mobility(cfg, width=width, height=height, cycle_s=cycle_s)[None]
         self.k = 0

@@ -128,9 +128,10 @@ class LinkBudget:
         )
 
 
-def pack_radio(cfg: RadioConfig) -> np.ndarray:
-    """The ``RADIO_DTYPE`` record (shape ``()``) of this configuration."""
-    link = cfg.link_budget()
+def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
+    """The ``RADIO_DTYPE`` record (shape ``()``) of this configuration (``link``: its link
+    budget, when the caller has it already)."""
+    link = cfg.link_budget() if link is None else link
     rec = np.zeros((), dtype=RADIO_DTYPE)
     rec["intercept_dbm"] = link.intercept_dbm
     rec["slope_db"] = link.slope_db

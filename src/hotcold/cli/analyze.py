@@ -38,8 +38,9 @@ MAX_CASES = 5_000_000  # convergence: random geometries (about 0.5 GB)
 MAX_WALK_STEPS = 100_000_000  # convergence: walks x steps per walk
 
 
-def _outputs(out: Path | None, as_json: bool, name: str) -> Path | None:
-    """Where the files go (checked now, created only when written), or None for none."""
+def _prepare(out: Path | None, as_json: bool, name: str) -> Path | None:
+    """Before any work: say so if the compiled code must be built first, and return where
+    the files go (checked now, created only when written), or None for none."""
     from hotcold.cli.options import announce_compile, output_dir
 
     announce_compile()
@@ -142,7 +143,7 @@ def geometric(
     phis = tuple(_angle("--phi", p) for p in (phi or [120.0, 144.0]))
     if not math.isfinite(step) or not 0 < step <= 1e6:
         raise typer.BadParameter(f"must be a number in (0, 1e6], got {step}", param_hint="'--step'")
-    where = _outputs(out, as_json, "geometric")
+    where = _prepare(out, as_json, "geometric")
     res = run_geometric(phis, step)
     files = write_geometric_outputs(res, where) if where is not None else []
     obj = geometric_json(res)
@@ -187,7 +188,7 @@ def numerical(
             "this command runs (about 40 s); narrow the phi or epsilon range",
             param_hint="'--phi-min/--phi-max/--eps-min/--eps-max'",
         )
-    where = _outputs(out, as_json, "numerical")
+    where = _prepare(out, as_json, "numerical")
     t0 = time.perf_counter()
     res = run_numerical(
         phi_min,
@@ -253,7 +254,7 @@ def exhaustive(
     _int_range("--rho-min", "--rho-max", rho_min, rho_max, 1, 100_000)
     _int_range("--tau-min", "--tau-max", tau_min, tau_max, 1, 100_000)
     _int_range("--max-steps", "--max-steps", max_steps, max_steps, 1, 10**8)
-    where = _outputs(out, as_json, "exhaustive")
+    where = _prepare(out, as_json, "exhaustive")
     t0 = time.perf_counter()
     res = run_exhaustive(
         phi_min,
@@ -342,7 +343,7 @@ def convergence(
         )
     if seed < 0:
         raise typer.BadParameter(f"must be >= 0, got {seed}", param_hint="'--seed'")
-    where = _outputs(out, as_json, "convergence")
+    where = _prepare(out, as_json, "convergence")
     thr = thresholds_at(phi)
     chk = check_lemmas(phi, cases, walks, walk_steps, target_step, seed)
     files = write_convergence_outputs(thr, chk, where) if where is not None else []

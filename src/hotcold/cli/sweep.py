@@ -173,11 +173,8 @@ def sweep(
     announce_compile()
     import time
 
-    from hotcold.experiments.sweep import parts_dir, read_parts
     from hotcold.provenance import provenance
 
-    before = read_parts(parts_dir(out))
-    reused = 0 if before is None else len(before)
     t0 = time.perf_counter()
     table = run_sweep(
         grid,
@@ -191,8 +188,8 @@ def sweep(
     seconds = time.perf_counter() - t0
     record = provenance(seconds=seconds) | {
         "runs": len(table),
-        "runs_reused": min(reused, len(table)),
-        "runs_computed": len(table) - min(reused, len(table)),
+        "runs_reused": table.attrs["runs_reused"],
+        "runs_computed": table.attrs["runs_computed"],
     }
     side = out.with_name(out.name + ".provenance.json")
     side.write_text(json.dumps(record, indent=2) + "\n")

@@ -39,10 +39,10 @@ from hotcold.experiments.figures import (
     build_figures,
     render,
 )
-from hotcold.experiments.grid import PRESETS, Grid, Point, expand
+from hotcold.experiments.grid import PRESETS, Grid, expand
 from hotcold.experiments.phi_study import PhiStudy, run_phi_study, study_grids
 from hotcold.experiments.report import write_report
-from hotcold.experiments.sweep import parts_dir, read_parts, run_sweep
+from hotcold.experiments.sweep import run_sweep
 from hotcold.experiments.trilateration_study import run_study as run_trilateration_study
 from hotcold.provenance import provenance
 
@@ -127,15 +127,6 @@ def check_figures(names: Sequence[str] | None) -> tuple[str, ...] | None:
     return tuple(dict.fromkeys(names))
 
 
-def _reused(out: Path, points: Sequence[Point]) -> int:
-    """How many of the sweep's (setting, seed) rows are already in its part files."""
-    parts = read_parts(parts_dir(out))
-    if parts is None:
-        return 0
-    done = set(zip(parts["point_key"], parts["seed"].astype(int), strict=True))
-    return sum((p.key, s) in done for p in points for s in p.seeds)
-
-
 def _command(command: str | Sequence[str] | None) -> list[str] | None:
     """The command line to record: this process's when it runs ``hotcold reproduce``."""
     if command is None or sys.argv[1:2] == ["reproduce"]:
@@ -189,7 +180,6 @@ def reproduce(
     grids = reproduce_grids(seed_list, cycles=cycles) + study_grids(seed_list, quick, cycles)
     points = expand(grids)
     sweep_out = out_dir / "sweep.parquet"
-    reused = _reused(sweep_out, points)
     table = run_sweep(
         points,
         sweep_out,
@@ -200,7 +190,8 @@ def reproduce(
         description="reproduce",
     )
     timings["sweep"] = time.perf_counter() - t0
-    computed = len(table) - reused
+    reused = table.attrs["runs_reused"]
+    computed = table.attrs["runs_computed"]
 
     t1 = time.perf_counter()
     wanted = [f for f in FIGURES if names is None or f in names]

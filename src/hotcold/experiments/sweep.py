@@ -271,7 +271,9 @@ def run_sweep(
     crash_after: int | None = None,
     on_task: Callable[[Task], None] | None = None,
 ) -> pd.DataFrame:
-    """Run (or resume) a sweep and return its combined table, also saved to ``out``.
+    """Run (or resume) a sweep and return its combined table, also saved to ``out``; its
+    ``attrs`` say how many runs were computed now (``runs_computed``) and how many were
+    found done by an earlier invocation (``runs_reused``).
 
     ``scheduler``: address of an existing Dask scheduler; otherwise a local cluster of
     ``workers`` processes (one thread each) on 127.0.0.1, or, with ``workers=0``, the tasks
@@ -337,7 +339,10 @@ def run_sweep(
         ) from None
     finally:
         bar.close()
-    return _combine(points, folder, out)
+    table = _combine(points, folder, out)
+    table.attrs["runs_reused"] = initial  # found in the parts of an earlier invocation
+    table.attrs["runs_computed"] = total - initial
+    return table
 
 
 def _progress(enabled: bool, total: int, initial: int, desc: str) -> Any:

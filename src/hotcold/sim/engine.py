@@ -28,7 +28,12 @@ from typing import Any
 import numpy as np
 
 from hotcold.errors import ConfigError
-from hotcold.mobility import pack_mobility, script_array, start_position
+from hotcold.mobility import (
+    initial_target_state,
+    pack_mobility,
+    script_array,
+    start_position,
+)
 from hotcold.policies.config import pack_policy
 from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
 from hotcold.radio import RADIO_DTYPE, pack_radio
@@ -181,13 +186,19 @@ class _World:
         self.safety = np.zeros(n, dtype=SAFETY_DTYPE)
         self.metrics = np.zeros(n, dtype=METRICS_PARAMS_DTYPE)
         self.order = np.empty(n, dtype=np.int64)
-        self.start = np.zeros((n, 2))
-        self.offset = np.zeros((n, 2))
-        self.absolute = np.zeros(n, dtype=np.bool_)
+        self.start = np.empty((n, 2))  # the robot's start [m], per configuration
         self.heading = np.empty(n)
+        w = self.world  # the target's world is shared: its records are made once
+        self.mobility = pack_mobility(
+            w.mobility, width=w.arena.width_m, height=w.arena.height_m, cycle_s=w.cycle_s
+        )[None]
+        self.script = script_array(w.mobility)
+        self.target_start = start_position(
+            w.mobility, width=w.arena.width_m, height=w.arena.height_m
+        )
         for c, cfg in enumerate(cfgs):
             link = cfg.radio.link_budget()
-            self.radio[c] = pack_radio(cfg.radio)
+            self.radio[c] = pack_radio(cfg.radio, link)
             self.policy[c] = pack_policy(cfg.policy, link)
             self.drive[c] = (
                 cfg.robot_step_m,
@@ -202,10 +213,11 @@ class _World:
             )
             self.order[c] = CYCLE_ORDERS[cfg.cycle_order]
             if cfg.robot.start is not None:
-                self.absolute[c] = True
                 self.start[c] = cfg.robot.start
             else:
-                self.offset[c] = cfg.robot.start_offset or (0.0, link.range_m / 2.0)
+                self.start[c] = np.add(
+                    self.target_start, cfg.robot.start_offset or (0.0, link.range_m / 2.0)
+                )
             self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
         self.buf_size = max(c.policy.buffer_size() for c in cfgs)
         self.cost = max(_relative_cost(c) for c in cfgs)
@@ -220,14 +232,7 @@ class _World:
         ns = seeds.shape[0]
         nc = self.indices.shape[0]
         n = nc * ns
-        mobility = pack_mobility(
-            w.mobility, width=w.arena.width_m, height=w.arena.height_m, cycle_s=w.cycle_s
-        )[None]
-        script = script_array(w.mobility)
-        target_start = start_position(w.mobility, width=w.arena.width_m, height=w.arena.height_m)
-        target_state = np.zeros((ns, 8))
-        target_state[:, [0, 2, 4]] = target_start[0]
-        target_state[:, [1, 3, 5]] = target_start[1]
+        target_state = initial_target_state(self.target_start, ns)
         mobility_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_MOBILITY, mobility_keys)
         fading_keys = np.empty((ns, self.antennas), dtype=np.uint64)
@@ -246,9 +251,8 @@ class _World:
                         runs["traj_row"][c * ns + j] = len(traj_keys)
                         traj_keys.append((ci, s))
         robot = np.zeros(n, dtype=ROBOT_DTYPE)
-        start = np.where(self.absolute[:, None], self.start, np.add(self.offset, target_start))
-        robot["x"] = np.repeat(start[:, 0], ns)
-        robot["y"] = np.repeat(start[:, 1], ns)
+        robot["x"] = np.repeat(self.start[:, 0], ns)
+        robot["y"] = np.repeat(self.start[:, 1], ns)
         h = np.repeat(self.heading, ns)
         robot["heading"] = h
         robot["cos_h"] = np.cos(h)
@@ -279,8 +283,8 @@ class _World:
                 k_start,
                 min(k_start + segment, w.cycles),
                 chunk,
-                mobility,
-                script,
+                self.mobility,
+                self.script,
                 mobility_keys,
                 fading_keys,
                 target_state,
