@@ -245,11 +245,13 @@ def test_ctrl_c_stops_reproduce(tmp_path: Path) -> None:
         ["reproduce", "--out", str(tmp_path / "r"), "--workers", "0", "--phi-grid-only"],
         tmp_path,
         ready="reproduce",
+        # warm both kernels: blocks of 2 seeds x 256 settings x 300 cycles run in parallel,
+        # as the 50-seed run does (a first compile cannot be interrupted within 2 s)
         warm=[
             "reproduce",
             "--quick",
             "--cycles",
-            "40",
+            "300",
             "--workers",
             "0",
             "--phi-grid-only",
