@@ -70,8 +70,9 @@ def simulate(
         Radio,
         typer.Option(
             help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, lost "
-            "readings below sensitivity. reference: the published simulator "
-            "(its link budget and per-cycle logic, instant turns)."
+            "readings below sensitivity, the reading taken before anything moves. "
+            "reference: the published simulator (its link budget, per-cycle logic and "
+            "order of events: the target moves before the reading; instant turns)."
         ),
     ] = Radio.paper,
     estimator: Annotated[Estimator, typer.Option(help="Window estimator.")] = Estimator.mean,
