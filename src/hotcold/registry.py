@@ -41,7 +41,17 @@ ESTIMATORS = MappingProxyType({"mean": 0, "median": 1, "kalman": 2})
 #: what a robot does once the signal is lost
 SIGNAL_LOSS_RULES = MappingProxyType({"continue": 0, "stop": 1, "reverse": 2})
 #: the layer between a policy's decision and the drive
-SAFETY_FILTERS = MappingProxyType({"none": 0})
+SAFETY_FILTERS = MappingProxyType(
+    {
+        "none": 0,
+        # section 5.2.1 of the paper: both sensors below 25 cm: back 10 cm, turn 45°; only
+        # the right one: back 10 cm, turn +10° (left); only the left one: back, turn -10°
+        "ultrasonic": 1,
+        # the authors' published robot program (PROTOTYPE.md): no backing up; both: 180°;
+        # one side: 10° away from it (the paper's signs)
+        "ultrasonic_prototype": 2,
+    }
+)
 #: how the monitored target moves
 MOBILITY_MODELS = MappingProxyType(
     {"random_waypoint": 0, "random_walk": 1, "static": 2, "scripted": 3}
