@@ -35,6 +35,8 @@ import math
 import numpy as np
 from numba import njit
 
+from hotcold._numba_start import defer_blas_probe
+
 __all__ = [
     "STREAM_FADING",
     "STREAM_MOBILITY",
@@ -43,6 +45,8 @@ __all__ = [
     "stream_keys",
     "uniform",
 ]
+
+defer_blas_probe()  # every compiled stage imports this module first
 
 STREAM_MOBILITY = 0
 STREAM_FADING = 1  # antenna a uses stream STREAM_FADING + a
