@@ -17,6 +17,12 @@ Two named link budgets, both of the form ``RSS(d) = A - 10·n·log10(d)`` [dBm, 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
 (represented as NaN) when ``drop_below_sensitivity`` is set.
 
+Walls (optional, off by default): in a world with walls, ``wall_loss_db`` > 0 subtracts a
+fixed loss per wall that the straight line between robot and target crosses, the wall term
+of the COST 231 multi-wall model, ``L = L_free(d) + Σ k_w·L_w`` with one wall type
+(``through_walls``, applied by the engine after ``sample``; COST 231 gives about 3.4 dB for
+a light wall and 6.9 dB for a heavy one at 1.8 GHz).
+
 The engine's radio stage is :func:`sample` (compiled), on the per-run record
 ``RADIO_DTYPE`` that :func:`pack_radio` fills; :func:`rss_distance` is the inverse link
 budget that range-based policies (trilateration) use. The model is evaluated at no less than
@@ -43,6 +49,7 @@ __all__ = [
     "pack_radio",
     "rss_distance",
     "sample",
+    "through_walls",
 ]
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
@@ -57,6 +64,7 @@ RADIO_DTYPE = np.dtype(
         ("sigma_db", np.float64),  # log-normal shadowing
         ("sensitivity_dbm", np.float64),
         ("drop_below_sensitivity", np.int64),  # 1: readings below the sensitivity are lost
+        ("wall_loss_db", np.float64),  # loss per wall crossed (multi-wall model; 0: none)
     ]
 )
 
@@ -75,6 +83,13 @@ class RadioConfig(BaseModel):
     sensitivity_dbm: float = Field(-94.0, ge=-200, le=0, allow_inf_nan=False)
     sigma_db: float = Field(0.0, ge=0, le=50, allow_inf_nan=False)
     drop_below_sensitivity: bool = True
+    wall_loss_db: float = Field(
+        0.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="loss per wall between robot and target in a world (COST 231 multi-wall)",
+    )
 
     def link_budget(self) -> LinkBudget:
         """The noise-free link budget of this configuration."""
@@ -138,6 +153,7 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["sigma_db"] = cfg.sigma_db
     rec["sensitivity_dbm"] = link.sensitivity_dbm
     rec["drop_below_sensitivity"] = int(cfg.drop_below_sensitivity)
+    rec["wall_loss_db"] = cfg.wall_loss_db
     return rec
 
 
@@ -162,4 +178,15 @@ def sample(radio, distance_m: float, z: float) -> tuple[float, bool]:
     """
     reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
     valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    return reading, valid
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def through_walls(radio, reading: float, valid: bool, walls: int) -> tuple[float, bool]:
+    """A reading of :func:`sample` after ``walls`` walls: ``reading - walls·wall_loss_db``
+    [dBm], lost if that falls below the sensitivity (when the record drops such readings)."""
+    if walls == 0 or radio.wall_loss_db == 0.0:
+        return reading, valid
+    reading -= walls * radio.wall_loss_db
+    valid = valid and not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
     return reading, valid

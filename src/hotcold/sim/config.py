@@ -13,13 +13,14 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from hotcold.errors import ConfigError
-from hotcold.mobility import Coordinate, MobilityConfig
+from hotcold.mobility import Coordinate, MobilityConfig, start_position
 from hotcold.policies.config import PolicyConfig
 from hotcold.radio import RadioConfig
 from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
+from hotcold.world.config import RobotGeometry, WorldConfig
 
 __all__ = ["ArenaConfig", "MetricsConfig", "RobotConfig", "SimConfig", "load_config"]
 
@@ -59,6 +60,17 @@ class RobotConfig(BaseModel):
     )
     start_heading_deg: float = Field(0.0, ge=-360, le=360, allow_inf_nan=False)
     safety: SafetyName = Field("none", description="filter between decision and drive")
+    geometry: RobotGeometry = Field(
+        RobotGeometry(), description="body and ultrasonic sensors (used in a world)"
+    )
+    rotation_deg_s: float = Field(
+        54.8,
+        gt=0,
+        le=100_000,
+        allow_inf_nan=False,
+        description="rate of an avoidance turn in a world [deg/s]; the default is the "
+        "prototype's 137° in 2.5 s",
+    )
 
 
 class MetricsConfig(BaseModel):
@@ -90,6 +102,39 @@ class SimConfig(BaseModel):
         "the start of the cycle; target_moves_first: after the target's move",
     )
     metrics: MetricsConfig = MetricsConfig()
+    world: WorldConfig | None = Field(
+        None, description="walls and obstacles (hotcold.world); None = the open field"
+    )
+
+    @model_validator(mode="after")
+    def _fits_the_world(self) -> SimConfig:
+        # in a world, the target's path and the robot's start must lie in free space
+        w = self.world
+        if w is None:
+            return self
+        mob = self.mobility
+        if mob.model in ("random_waypoint", "random_walk"):
+            w.check_open((0.0, 0.0, self.arena.width_m, self.arena.height_m), "arena")
+        elif mob.model == "scripted":
+            if mob.script:
+                w.check_path([(p.x, p.y) for p in mob.script], "mobility.script")
+        else:
+            w.check_free(self.target_start(), 0.0, "mobility.start")
+        w.check_free(self.robot_start(), self.robot.geometry.radius_m, "robot.start")
+        return self
+
+    def target_start(self) -> tuple[float, float]:
+        """Where the target starts [m]."""
+        return start_position(self.mobility, width=self.arena.width_m, height=self.arena.height_m)
+
+    def robot_start(self) -> tuple[float, float]:
+        """Where the robot starts [m]: ``robot.start``, or the target's start plus
+        ``robot.start_offset`` (default: half the communication range along +y)."""
+        if self.robot.start is not None:
+            return (float(self.robot.start[0]), float(self.robot.start[1]))
+        tx, ty = self.target_start()
+        ox, oy = self.robot.start_offset or (0.0, self.radio.link_budget().range_m / 2.0)
+        return (tx + ox, ty + oy)
 
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> SimConfig:

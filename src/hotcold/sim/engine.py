@@ -15,7 +15,7 @@ Memory is bounded whatever the batch: seeds are processed in blocks of at most
 ``block_runs`` runs (4096), and each thread prepares a seed's target path and fading draws
 ``chunk_cycles`` at a time (12 kB), so the working set is about ``block_runs · 1 kB`` of run
 state (about 4 MB) plus the result columns (56 B a run), unless trajectories are requested
-(64 B per cycle of each requested run).
+(96 B per cycle of each requested run).
 """
 
 from __future__ import annotations
@@ -117,7 +117,7 @@ def _validate_seeds(seeds: Iterable[int]) -> np.ndarray:
 
 
 def _world_key(cfg: SimConfig) -> tuple:
-    return (cfg.cycles, cfg.cycle_s, cfg.arena, cfg.mobility)
+    return (cfg.cycles, cfg.cycle_s, cfg.arena, cfg.mobility, cfg.world)
 
 
 def simulate(
@@ -173,6 +173,27 @@ def simulate(
     return SimResult(configs=configs, seeds=seed_arr.tolist(), columns=columns, trajectories=trajs)
 
 
+def _pack_drive(cfg: SimConfig) -> np.ndarray:
+    """The ``DRIVE_DTYPE`` record of a configuration (``hotcold.sim.motion``)."""
+    rec = np.zeros((), dtype=DRIVE_DTYPE)
+    robot = cfg.robot
+    g = robot.geometry
+    rec["step_m"] = cfg.robot_step_m
+    rec["turn_cycles"] = robot.turn_cycles
+    rec["free_turn_rad"] = math.radians(robot.free_turn_deg)
+    rec["cycle_s"] = cfg.cycle_s
+    substep_s = cfg.world.substep_s if cfg.world is not None else cfg.cycle_s
+    rec["substeps"] = max(1, math.ceil(cfg.cycle_s / substep_s - 1e-9))
+    rec["speed_m_s"] = robot.speed_kmh / 3.6
+    rec["rotation_rad_s"] = math.radians(robot.rotation_deg_s)
+    rec["radius_m"] = g.radius_m
+    rec["sensor_forward_m"] = g.sensor_forward_m
+    rec["sensor_lateral_m"] = g.sensor_lateral_m
+    rec["sensor_half_angle_rad"] = math.radians(g.sensor_half_angle_deg)
+    rec["sensor_range_m"] = g.sensor_range_m
+    return rec
+
+
 class _World:
     """The configurations of one world, packed once into their stages' records."""
 
@@ -196,15 +217,13 @@ class _World:
         self.target_start = start_position(
             w.mobility, width=w.arena.width_m, height=w.arena.height_m
         )
+        self.segments = np.zeros((0, 4)) if w.world is None else w.world.segments()
+        self.in_world = int(w.world is not None)
         for c, cfg in enumerate(cfgs):
             link = cfg.radio.link_budget()
             self.radio[c] = pack_radio(cfg.radio, link)
             self.policy[c] = pack_policy(cfg.policy, link)
-            self.drive[c] = (
-                cfg.robot_step_m,
-                cfg.robot.turn_cycles,
-                math.radians(cfg.robot.free_turn_deg),
-            )
+            self.drive[c] = _pack_drive(cfg)
             self.safety[c] = pack_safety(cfg.robot.safety)
             self.metrics[c] = (
                 link.range_m,
@@ -243,6 +262,7 @@ class _World:
         runs["antennas"] = np.repeat(self.antenna_count, ns)
         runs["antenna_spacing_m"] = np.repeat(self.antenna_spacing, ns)
         runs["traj_row"] = -1
+        runs["world"] = self.in_world
         traj_keys: list[tuple[int, int]] = []
         if wanted:
             for c, ci in enumerate(self.indices.tolist()):
@@ -257,6 +277,8 @@ class _World:
         robot["heading"] = h
         robot["cos_h"] = np.cos(h)
         robot["sin_h"] = np.sin(h)
+        robot["left_m"] = np.nan
+        robot["right_m"] = np.nan
         state = np.zeros(n, dtype=STATE_DTYPE)
         buf = np.zeros((n, self.buf_size))
         metrics = np.zeros(n, dtype=METRICS_DTYPE)
@@ -299,6 +321,7 @@ class _World:
                 mparams,
                 metrics,
                 traj,
+                self.segments,
             )
         part = {
             "config": np.repeat(self.indices, ns),
@@ -319,5 +342,6 @@ class _World:
                 df.insert(0, "cycle", t)
                 df["halted"] = df["halted"].astype(bool)
                 df["moved"] = df["moved"].astype(bool)
+                df["avoidances"] = df["avoidances"].astype(np.int64)
                 trajs[key] = df
         return part, trajs

@@ -15,8 +15,15 @@ every run of that seed. Per run and cycle ``k``:
                              own, so antenna 0 keeps every policy's common random numbers);
   4. ``policy_step``         the decision, from the reading and the robot's own pose only;
   5. ``safety_filter``       the layer between decision and drive;
-  6. ``motion.drive``        turn time, free-turn rule, one step;
+  6. ``motion.drive``        turn time, free-turn rule, one step; or, in a world with walls
+                             (``runs.world``), ``motion.drive_world``: sub-stepped motion
+                             with the ultrasonic ranges and the avoidance rule before every
+                             forward step, cut at the first contact with a wall;
   7. ``metrics.after_step``  halts, and the scoring of the Hot/Cold indication.
+
+A world's walls are ``segments[n, 4]`` (``hotcold.world``; empty in an open field); with
+``wall_loss_db`` the reading of step 3 loses that much per wall between robot and target
+(``radio.through_walls``).
 """
 
 from __future__ import annotations
@@ -28,12 +35,13 @@ from numba import njit, prange
 
 from hotcold.mobility import advance_target
 from hotcold.policies.core import policy_step
-from hotcold.radio import sample
+from hotcold.radio import sample, through_walls
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
 from hotcold.safety import safety_filter
 from hotcold.sim.metrics import after_step, book_cycle
-from hotcold.sim.motion import antenna_position, drive
+from hotcold.sim.motion import antenna_position, drive, drive_world
+from hotcold.world.geometry import ultrasonic_ranges, walls_crossed
 
 __all__ = ["PARALLEL_MIN_WORK", "RUN_DTYPE", "TRAJ_FIELDS", "simulate_block"]
 
@@ -50,6 +58,7 @@ RUN_DTYPE = np.dtype(
         ("cycle_order", np.int64),  # CYCLE_ORDERS code
         ("antennas", np.int64),  # readings per broadcast: 1, or 3 (trilateration three_probe)
         ("antenna_spacing_m", np.float64),  # three antennas: distance between them
+        ("world", np.int64),  # 1: drive_world among the segments (0: the open field's drive)
     ]
 )
 TRAJ_FIELDS = (
@@ -61,6 +70,10 @@ TRAJ_FIELDS = (
     "rssi_dbm",
     "halted",
     "moved",
+    "robot_heading",  # [rad] at the start of the cycle
+    "left_m",  # ultrasonic ranges at the start of the cycle (NaN: no echo, or no world)
+    "right_m",
+    "avoidances",  # avoidance manoeuvres started in the cycle
 )
 
 
@@ -82,6 +95,7 @@ def _advance_run(
     metrics_params: np.ndarray,
     metrics: np.ndarray,
     traj: np.ndarray,
+    segments: np.ndarray,
 ) -> None:
     """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
     target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[antenna, nk]``."""
@@ -100,6 +114,9 @@ def _advance_run(
     three = run.antennas == 3
     spacing = run.antenna_spacing_m
     aux = np.full(6, np.nan)  # antennas 1 and 2: x, y, reading (NaN: none or lost)
+    world = run.world == 1
+    walls = world and rad.wall_loss_db > 0.0 and segments.shape[0] > 0
+    no_trace = np.empty((0, 2))
     for j in range(nk):
         tx = targets[j, 0]
         ty = targets[j, 1]
@@ -119,18 +136,43 @@ def _advance_run(
             ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
         reading, valid = sample(rad, d_read, fading[0, j])
+        if walls:
+            reading, valid = through_walls(
+                rad, reading, valid, walls_crossed(segments, rx, ry, qx, qy)
+            )
         if three:
             for a in range(2):
                 ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
                 za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j])
+                if walls:
+                    za, ok = through_walls(rad, za, ok, walls_crossed(segments, ax, ay, qx, qy))
                 aux[3 * a] = ax
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
+        rh = rob.heading
         move, heading, halted, win, ind = policy_step(
-            pol, st, bufr, reading, valid, rx, ry, rob.heading, aux
+            pol, st, bufr, reading, valid, rx, ry, rh, aux
         )
         move, heading = safety_filter(saf, move, heading)
-        moved = drive(rob, drv, move, heading)
+        if row >= 0 and world:
+            left, right = ultrasonic_ranges(
+                segments,
+                rx,
+                ry,
+                rh,
+                drv.sensor_forward_m,
+                drv.sensor_lateral_m,
+                drv.sensor_half_angle_rad,
+                drv.sensor_range_m,
+            )
+        else:
+            left = np.nan
+            right = np.nan
+        events = 0
+        if world:
+            moved, events, _ = drive_world(rob, drv, saf, segments, move, heading, rh, no_trace)
+        else:
+            moved = drive(rob, drv, move, heading)
         after_step(m, d_read, halted, win, ind)
         if row >= 0:
             traj[row, k0 + j, 0] = tx
@@ -141,6 +183,10 @@ def _advance_run(
             traj[row, k0 + j, 5] = reading if valid else np.nan
             traj[row, k0 + j, 6] = 1.0 if halted else 0.0
             traj[row, k0 + j, 7] = 1.0 if moved else 0.0
+            traj[row, k0 + j, 8] = rh
+            traj[row, k0 + j, 9] = left
+            traj[row, k0 + j, 10] = right
+            traj[row, k0 + j, 11] = events
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -167,6 +213,7 @@ def _simulate_seed(
     metrics_params,
     metrics,
     traj,
+    segments,
 ):
     """All the runs of seed row ``s`` (rows ``c·ns + s``), chunk by chunk: the seed's target
     path and fading draws are prepared once per chunk and read by each of its runs."""
@@ -201,6 +248,7 @@ def _simulate_seed(
                 metrics_params,
                 metrics,
                 traj,
+                segments,
             )
         k0 += nk
 
@@ -226,6 +274,7 @@ def simulate_block(
     metrics_params,
     metrics,
     traj,
+    segments,
 ):
     """Run a block of ``nc`` settings × ``ns`` seeds (run ``c·ns + s``) from cycle
     ``k_start`` to ``k_end`` (exclusive), in parallel over seeds: one thread start-up for
@@ -235,7 +284,8 @@ def simulate_block(
     its scripted waypoints, ``mobility_keys[ns]`` and ``fading_keys[ns, antennas]`` the
     seeds' stream keys (one fading stream per antenna that any run of the block has: 1 or
     3), ``target_state[ns, 8]``
-    the targets' state; every other array is a record array per run; ``traj[row, k, field]``.
+    the targets' state; ``segments[n, 4]`` the world's walls (shared by the block; empty in
+    an open field); every other array is a record array per run; ``traj[row, k, field]``.
     """
     ns = mobility_keys.shape[0]
     nc = runs.shape[0] // ns
@@ -263,6 +313,7 @@ def simulate_block(
             metrics_params,
             metrics,
             traj,
+            segments,
         )
 
 
@@ -287,6 +338,7 @@ def simulate_block_serial(
     metrics_params,
     metrics,
     traj,
+    segments,
 ):
     """:func:`simulate_block` on one thread (small blocks: no thread start-up)."""
     ns = mobility_keys.shape[0]
@@ -315,4 +367,5 @@ def simulate_block_serial(
             metrics_params,
             metrics,
             traj,
+            segments,
         )

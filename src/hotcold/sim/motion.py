@@ -1,11 +1,27 @@
-"""The drive stage: unicycle steps on a heading, with direction changes that take time.
+"""The drive stage: unicycle motion on a heading, with direction changes that take time.
 
 A robot's pose is a ``ROBOT_DTYPE`` record (position [m], heading [rad] with its cached
 cosine and sine, so a straight drive costs no trigonometry, and the cycles left of a turn in
 progress); its drive is a ``DRIVE_DTYPE`` record. A commanded heading that differs from the
-current one by more than ``free_turn_rad`` is a direction change: the robot stands for
-``turn_cycles`` cycles (the cycle of the command included) and then drives on the new
-heading. Smaller corrections are made while driving, at no time cost.
+current one by more than ``free_turn_rad`` is a direction change; smaller corrections are
+made while driving, at no time cost. Two drives:
+
+:func:`drive` (the open field)
+    one step of ``step_m`` per cycle; a direction change sets the heading at once and the
+    robot stands for ``turn_cycles`` cycles (the cycle of the command included).
+
+:func:`drive_world` (a world with walls)
+    continuous motion integrated in ``substeps`` steps per cycle. A direction change is a
+    rotation in place at a uniform rate taking ``turn_cycles`` cycles (the same time as in
+    the open field; the paper's prototype takes 2.5 s per stop–rotate–start). Before every
+    forward step the two ultrasonic sensors are read (``hotcold.world.ultrasonic_ranges``)
+    and the avoidance rule (``hotcold.safety.avoidance``) may start a manoeuvre that
+    replaces the policy's command: back up ``back_m`` at the drive's speed, then rotate by
+    ``turn_rad`` at ``rotation_rad_s``; the policy's commands are ignored until it ends.
+    Every translation is cut at the first contact of the robot's disc with a wall
+    (``hotcold.world.free_distance``), so the robot never passes through or overlaps a wall;
+    backing up (no sensor looks back) that meets a wall ends there. Sensors guard forward
+    motion only: turning in place never sweeps new ground with a disc-shaped body.
 """
 
 from __future__ import annotations
@@ -15,12 +31,17 @@ import math
 import numpy as np
 from numba import njit
 
+from hotcold.registry import SAFETY_FILTERS
+from hotcold.safety import avoidance
+from hotcold.world.geometry import free_distance, ultrasonic_ranges
+
 __all__ = [
     "ANTENNA_ANGLE",
     "DRIVE_DTYPE",
     "ROBOT_DTYPE",
     "antenna_position",
     "drive",
+    "drive_world",
     "set_heading",
     "wrap_angle",
 ]
@@ -33,6 +54,15 @@ ROBOT_DTYPE = np.dtype(
         ("cos_h", np.float64),
         ("sin_h", np.float64),
         ("turn_left", np.int64),  # cycles left of a direction change in progress
+        # drive_world's state
+        ("phase", np.int64),  # PHASE_DRIVE, PHASE_TURN, PHASE_BACK or PHASE_AVOID_TURN
+        ("rot_left", np.float64),  # [rad] signed rotation left of the current turn
+        ("rot_rate", np.float64),  # [rad/s] its rate
+        ("back_left", np.float64),  # [m] left to back up
+        ("pending_turn", np.float64),  # [rad] the avoidance turn after backing up
+        ("left_m", np.float64),  # the last ultrasonic readings [m] (NaN: no echo)
+        ("right_m", np.float64),
+        ("avoidances", np.int64),  # avoidance manoeuvres started so far
     ]
 )
 DRIVE_DTYPE = np.dtype(
@@ -40,8 +70,27 @@ DRIVE_DTYPE = np.dtype(
         ("step_m", np.float64),  # distance driven in one cycle
         ("turn_cycles", np.int64),  # cycles a direction change takes
         ("free_turn_rad", np.float64),  # heading changes up to this are made while driving
+        # drive_world only
+        ("cycle_s", np.float64),  # [s]
+        ("substeps", np.int64),  # integration steps per cycle
+        ("speed_m_s", np.float64),  # forward and backing speed
+        ("rotation_rad_s", np.float64),  # rate of an avoidance turn (0: instant)
+        ("radius_m", np.float64),  # the body's disc
+        ("sensor_forward_m", np.float64),  # the sensors: ahead of the centre,
+        ("sensor_lateral_m", np.float64),  # to the left and right of it,
+        ("sensor_half_angle_rad", np.float64),  # the half-angle of their wedge,
+        ("sensor_range_m", np.float64),  # their maximum range
     ]
 )
+
+SAFETY_NONE = SAFETY_FILTERS["none"]
+#: a bound on the motion pieces of one step (each manoeuvre takes time, so it is never met)
+MAX_PIECES = 64
+
+PHASE_DRIVE = 0  # driving forward (or standing, when the command says so)
+PHASE_TURN = 1  # a direction change commanded by the policy
+PHASE_BACK = 2  # an avoidance manoeuvre: backing up
+PHASE_AVOID_TURN = 3  # an avoidance manoeuvre: turning
 
 TWO_PI = 2.0 * math.pi
 #: a three-antenna robot: antenna 0 at its centre, antennas 1 and 2 at ±30° about the
@@ -88,3 +137,119 @@ def drive(robot, params, move: bool, new_heading: float) -> bool:
         robot.y += params.step_m * robot.sin_h
         return True
     return False
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _translate(robot, params, segments, sign: float, dist: float, trace, n: int):
+    # move by up to ``dist`` along sign·heading, stopping at the first contact with a wall;
+    # returns the distance moved and the trace count
+    dx = sign * robot.cos_h
+    dy = sign * robot.sin_h
+    moved = free_distance(segments, robot.x, robot.y, dx, dy, params.radius_m, dist)
+    if moved < dist:  # touching: stay a hair off the wall
+        moved = max(0.0, moved - 1e-9)
+    robot.x += moved * dx
+    robot.y += moved * dy
+    if n < trace.shape[0]:
+        trace[n, 0] = robot.x
+        trace[n, 1] = robot.y
+        n += 1
+    return moved, n
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def drive_world(
+    robot,
+    params,
+    safety,
+    segments: np.ndarray,
+    move: bool,
+    new_heading: float,
+    seen: float,
+    trace: np.ndarray,
+) -> tuple[bool, int, int]:
+    """Execute one cycle of the command ``(move, new_heading)`` in a world of wall
+    ``segments`` (the module docstring); ``seen`` is the heading the policy was given (a
+    command equal to it changes nothing, so a turn in progress goes on). ``safety`` is the
+    ``SAFETY_DTYPE`` record of the avoidance rule. The position after every translation is
+    written to ``trace[i]`` while it has rows. Returns ``(moved, avoidances, traced)``: whether
+    the robot translated, the avoidance manoeuvres started and the rows of ``trace`` written.
+    """
+    if robot.phase <= PHASE_TURN and new_heading != seen:
+        dh = wrap_angle(new_heading - robot.heading)
+        turn_s = params.turn_cycles * params.cycle_s
+        if turn_s > 0.0 and abs(dh) > params.free_turn_rad:
+            robot.phase = PHASE_TURN
+            robot.rot_left = dh
+            robot.rot_rate = abs(dh) / turn_s
+        else:
+            set_heading(robot, new_heading)
+            robot.phase = PHASE_DRIVE
+    dt = params.cycle_s / params.substeps
+    v = params.speed_m_s
+    moved = False
+    events = 0
+    n = 0
+    for _ in range(params.substeps):
+        t = dt  # time left of this step [s]
+        pieces = 0
+        while t > 1e-12 and pieces < MAX_PIECES:
+            pieces += 1
+            phase = robot.phase
+            if phase in (PHASE_TURN, PHASE_AVOID_TURN):
+                need = abs(robot.rot_left) / robot.rot_rate if robot.rot_rate > 0.0 else 0.0
+                if need <= t + 1e-12:
+                    set_heading(robot, robot.heading + robot.rot_left)
+                    robot.rot_left = 0.0
+                    robot.phase = PHASE_DRIVE
+                    t -= need
+                else:
+                    a = math.copysign(robot.rot_rate * t, robot.rot_left)
+                    set_heading(robot, robot.heading + a)
+                    robot.rot_left -= a
+                    t = 0.0
+            elif phase == PHASE_BACK:
+                dist = min(robot.back_left, v * t)
+                done, n = _translate(robot, params, segments, -1.0, dist, trace, n)
+                moved = moved or done > 0.0
+                t -= dist / v
+                robot.back_left -= dist
+                if done < dist or robot.back_left <= 1e-12:  # backed up, or met a wall
+                    robot.back_left = 0.0
+                    robot.phase = PHASE_AVOID_TURN
+                    robot.rot_left = robot.pending_turn
+                    robot.rot_rate = params.rotation_rad_s
+            else:
+                if not move:
+                    break
+                if safety.filter != SAFETY_NONE:
+                    left, right = ultrasonic_ranges(
+                        segments,
+                        robot.x,
+                        robot.y,
+                        robot.heading,
+                        params.sensor_forward_m,
+                        params.sensor_lateral_m,
+                        params.sensor_half_angle_rad,
+                        params.sensor_range_m,
+                    )
+                    robot.left_m = left
+                    robot.right_m = right
+                    triggered, back_m, turn_rad = avoidance(safety, left, right)
+                    if triggered:
+                        events += 1
+                        robot.avoidances += 1
+                        robot.pending_turn = turn_rad
+                        if back_m > 0.0 and v > 0.0:
+                            robot.phase = PHASE_BACK
+                            robot.back_left = back_m
+                        else:
+                            robot.phase = PHASE_AVOID_TURN
+                            robot.rot_left = turn_rad
+                            robot.rot_rate = params.rotation_rad_s
+                        continue
+                done, n = _translate(robot, params, segments, 1.0, v * t, trace, n)
+                moved = moved or done > 0.0
+                t = 0.0
+    robot.turn_left = 0 if robot.phase == PHASE_DRIVE else 1
+    return moved, events, n
