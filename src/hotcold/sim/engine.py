@@ -45,7 +45,7 @@ from hotcold.sim.config import SimConfig
 from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
 from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
 
-__all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "simulate"]
+__all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "pack_drive", "simulate"]
 
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 #: cycles prepared at a time per seed (a thread's buffers: 24 B a cycle)
@@ -173,7 +173,7 @@ def simulate(
     return SimResult(configs=configs, seeds=seed_arr.tolist(), columns=columns, trajectories=trajs)
 
 
-def _pack_drive(cfg: SimConfig) -> np.ndarray:
+def pack_drive(cfg: SimConfig) -> np.ndarray:
     """The ``DRIVE_DTYPE`` record of a configuration (``hotcold.sim.motion``)."""
     rec = np.zeros((), dtype=DRIVE_DTYPE)
     robot = cfg.robot
@@ -223,7 +223,7 @@ class _World:
             link = cfg.radio.link_budget()
             self.radio[c] = pack_radio(cfg.radio, link)
             self.policy[c] = pack_policy(cfg.policy, link)
-            self.drive[c] = _pack_drive(cfg)
+            self.drive[c] = pack_drive(cfg)
             self.safety[c] = pack_safety(cfg.robot.safety)
             self.metrics[c] = (
                 link.range_m,

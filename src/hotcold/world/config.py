@@ -141,7 +141,7 @@ class WorldConfig(BaseModel):
                 raise ConfigError(f"{what}: {_fmt(point)} lies inside obstacles[{i}]")
         if not lines.is_empty:
             d = lines.distance(p)
-            if d < radius_m:
+            if d < radius_m or d == 0.0:
                 raise ConfigError(
                     f"{what}: {_fmt(point)} is {d:.3f} m from a wall; it needs at least "
                     f"{radius_m:.3f} m"
