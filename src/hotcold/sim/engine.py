@@ -231,12 +231,7 @@ class _World:
                 cfg.metrics.in_range_lag,
             )
             self.order[c] = CYCLE_ORDERS[cfg.cycle_order]
-            if cfg.robot.start is not None:
-                self.start[c] = cfg.robot.start
-            else:
-                self.start[c] = np.add(
-                    self.target_start, cfg.robot.start_offset or (0.0, link.range_m / 2.0)
-                )
+            self.start[c] = cfg.robot_start()
             self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
         self.buf_size = max(c.policy.buffer_size() for c in cfgs)
         self.cost = max(_relative_cost(c) for c in cfgs)

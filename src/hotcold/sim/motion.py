@@ -33,7 +33,7 @@ from numba import njit
 
 from hotcold.registry import SAFETY_FILTERS
 from hotcold.safety import avoidance
-from hotcold.world.geometry import free_distance, ultrasonic_ranges
+from hotcold.world.geometry import clearance, free_distance, ultrasonic_ranges
 
 __all__ = [
     "ANTENNA_ANGLE",
@@ -60,7 +60,7 @@ ROBOT_DTYPE = np.dtype(
         ("rot_rate", np.float64),  # [rad/s] its rate
         ("back_left", np.float64),  # [m] left to back up
         ("pending_turn", np.float64),  # [rad] the avoidance turn after backing up
-        ("left_m", np.float64),  # the last ultrasonic readings [m] (NaN: no echo)
+        ("left_m", np.float64),  # the last ultrasonic readings taken [m] (NaN: no echo)
         ("right_m", np.float64),
         ("avoidances", np.int64),  # avoidance manoeuvres started so far
     ]
@@ -140,14 +140,17 @@ def drive(robot, params, move: bool, new_heading: float) -> bool:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _translate(robot, params, segments, sign: float, dist: float, trace, n: int):
-    # move by up to ``dist`` along sign·heading, stopping at the first contact with a wall;
-    # returns the distance moved and the trace count
+def _translate(robot, params, segments, sign: float, dist: float, free: bool, trace, n: int):
+    # move by up to ``dist`` along sign·heading, stopping at the first contact with a wall
+    # (``free``: the caller knows no wall is that close); returns the distance moved and
+    # the trace count
     dx = sign * robot.cos_h
     dy = sign * robot.sin_h
-    moved = free_distance(segments, robot.x, robot.y, dx, dy, params.radius_m, dist)
-    if moved < dist:  # touching: stay a hair off the wall
-        moved = max(0.0, moved - 1e-9)
+    moved = dist
+    if not free:
+        moved = free_distance(segments, robot.x, robot.y, dx, dy, params.radius_m, dist)
+        if moved < dist:  # touching: stay a hair off the wall
+            moved = max(0.0, moved - 1e-9)
     robot.x += moved * dx
     robot.y += moved * dy
     if n < trace.shape[0]:
@@ -174,6 +177,13 @@ def drive_world(
     ``SAFETY_DTYPE`` record of the avoidance rule. The position after every translation is
     written to ``trace[i]`` while it has rows. Returns ``(moved, avoidances, traced)``: whether
     the robot translated, the avoidance manoeuvres started and the rows of ``trace`` written.
+
+    Far from walls nothing is computed per wall: with ``c`` the distance from the centre to
+    the nearest wall, no sensor (at most ``reach`` from the centre) can read less than
+    ``c - reach``, and the body can move ``c - radius`` freely; so while the robot has moved
+    less than ``slack = c - max(radius, reach + min_range)`` since ``c`` was measured, the
+    sensors cannot trigger and no move can touch a wall, and the result is the same as
+    reading the sensors and testing every wall at every step.
     """
     if robot.phase <= PHASE_TURN and new_heading != seen:
         dh = wrap_angle(new_heading - robot.heading)
@@ -187,6 +197,12 @@ def drive_world(
             robot.phase = PHASE_DRIVE
     dt = params.cycle_s / params.substeps
     v = params.speed_m_s
+    sensing = safety.filter != SAFETY_NONE
+    guard = params.radius_m
+    if sensing:
+        reach = math.sqrt(params.sensor_forward_m**2 + params.sensor_lateral_m**2)
+        guard = max(guard, reach + safety.min_range_m)
+    slack = -1.0  # distance the robot can still move with nothing to test (unknown yet)
     moved = False
     events = 0
     n = 0
@@ -210,7 +226,10 @@ def drive_world(
                     t = 0.0
             elif phase == PHASE_BACK:
                 dist = min(robot.back_left, v * t)
-                done, n = _translate(robot, params, segments, -1.0, dist, trace, n)
+                if slack < dist:
+                    slack = clearance(segments, robot.x, robot.y) - guard
+                done, n = _translate(robot, params, segments, -1.0, dist, slack >= dist, trace, n)
+                slack -= done
                 moved = moved or done > 0.0
                 t -= dist / v
                 robot.back_left -= dist
@@ -222,7 +241,10 @@ def drive_world(
             else:
                 if not move:
                     break
-                if safety.filter != SAFETY_NONE:
+                dist = v * t
+                if slack < dist:
+                    slack = clearance(segments, robot.x, robot.y) - guard
+                if sensing and slack < dist:
                     left, right = ultrasonic_ranges(
                         segments,
                         robot.x,
@@ -248,7 +270,8 @@ def drive_world(
                             robot.rot_left = turn_rad
                             robot.rot_rate = params.rotation_rad_s
                         continue
-                done, n = _translate(robot, params, segments, 1.0, v * t, trace, n)
+                done, n = _translate(robot, params, segments, 1.0, dist, slack >= dist, trace, n)
+                slack -= done
                 moved = moved or done > 0.0
                 t = 0.0
     robot.turn_left = 0 if robot.phase == PHASE_DRIVE else 1
