@@ -326,3 +326,32 @@ def test_walls_crossed_counts_a_polyline_joint_once() -> None:
     assert walls_crossed(compile_world(world), -1.0, 0.0, 1.0, 0.0) == 1
     box = WorldConfig(obstacles=[[(1, -1), (2, -1), (2, 1), (1, 1)]])
     assert walls_crossed(compile_world(box), 0.0, 0.0, 3.0, 0.0) == 2  # in and out
+
+
+def test_a_world_from_a_config_file(tmp_path) -> None:
+    from hotcold.sim.config import load_config
+
+    good = """
+[mobility]
+model = "static"
+start = [5.0, 5.0]
+[robot]
+start = [30.0, 5.0]
+safety = "ultrasonic"
+[world]
+hall = { width_m = 35.0, height_m = 40.0 }
+walls = [[[20.0, 0.0], [20.0, 8.0]]]
+obstacles = [[[10.0, 10.0], [12.0, 10.0], [12.0, 12.0]]]
+"""
+    path = tmp_path / "hall.toml"
+    path.write_text(good)
+    cfg = load_config(path)
+    assert cfg.world is not None and cfg.world.segments().shape == (4 + 1 + 3, 4)
+    path.write_text(good.replace("[12.0, 12.0]]]", "[10.0, 12.0], [12.0, 12.0]]]"))
+    with pytest.raises(ConfigError, match=r"world.obstacles: .*obstacles\[0\]: not a valid"):
+        load_config(path)
+    path.write_text(good.replace("start = [30.0, 5.0]", "start = [11.5, 10.5]"))
+    with pytest.raises(
+        ConfigError, match=r"robot.start: \(11.5, 10.5\) lies inside obstacles\[0\]"
+    ):
+        load_config(path)
