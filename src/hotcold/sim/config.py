@@ -120,7 +120,12 @@ class SimConfig(BaseModel):
                 w.check_path([(p.x, p.y) for p in mob.script], "mobility.script")
         else:
             w.check_free(self.target_start(), 0.0, "mobility.start")
-        w.check_free(self.robot_start(), self.robot.geometry.radius_m, "robot.start")
+        what = (
+            "robot.start"
+            if self.robot.start is not None
+            else ("robot.start (not set: the target's start + robot.start_offset)")
+        )
+        w.check_free(self.robot_start(), self.robot.geometry.radius_m, what)
         return self
 
     def target_start(self) -> tuple[float, float]:

@@ -53,7 +53,8 @@ ROBOT_DTYPE = np.dtype(
         ("heading", np.float64),  # [rad], in [0, 2π)
         ("cos_h", np.float64),
         ("sin_h", np.float64),
-        ("turn_left", np.int64),  # cycles left of a direction change in progress
+        ("turn_left", np.int64),  # cycles left of a direction change in progress (in a
+        # world: 1 while a direction change or an avoidance manoeuvre is in progress)
         # drive_world's state
         ("phase", np.int64),  # PHASE_DRIVE, PHASE_TURN, PHASE_BACK or PHASE_AVOID_TURN
         ("rot_left", np.float64),  # [rad] signed rotation left of the current turn
