@@ -58,10 +58,18 @@ SEGMENT_WORK = 8_000_000
 TRILATERATION_COST = {"moving_lsq": 200, "static_lls": 7, "three_probe": 13}
 
 
+#: a world's sub-stepped drive among walls, relative to the open field's drive (measured in
+#: benchmarks/bench_world.py: 3x with no walls, 6x in a hall, 10x with 14 wall segments)
+WORLD_COST = 10
+
+
 def _relative_cost(cfg: SimConfig) -> int:
+    cost = 1
     if cfg.policy.name == "trilateration":
-        return TRILATERATION_COST[cfg.policy.trilateration]
-    return 1
+        cost = TRILATERATION_COST[cfg.policy.trilateration]
+    if cfg.world is not None:
+        cost *= WORLD_COST
+    return cost
 
 
 #: the columns of a result, in order
