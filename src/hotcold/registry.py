@@ -34,8 +34,10 @@ POLICIES = MappingProxyType({"hotcold": 0, "trilateration": 1, "static": 2})
 #: target's position and velocity, one antenna with eq. 1 over the last anchors, or three
 #: antennas giving three readings per broadcast
 TRILATERATION_DESIGNS = MappingProxyType({"moving_lsq": 0, "static_lls": 1, "three_probe": 2})
-#: Hot-Cold cycle logic: the paper's Algorithm 1, or the published simulator's per-cycle logic
-HOTCOLD_VARIANTS = MappingProxyType({"algorithm1": 0, "reference": 1})
+#: Hot-Cold cycle logic: the paper's Algorithm 1, the published simulator's per-cycle logic,
+#: or the published robot program's (PROTOTYPE.md: window memory M, windows cleared by
+#: readings taken while turning, the stop judged on window values)
+HOTCOLD_VARIANTS = MappingProxyType({"algorithm1": 0, "reference": 1, "prototype": 2})
 #: how a window of readings becomes one value
 ESTIMATORS = MappingProxyType({"mean": 0, "median": 1, "kalman": 2})
 #: what a robot does once the signal is lost
@@ -74,5 +76,8 @@ PRESETS = MappingProxyType(
         "order, instant turns",
         "paper": "the paper's equation, Algorithm 1, turns taking two cycles, lost readings "
         "below the sensitivity",
+        "prototype": "the authors' robot program (PROTOTYPE.md) on the testbed's robot: window "
+        "medians, window memory M = 2, readings while turning clear the window, a stop at "
+        "-50 dBm, 10 km/h, 2.5 s per direction change, its obstacle avoidance",
     }
 )

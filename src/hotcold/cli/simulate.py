@@ -72,7 +72,9 @@ def simulate(
             help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, lost "
             "readings below sensitivity, the reading taken before anything moves. "
             "reference: the published simulator (its link budget, per-cycle logic and "
-            "order of events: the target moves before the reading; instant turns)."
+            "order of events: the target moves before the reading; instant turns). "
+            "prototype: the authors' robot program (window medians, readings while turning "
+            "clear the window, a stop at -50 dBm, 10 km/h, 2.5 s turns)."
         ),
     ] = Radio.paper,
     estimator: Annotated[Estimator, typer.Option(help="Window estimator.")] = Estimator.mean,
@@ -157,7 +159,9 @@ def simulate(
             overrides = _only_given(overrides, given)
             cfg = base.with_(**overrides)
         else:
-            cfg = SimConfig.preset(radio.value, **overrides)
+            # the options' defaults are the paper's values: only those given override a
+            # preset (the prototype preset has values of its own)
+            cfg = SimConfig.preset(radio.value, **_only_given(overrides, given))
     except (ConfigError, ValueError) as exc:
         raise typer.BadParameter(
             str(exc), param_hint="--config" if config is not None else None

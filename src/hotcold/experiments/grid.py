@@ -23,12 +23,16 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from hotcold.registry import ESTIMATORS, POLICIES, PRESETS, RADIO_MODELS
+from hotcold.registry import ESTIMATORS, POLICIES, RADIO_MODELS
+from hotcold.registry import PRESETS as ALL_PRESETS
 from hotcold.sim import SimConfig
 
 __all__ = ["PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "point_key"]
 
-PresetName = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
+#: the presets of the paper's simulation figures, which ``reproduce`` remakes; a grid may
+#: name any preset of the registry (the robot program's ``prototype`` too)
+PRESETS = ("reference", "paper")
+PresetName = Literal[tuple(ALL_PRESETS)]  # type: ignore[valid-type]
 PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
 EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
 RadioName = Literal[RADIO_MODELS]  # type: ignore[valid-type]

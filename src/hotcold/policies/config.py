@@ -40,6 +40,17 @@ class PolicyConfig(BaseModel):
     rotation: Literal["ccw", "cw"] = "ccw"
     variant: VariantName = "algorithm1"
     estimator: EstimatorName = "mean"
+    memory: int = Field(
+        2,
+        ge=2,
+        le=100,
+        description="prototype variant: window values M analysed together (hot >= cold)",
+    )
+    sliding: bool = Field(
+        False,
+        description="prototype variant: a full window drops only its oldest reading "
+        "(sliding) instead of all of them",
+    )
     kalman_q: float = Field(1.0, gt=0, le=1e6, allow_inf_nan=False)
     kalman_r: float = Field(1.0, gt=0, le=1e6, allow_inf_nan=False)
     halt_distance_m: float = Field(3.0, gt=0, le=1e4, allow_inf_nan=False)
@@ -144,7 +155,8 @@ class PolicyConfig(BaseModel):
 
     def buffer_size(self) -> int:
         """Scratch buffer length needed per robot."""
-        return max(self.sws, 3 * self.anchors, 4 * self.window)
+        window = self.sws + (self.memory if self.variant == "prototype" else 0)
+        return max(window, 3 * self.anchors, 4 * self.window)
 
     @property
     def probe_leg_cycles(self) -> int:
@@ -187,6 +199,8 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
     p["variant"] = HOTCOLD_VARIANTS[cfg.variant]
     p["sws"] = cfg.sws
     p["phi"] = sign * math.radians(cfg.phi_deg)
+    p["memory"] = cfg.memory
+    p["sliding"] = 1 if cfg.sliding else 0
     p["intercept_dbm"] = link.intercept_dbm
     p["slope_db"] = link.slope_db
     p["design"] = TRILATERATION_DESIGNS[cfg.trilateration]

@@ -30,12 +30,25 @@ import numpy as np
 from hotcold.errors import ReadingError
 from hotcold.policies.config import PolicyConfig, pack_policy
 from hotcold.policies.core import STATE_DTYPE, policy_step_batch
-from hotcold.policies.decision import COLD, HOT
+from hotcold.policies.decision import (
+    COLD,
+    HOT,
+    WINDOW_CLEARED,
+    WINDOW_CLOSED_FIRST,
+    WINDOW_CLOSED_SECOND,
+    WINDOW_OPEN,
+)
 from hotcold.radio import LinkBudget
 
 __all__ = ["BatchDecision", "Controller", "ControllerBatch", "Decision", "Pose"]
 
 _INDICATION = {HOT: "hot", COLD: "cold"}
+_WINDOW = {
+    WINDOW_OPEN: "open",
+    WINDOW_CLOSED_FIRST: "closed",
+    WINDOW_CLOSED_SECOND: "closed",
+    WINDOW_CLEARED: "cleared",
+}
 _TWO_PI = 2.0 * math.pi
 
 
@@ -57,6 +70,10 @@ class Decision:
     turn: float  # rotation this asks for [rad] in [-π, π): + is counter-clockwise
     halted: bool  # too close to the target: stay
     indication: str | None  # "hot" or "cold" when a window pair was compared this cycle
+    #: what the reading did to the samples window: "open" (entered it), "closed" (completed
+    #: it), "cleared" (emptied it: a reading while turning, prototype variant) or None
+    window: str | None = None
+    window_dbm: float | None = None  # the value of the window this reading completed
 
 
 @dataclass(frozen=True)
@@ -68,6 +85,8 @@ class BatchDecision:
     turn: np.ndarray  # float [rad]
     halted: np.ndarray  # bool
     indication: np.ndarray  # int: +1 hot, -1 cold, 0 no comparison
+    window: np.ndarray | None = None  # int: what each reading did to its window (WINDOW_*)
+    window_dbm: np.ndarray | None = None  # float: the value of a window completed, else NaN
 
 
 class ControllerBatch:
@@ -109,6 +128,7 @@ class ControllerBatch:
         y: Sequence[float] | np.ndarray | None = None,
         heading: Sequence[float] | np.ndarray | None = None,
         antennas: Sequence[Sequence[float]] | np.ndarray | None = None,
+        turning: bool | Sequence[bool] | np.ndarray | None = None,
     ) -> BatchDecision:
         """Feed one reading per robot [dBm]; NaN or None marks a missing reading.
 
@@ -118,6 +138,9 @@ class ControllerBatch:
         ``x`` and ``y``. ``antennas``: for a three-antenna robot (trilateration
         ``three_probe``), one row ``[x1, y1, z1, x2, y2, z2]`` per robot with the extra
         antennas' positions and readings (NaN: missing); without it they count as missing.
+        ``turning``: whether each robot is turning (a rotation or an avoidance manoeuvre in
+        progress) as its reading arrives (default: none is); Hot-Cold's ``prototype``
+        variant clears its window on such a reading.
         Infinite readings and wrong shapes raise :class:`ReadingError`; nothing of the
         controller's state changes then.
         """
@@ -144,6 +167,13 @@ class ControllerBatch:
                     f"got shape {arr.shape}"
                 )
             aux[:] = arr
+        turn_flags = np.zeros(self.n, dtype=np.bool_)
+        if turning is not None:
+            flags = np.atleast_1d(np.asarray(turning))
+            if flags.dtype != np.bool_ or flags.shape not in ((1,), (self.n,)):
+                raise ReadingError(f"turning: expected {self.n} boolean value(s), got {turning!r}")
+            turn_flags[:] = flags
+        window = np.zeros(self.n, dtype=np.int64)
         move = np.zeros(self.n, dtype=np.bool_)
         new_heading = np.zeros(self.n)
         halted = np.zeros(self.n, dtype=np.bool_)
@@ -161,11 +191,33 @@ class ControllerBatch:
             halted,
             indication,
             aux,
+            turn_flags,
+            window,
         )
         self.x, self.y = px.copy(), py.copy()
         turn = np.mod(new_heading - ph + math.pi, _TWO_PI) - math.pi
         self.heading = np.mod(new_heading, _TWO_PI)
-        return BatchDecision(move, self.heading.copy(), turn, halted, indication)
+        return BatchDecision(
+            move, self.heading.copy(), turn, halted, indication, window, self._window_dbm(window)
+        )
+
+    def _window_dbm(self, window: np.ndarray) -> np.ndarray:
+        """The value of the window each robot's reading completed (NaN where none)."""
+        out = np.full(self.n, np.nan)
+        if self.policy.name != "hotcold":
+            return out
+        variant = self.policy.variant
+        sws = self.policy.sws
+        for r in np.flatnonzero(window >= WINDOW_CLOSED_FIRST):
+            s = self._state[r]
+            if variant == "prototype":  # the M window values are kept after the samples
+                k = int(s["stored"]) - 1 if s["stored"] > 0 else self.policy.memory - 1
+                out[r] = self._buf[r, sws + k]
+            elif variant == "algorithm1":  # the pair index has already moved on
+                out[r] = s["slot0"] if s["pair"] == 1 else s["slot1"]
+            else:
+                out[r] = s["slot0"] if window[r] == WINDOW_CLOSED_FIRST else s["slot1"]
+        return out
 
     def _vector(self, name: str, values, *, allow_nan: bool = False, broadcast: bool = False):
         if values is None:
@@ -218,9 +270,14 @@ class Controller:
         reading: float | None,
         pose: Pose | None = None,
         antennas: Sequence[float] | None = None,
+        *,
+        turning: bool = False,
     ) -> Decision:
         """Feed one broadcast's reading; return the decision. ``antennas``: a three-antenna
-        robot's extra antennas, ``[x1, y1, z1, x2, y2, z2]`` (see :class:`ControllerBatch`)."""
+        robot's extra antennas, ``[x1, y1, z1, x2, y2, z2]`` (see :class:`ControllerBatch`);
+        ``turning``: the robot is turning as the reading arrives (see ``ControllerBatch``)."""
+        if not isinstance(turning, (bool, np.bool_)):
+            raise ReadingError(f"turning: expected True or False, got {turning!r}")
         if reading is not None and (
             isinstance(reading, bool) or not isinstance(reading, (int, float, np.floating))
         ):
@@ -228,16 +285,25 @@ class Controller:
         if pose is not None and not isinstance(pose, Pose):
             raise ReadingError(f"pose: expected a Pose or None, got {pose!r}")
         extra = None if antennas is None else [antennas]
+        flag = [bool(turning)]
         if pose is None:
-            d = self._batch.step([reading], antennas=extra)
+            d = self._batch.step([reading], antennas=extra, turning=flag)
         else:
             d = self._batch.step(
-                [reading], x=[pose.x], y=[pose.y], heading=[pose.heading], antennas=extra
+                [reading],
+                x=[pose.x],
+                y=[pose.y],
+                heading=[pose.heading],
+                antennas=extra,
+                turning=flag,
             )
+        value = float(d.window_dbm[0])
         return Decision(
             move=bool(d.move[0]),
             heading=float(d.heading[0]),
             turn=float(d.turn[0]),
             halted=bool(d.halted[0]),
             indication=_INDICATION.get(int(d.indication[0])),
+            window=_WINDOW.get(int(d.window[0])),
+            window_dbm=None if math.isnan(value) else value,
         )

@@ -66,7 +66,16 @@ STATE_DTYPE = np.dtype(
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def policy_step(
-    p, s, buf: np.ndarray, reading: float, valid: bool, x: float, y: float, h: float, aux
+    p,
+    s,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    h: float,
+    aux,
+    turning: bool,
 ):
     """One decision of one robot: the tuple of ``hotcold.policies.decision``.
 
@@ -74,11 +83,13 @@ def policy_step(
     ``reading`` [dBm] and whether it is ``valid`` (not lost); ``x``, ``y`` [m] and ``h``
     [rad]: its pose as it knows it; ``aux``: the extra antennas of a three-antenna robot,
     ``[x1, y1, z1, x2, y2, z2]`` (NaN readings are missing; only trilateration's
-    ``three_probe`` design reads it).
+    ``three_probe`` design reads it); ``turning``: a rotation or an obstacle-avoidance
+    manoeuvre is in progress as the reading arrives (only Hot-Cold's ``prototype`` variant
+    reads it: such a reading clears its window).
     """
     code = p.policy
     if code == POLICY_HOTCOLD:
-        move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h)
+        move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h, turning)
     elif code == POLICY_TRILATERATION:
         move, heading, halted, win, ind = trilateration_step(
             p, s, buf, reading, valid, x, y, h, aux
@@ -117,14 +128,27 @@ def policy_step_batch(
     out_halted: np.ndarray,
     out_indication: np.ndarray,
     aux: np.ndarray,
+    turning: np.ndarray,
+    out_window: np.ndarray,
 ) -> None:
     """``policy_step`` for every robot of a batch; NaN readings are missing readings;
-    ``aux[r]``: robot ``r``'s extra antennas (see ``policy_step``)."""
+    ``aux[r]``: robot ``r``'s extra antennas, ``turning[r]``: whether it is turning (see
+    ``policy_step``); ``out_window[r]``: what its reading did to its window (``WINDOW_*``)."""
     for r in range(readings.shape[0]):
         z = readings[r]
-        move, new_heading, halted, _, ind = policy_step(
-            params[r], state[r], buf[r], z, not np.isnan(z), x[r], y[r], heading[r], aux[r]
+        move, new_heading, halted, win, ind = policy_step(
+            params[r],
+            state[r],
+            buf[r],
+            z,
+            not np.isnan(z),
+            x[r],
+            y[r],
+            heading[r],
+            aux[r],
+            turning[r],
         )
+        out_window[r] = win
         out_move[r] = move
         out_heading[r] = new_heading
         out_halted[r] = halted

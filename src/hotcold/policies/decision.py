@@ -20,6 +20,7 @@ __all__ = [
     "COLD",
     "HOT",
     "NO_INDICATION",
+    "WINDOW_CLEARED",
     "WINDOW_CLOSED_FIRST",
     "WINDOW_CLOSED_SECOND",
     "WINDOW_OPEN",
@@ -31,6 +32,8 @@ HOT = 1  # the second window value of the pair is not lower: keep the heading
 COLD = -1  # the second value is lower: the signal weakens, rotate by φ
 
 WINDOW_UNUSED = -1  # the reading did not enter a window (missing, or a policy without one)
+WINDOW_CLEARED = -2  # it emptied the current window (a reading taken while turning)
 WINDOW_OPEN = 0  # it entered the current window, which is not full yet
 WINDOW_CLOSED_FIRST = 1  # it completed a window whose value is the first of a pair
-WINDOW_CLOSED_SECOND = 2  # it completed a window whose value is the second of a pair
+WINDOW_CLOSED_SECOND = 2  # it completed a window whose value is the second of a pair (or,
+#                            with a window memory M > 2, a later one of the M)

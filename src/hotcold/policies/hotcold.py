@@ -18,6 +18,18 @@ the halt threshold halts the robot. Two cycle-level variants exist:
     a robot that was halted on the previous cycle does not turn; on the first reading of a
     run only the window is filled (a window filled then lands in slot 0 without advancing).
 
+``prototype``
+    The authors' published robot program (``PROTOTYPE.md``): each full window of SWS
+    readings becomes one value (the preset uses the window median); the window is then
+    emptied, or with ``sliding`` only its oldest reading is dropped. The last M window values
+    (``memory``) are kept; once there are M, the consecutive increases ("hot") and decreases
+    ("cold") among them are counted, the direction is OK when hot >= cold, otherwise a
+    rotation by φ is asked for, and the M values are forgotten. The robot stands while the
+    newest window value is above the stopping threshold (``halt_dbm``), and a rotation asked
+    for meanwhile is made once it is released. A reading that arrives while the robot turns
+    (a rotation or an obstacle-avoidance manoeuvre in progress: the ``turning`` flag) clears
+    the window instead of entering it: readings taken while turning describe no direction.
+
 The step reports what each reading did to the window and the Hot/Cold indication of each
 comparison (``hotcold.policies.decision``), so that the simulator's metrics can score the
 indications against the true distance, which the policy never sees.
@@ -40,7 +52,9 @@ from hotcold.policies.decision import (
     COLD,
     HOT,
     NO_INDICATION,
+    WINDOW_CLEARED,
     WINDOW_CLOSED_FIRST,
+    WINDOW_CLOSED_SECOND,
     WINDOW_OPEN,
     WINDOW_UNUSED,
 )
@@ -49,12 +63,15 @@ from hotcold.registry import HOTCOLD_VARIANTS
 __all__ = ["PARAM_FIELDS", "STATE_FIELDS", "hotcold_step"]
 
 VARIANT_ALGORITHM1 = HOTCOLD_VARIANTS["algorithm1"]
+VARIANT_REFERENCE = HOTCOLD_VARIANTS["reference"]
 
 #: fields of the policy parameter record owned by Hot-Cold
 PARAM_FIELDS = [
     ("variant", np.int64),  # HOTCOLD_VARIANTS code
     ("sws", np.int64),  # samples window size
     ("phi", np.float64),  # rotation angle φ [rad], signed: + is counter-clockwise
+    ("memory", np.int64),  # prototype: window values M analysed together
+    ("sliding", np.int64),  # prototype: 1 = a full window drops only its oldest reading
 ]
 #: fields of the policy state record owned by Hot-Cold
 STATE_FIELDS = [
@@ -63,6 +80,8 @@ STATE_FIELDS = [
     ("pair", np.int64),  # Algorithm 1: index j of the window in the pair (0/1)
     ("slot0", np.float64),  # first window value of the pair
     ("slot1", np.float64),  # second window value of the pair
+    ("stored", np.int64),  # prototype: window values held (of M), in window[sws:sws+M]
+    ("pending", np.int64),  # prototype: a rotation asked for while halted, not yet made
 ]
 
 
@@ -141,20 +160,73 @@ def _reference(p, s, window, reading, heading):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def hotcold_step(p, s, window: np.ndarray, reading: float, valid: bool, heading: float):
+def _prototype(p, s, window, reading, heading, turning):
+    sws = p.sws
+    if turning:  # a reading taken while turning describes no direction: clear the window
+        s.count = 0
+        halted = s.halted == 1
+        return not halted, heading, halted, WINDOW_CLEARED, NO_INDICATION
+    count = s.count
+    estimator_add(p, s, window, count, reading)
+    count += 1
+    halted = s.halted == 1  # the stop holds until the next window value
+    new_heading = heading
+    win = WINDOW_OPEN
+    indication = NO_INDICATION
+    if count == sws:
+        value = estimator_value(p, s, window, count)
+        if p.sliding == 1:  # drop the oldest reading only
+            for k in range(1, sws):
+                window[k - 1] = window[k]
+            count = sws - 1
+        else:
+            count = 0
+        m = p.memory
+        window[sws + s.stored] = value
+        s.stored += 1
+        win = WINDOW_CLOSED_FIRST if s.stored == 1 else WINDOW_CLOSED_SECOND
+        halted = value > p.halt_dbm
+        if s.stored == m:
+            hot = 0
+            cold = 0
+            for k in range(1, m):
+                if window[sws + k] > window[sws + k - 1]:
+                    hot += 1
+                elif window[sws + k] < window[sws + k - 1]:
+                    cold += 1
+            indication = HOT if hot >= cold else COLD
+            if hot < cold:
+                s.pending = 1
+            s.stored = 0
+    if s.pending == 1 and not halted:
+        new_heading = heading + p.phi
+        s.pending = 0
+    s.count = count
+    return not halted, new_heading, halted, win, indication
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def hotcold_step(
+    p, s, window: np.ndarray, reading: float, valid: bool, heading: float, turning: bool
+):
     """Feed one reading [dBm] to one robot; return the decision tuple of
     ``hotcold.policies.decision``: ``(move, heading, halted, window, indication)``.
 
     ``p``/``s`` are the robot's policy parameter/state records; ``heading`` is its current
-    heading [rad] and the returned heading is the commanded one.
+    heading [rad] and the returned heading is the commanded one; ``turning``: the robot is
+    turning as the reading arrives (only the ``prototype`` variant reads it).
     """
     if not valid:
         halted = s.halted == 1
         return not halted, heading, halted, WINDOW_UNUSED, NO_INDICATION
     if p.variant == VARIANT_ALGORITHM1:
         move, new_heading, halted, win, indication = _algorithm1(p, s, window, reading, heading)
-    else:
+    elif p.variant == VARIANT_REFERENCE:
         move, new_heading, halted, win, indication = _reference(p, s, window, reading, heading)
+    else:
+        move, new_heading, halted, win, indication = _prototype(
+            p, s, window, reading, heading, turning
+        )
     s.started = 1
     s.halted = 1 if halted else 0
     return move, new_heading, halted, win, indication

@@ -11,11 +11,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from hotcold.errors import HotColdError
+
 __all__ = ["Clock", "Drive", "Odometry", "RangeSensors", "Reading", "RssiSource", "SourceLost"]
 
 
-class SourceLost(Exception):
-    """The RSSI source is gone for good (device unplugged, file ended, node unreachable)."""
+class SourceLost(HotColdError):
+    """The RSSI source is gone for good (device unplugged, file ended, node unreachable).
+
+    A ``HotColdError`` (so an ``Exception``), as every error of the package."""
 
 
 @dataclass(frozen=True)

@@ -96,7 +96,11 @@ class SimConfig(BaseModel):
         """The named preset of ``hotcold.registry.PRESETS`` with nested overrides."""
         if name not in PRESETS:
             raise ConfigError(f"preset: unknown preset {name!r}; valid: {', '.join(PRESETS)}")
-        return cls.reference(**overrides) if name == "reference" else cls.paper(**overrides)
+        if name == "reference":
+            return cls.reference(**overrides)
+        if name == "prototype":
+            return cls.prototype(**overrides)
+        return cls.paper(**overrides)
 
     @classmethod
     def paper(cls, **overrides: Any) -> SimConfig:
@@ -114,6 +118,34 @@ class SimConfig(BaseModel):
             "robot": {"turn_cycles": 0},
             "cycle_order": "target_moves_first",
             "metrics": {"skip_first_distance": True, "in_range_lag": 2},
+        }
+        return cls.model_validate(_merge(base, overrides))
+
+    @classmethod
+    def prototype(cls, **overrides: Any) -> SimConfig:
+        """The authors' robot program (PROTOTYPE.md) on the testbed's robot (section 5.2.2):
+        the ``prototype`` Hot-Cold variant with window medians, SWS 4, φ 137°, window memory
+        M = 2 over non-overlapping windows, readings taken while turning clearing the
+        window, a stop while the newest window value is above -50 dBm; the robot at 10 km/h,
+        every direction change (the avoidance's 10° turns too) a stop-rotate-start of
+        2.5 s (5 cycles), and the program's obstacle avoidance (no backing up, 180° when
+        both sensors see an obstacle). Everything else as the ``paper`` preset."""
+        base = {
+            "policy": {
+                "variant": "prototype",
+                "estimator": "median",
+                "sws": 4,
+                "phi_deg": 137.0,
+                "memory": 2,
+                "sliding": False,
+                "halt_dbm": -50.0,
+            },
+            "robot": {
+                "speed_kmh": 10.0,
+                "turn_cycles": 5,
+                "free_turn_deg": 0.0,
+                "safety": "ultrasonic_prototype",
+            },
         }
         return cls.model_validate(_merge(base, overrides))
 

@@ -127,7 +127,7 @@ def _advance_run(
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
         move, heading, halted, win, ind = policy_step(
-            pol, st, bufr, reading, valid, rx, ry, rob.heading, aux
+            pol, st, bufr, reading, valid, rx, ry, rob.heading, aux, rob.turn_left > 0
         )
         move, heading = safety_filter(saf, move, heading)
         moved = drive(rob, drv, move, heading)

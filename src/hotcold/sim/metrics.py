@@ -27,6 +27,7 @@ from numba import njit
 from hotcold.policies.decision import (
     COLD,
     NO_INDICATION,
+    WINDOW_CLEARED,
     WINDOW_CLOSED_FIRST,
     WINDOW_CLOSED_SECOND,
     WINDOW_UNUSED,
@@ -84,6 +85,10 @@ def after_step(m, read_distance_m: float, halted: bool, window: int, indication:
     if halted:
         m.cycles_in_halt += 1
     if window == WINDOW_UNUSED:
+        return
+    if window == WINDOW_CLEARED:  # the policy emptied its window: so does the scoring
+        m.window_true_sum = 0.0
+        m.window_true_n = 0
         return
     m.window_true_sum += read_distance_m
     m.window_true_n += 1
