@@ -1,0 +1,384 @@
+"""``hotcold follow``: run the robot runtime (sense–decide–act at the broadcast rate).
+
+The runtime and its adapters are imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import re
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from hotcold.cli.options import finite_float, output_file
+from hotcold.registry import ESTIMATORS, PRESETS
+
+__all__ = ["EXIT_FAULT", "follow", "parse_rssi"]
+
+Preset = StrEnum("Preset", {n: n for n in PRESETS})
+Estimator = StrEnum("Estimator", {n: n for n in ESTIMATORS})
+
+
+class DriveKind(StrEnum):
+    sim = "sim"
+    ev3 = "ev3"
+
+
+#: exit status of a run that a fault ended (a lost live source, no readings, a failing drive)
+EXIT_FAULT = 3
+
+RSSI_FORMS = "sim, replay:FILE, xbee:PORT, ble:ADDRESS or node:URL"
+_MAC = re.compile(r"^[0-9A-Fa-f]{2}(:[0-9A-Fa-f]{2}){5}$")
+_UUID = re.compile(r"^[0-9A-Fa-f]{8}-([0-9A-Fa-f]{4}-){3}[0-9A-Fa-f]{12}$")
+
+
+def parse_rssi(text: str) -> tuple[str, str]:
+    """``--rssi``: ``(kind, argument)``; a bad form raises ``typer.BadParameter``."""
+    text = text.strip()
+    if text == "sim":
+        return "sim", ""
+    kind, sep, arg = text.partition(":")
+    arg = arg.strip()
+    if not sep or kind not in ("replay", "xbee", "ble", "node"):
+        raise typer.BadParameter(f"{text!r} is not one of {RSSI_FORMS}", param_hint="--rssi")
+    if not arg:
+        raise typer.BadParameter(f"{kind}: needs its argument ({kind}:…)", param_hint="--rssi")
+    if kind == "replay":
+        path = Path(arg)
+        if not path.is_file():
+            raise typer.BadParameter(f"replay: {arg} is not a file", param_hint="--rssi")
+    elif kind == "ble" and not (_MAC.match(arg) or _UUID.match(arg)):
+        raise typer.BadParameter(
+            f"ble: {arg!r} is not a Bluetooth address (AA:BB:CC:DD:EE:FF) or a device UUID",
+            param_hint="--rssi",
+        )
+    elif kind == "node" and not re.match(r"^https?://[^\s/]+", arg):
+        raise typer.BadParameter(
+            f"node: {arg!r} is not an http:// or https:// URL", param_hint="--rssi"
+        )
+    return kind, arg
+
+
+def _check_rssi(ctx: typer.Context, param: typer.CallbackParam, value: str) -> str:
+    if ctx.resilient_parsing:
+        return value
+    parse_rssi(value)
+    return value
+
+
+def _check_log(ctx: typer.Context, param: typer.CallbackParam, value: Path | None):
+    if value is None or ctx.resilient_parsing:
+        return value
+    return output_file(value, "--log", (".csv",))
+
+
+def follow(
+    ctx: typer.Context,
+    rssi: Annotated[
+        str,
+        typer.Option(
+            callback=_check_rssi,
+            help="RSSI source: sim (the simulated world), replay:FILE (a CSV log), "
+            "xbee:PORT (an XBee 802.15.4 module), ble:ADDRESS (BLE advertisements), "
+            "node:URL (a sensor node's service).",
+        ),
+    ] = "sim",
+    drive: Annotated[
+        DriveKind, typer.Option(help="Drive and range sensors: sim, or ev3 (a LEGO EV3).")
+    ] = DriveKind.sim,
+    preset: Annotated[
+        Preset,
+        typer.Option(
+            help="Controller and robot settings: paper (Algorithm 1), reference (the "
+            "published simulator's logic), prototype (the authors' robot program)."
+        ),
+    ] = Preset.paper,
+    sws: Annotated[
+        int | None, typer.Option(min=1, max=1000, help="Samples window size (default: preset).")
+    ] = None,
+    phi: Annotated[
+        float | None,
+        typer.Option(
+            callback=finite_float(0, 360, lo_open=True, hi_open=True),
+            help="Rotation angle φ [degrees], in (0, 360) (default: preset).",
+        ),
+    ] = None,
+    estimator: Annotated[
+        Estimator | None, typer.Option(help="Window estimator (default: preset).")
+    ] = None,
+    halt_dbm: Annotated[
+        float | None,
+        typer.Option(
+            callback=finite_float(-150, 20),
+            help="Halt (stopping) threshold [dBm], in [-150, 20] (default: preset; paper: "
+            "the RSS at 3 m).",
+        ),
+    ] = None,
+    memory: Annotated[
+        int | None,
+        typer.Option(min=2, max=100, help="prototype: window values M analysed together."),
+    ] = None,
+    sliding: Annotated[
+        bool | None,
+        typer.Option("--sliding/--no-sliding", help="prototype: sliding sample window."),
+    ] = None,
+    speed: Annotated[
+        float | None,
+        typer.Option(
+            callback=finite_float(0, 200, lo_open=True),
+            help="Forward speed [km/h], in (0, 200] (default: preset).",
+        ),
+    ] = None,
+    duration: Annotated[
+        float,
+        typer.Option(
+            callback=finite_float(0, 1e7),
+            help="Run for this many seconds; 0: until Ctrl-C or the source ends.",
+        ),
+    ] = 60.0,
+    log: Annotated[
+        Path | None,
+        typer.Option(callback=_check_log, help="CSV log of every reading and decision."),
+    ] = None,
+    seed: Annotated[int, typer.Option(min=0, help="sim: the simulated world's seed.")] = 1,
+    sigma: Annotated[
+        float | None,
+        typer.Option(callback=finite_float(0, 50), help="sim: shadowing σ [dB] (default: preset)."),
+    ] = None,
+    realtime: Annotated[
+        float | None,
+        typer.Option(
+            callback=finite_float(0, 1e6, lo_open=True),
+            help="sim: run at this multiple of real time (default: as fast as possible).",
+        ),
+    ] = None,
+    stale_periods: Annotated[
+        int,
+        typer.Option(min=1, max=1_000_000, help="Stop after this many periods without a reading."),
+    ] = 10,
+    baud: Annotated[int, typer.Option(min=1, help="xbee: serial baud rate.")] = 9600,
+    token: Annotated[
+        str | None,
+        typer.Option(help="node: access token (default: $HOTCOLD_NODE_TOKEN)."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option(help="No live status line.")] = False,
+) -> None:
+    """Follow the target: the robot runtime on a simulated or real radio and drive."""
+    kind, arg = parse_rssi(rssi)
+    if kind == "sim" and drive is not DriveKind.sim:
+        raise typer.BadParameter(
+            "--rssi sim simulates the radio from the simulated robot's position: it needs "
+            "--drive sim",
+            param_hint="--drive",
+        )
+    overrides: dict[str, Any] = {"policy": {}, "robot": {}, "radio": {}}
+    for key, value in (
+        ("sws", sws),
+        ("phi_deg", phi),
+        ("halt_dbm", halt_dbm),
+        ("memory", memory),
+        ("sliding", sliding),
+    ):
+        if value is not None:
+            overrides["policy"][key] = value
+    if estimator is not None:
+        overrides["policy"]["estimator"] = estimator.value
+    if speed is not None:
+        overrides["robot"]["speed_kmh"] = speed
+    if sigma is not None:
+        overrides["radio"]["sigma_db"] = sigma
+
+    from hotcold.errors import ConfigError, Interrupted
+    from hotcold.sim.config import SimConfig
+
+    try:
+        cfg = SimConfig.preset(preset.value, **overrides)
+    except (ConfigError, ValueError) as exc:
+        raise typer.BadParameter(str(exc)) from exc
+    summary, log_path, final = _run(
+        cfg, kind, arg, drive, duration, log, seed, realtime, stale_periods, baud, token, quiet
+    )
+    _report(summary, log_path, final)
+    if summary.stop_reason == "interrupted":
+        raise Interrupted(
+            "the drive was stopped" + (f"; the log is in {log_path}" if log_path else "")
+        )
+    if not (summary.ok or (kind == "replay" and summary.source_lost)):
+        raise typer.Exit(EXIT_FAULT)
+
+
+def _run(
+    cfg,
+    kind,
+    arg,
+    drive_kind,
+    duration,
+    log_path,
+    seed,
+    realtime,
+    stale_periods,
+    baud,
+    token,
+    quiet,
+):
+    from hotcold.policies import Controller
+    from hotcold.runtime.clock import MonotonicClock, SimClock
+    from hotcold.runtime.log import ReadingLog
+    from hotcold.runtime.loop import Follower, LoopConfig
+    from hotcold.safety import pack_safety
+
+    simulated = kind in ("sim", "replay") and drive_kind is DriveKind.sim
+    clock = SimClock(realtime_factor=realtime) if simulated else MonotonicClock()
+    world = None
+    rangers = None
+    parts: list[Any] = []
+    try:
+        if drive_kind is DriveKind.sim:
+            from hotcold.runtime.adapters.sim import SimRangers, SimWorld
+
+            world = SimWorld(cfg, seed, clock)
+            drv = world.drive
+            rangers = SimRangers(drv, _wall_sensor(cfg))
+        else:
+            from hotcold.runtime.adapters.ev3 import Ev3Drive, Ev3Rangers
+
+            drv = Ev3Drive()
+            parts.append(drv)
+            rangers = Ev3Rangers()
+        source = _source(kind, arg, clock, world, cfg, baud, token)
+        parts.append(source)
+        ctl = Controller(cfg.policy, cfg.radio.link_budget())
+        heading = drv.pose().heading if drv.pose() is not None else 0.0
+        ctl.reset(seed, heading)
+        reading_log = ReadingLog(log_path) if log_path is not None else None
+    except BaseException:
+        for p in parts:
+            _close_quietly(p)
+        raise
+    loop = Follower(
+        ctl,
+        source,
+        drv,
+        clock=clock,
+        safety=pack_safety(cfg.robot.safety),
+        rangers=rangers,
+        odometry=drv,
+        config=LoopConfig(
+            period_s=cfg.cycle_s,
+            speed_mps=cfg.robot.speed_kmh / 3.6,
+            stale_periods=stale_periods,
+        ),
+        log=reading_log,
+        truth=world.distance if kind == "sim" else None,
+    )
+    status = None if quiet else _StatusLine()
+    if status is not None:
+        loop.on_tick = status.update
+    try:
+        if status is not None:
+            with status:
+                loop.run(duration if duration > 0 else None)
+        else:
+            loop.run(duration if duration > 0 else None)
+    except KeyboardInterrupt:
+        pass  # the loop has stopped the drive; the summary says "interrupted"
+    final = world.distance() if kind == "sim" else None
+    return loop.summary, log_path, final
+
+
+def _close_quietly(part) -> None:
+    with contextlib.suppress(Exception):  # closing after a failed start
+        part.close()
+
+
+def _wall_sensor(cfg):
+    """The simulated ultrasonic sensors' function of the configuration's walls, where the
+    world module provides them; an open field (NaN ranges) otherwise."""
+    try:
+        from hotcold import world as world_mod  # the 2-D world with walls
+    except ImportError:
+        return None
+    factory = getattr(world_mod, "ranger_function", None)
+    return factory(cfg) if factory is not None else None
+
+
+def _source(kind, arg, clock, world, cfg, baud, token):
+    from hotcold.errors import HotColdError
+
+    if kind == "sim":
+        from hotcold.runtime.adapters.sim import SimRadio
+
+        return SimRadio(world)
+    if kind == "replay":
+        from hotcold.runtime.adapters.replay import ReplaySource
+
+        return ReplaySource(arg)
+    if kind == "xbee":
+        from hotcold.runtime.adapters.xbee import XBeeSource
+
+        return XBeeSource(arg, clock=clock, baud_rate=baud)
+    if kind == "ble":
+        from hotcold.runtime.adapters.ble import BleSource
+
+        return BleSource(arg, clock=clock, period_s=cfg.cycle_s)
+    try:
+        from hotcold.iot.rssi_source import NodeRssiSource
+    except ImportError:
+        raise HotColdError(
+            "--rssi node:URL needs the IoT layer (hotcold.iot.rssi_source), which is not "
+            "installed in this hotcold: pip install 'hotcold[iot]'"
+        ) from None
+    return NodeRssiSource(arg, token if token is not None else os.environ.get("HOTCOLD_NODE_TOKEN"))
+
+
+class _StatusLine:
+    """A live one-line status on stderr (rich)."""
+
+    def __init__(self) -> None:
+        from rich.console import Console
+        from rich.live import Live
+
+        self.console = Console(stderr=True)
+        self.live = Live("", console=self.console, refresh_per_second=4, transient=True)
+
+    def __enter__(self):
+        self.live.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.live.__exit__(*exc)
+
+    def update(self, st) -> None:
+        def dbm(v):
+            return "   —   " if v is None else f"{v:7.2f}"
+
+        dist = "" if st.distance_m is None else f"  distance {st.distance_m:6.2f} m"
+        s = st.summary
+        text = (
+            f"t {st.time_s:7.1f} s  rssi {dbm(st.rssi_dbm)} dBm  windows "
+            f"{dbm(st.previous_window_dbm)} → {dbm(st.window_dbm)}  "
+            f"{(st.indication or '—'):4}  {st.action:7}{dist}  "
+            f"turns {s.turns}  lost {s.lost + s.missing}  rejected {sum(s.rejected.values())}"
+        )
+        self.live.update(text)
+
+
+def _report(s, log_path, final) -> None:
+    rejected = sum(s.rejected.values())
+    reasons = ", ".join(f"{k}: {v}" for k, v in sorted(s.rejected.items()))
+    typer.echo(f"stopped: {s.stop_reason} after {s.duration_s:.1f} s ({s.ticks} periods)")
+    typer.echo(
+        f"readings: {s.accepted} valid, {s.lost} lost, {s.missing} periods without one, "
+        f"{rejected} rejected" + (f" ({reasons})" if reasons else "")
+    )
+    typer.echo(f"decisions: {s.turns} turns, {s.halts} halted, {s.avoidances} avoidances")
+    if final is not None and math.isfinite(final):
+        typer.echo(f"final distance to the target: {final:.2f} m")
+    typer.echo(f"drive stopped: {'yes' if s.drive_stopped else 'NO (check the robot)'}")
+    if log_path is not None:
+        typer.echo(f"log: {log_path}")
