@@ -223,12 +223,12 @@ class Follower:
                     raise _StopRun("duration", ok=True)
                 next_tick = t0 + k * cfg.period_s
                 if now >= next_tick - _EPS:
+                    s.ticks = k + 1  # periods begun, this one included
                     started = time.perf_counter()
                     self._tick(now)
                     self._control(now)
                     self.latencies_s.append(time.perf_counter() - started)
                     k += 1
-                    s.ticks = k
                     next_tick = t0 + k * cfg.period_s
                 else:
                     self._control(now)
@@ -419,22 +419,26 @@ class Follower:
         return self._busy() or bool(self._plan)
 
     def _control(self, now: float) -> None:
-        if self._busy():
+        # a motion that ends at once (an instant turn) lets the next start in the same
+        # step; a few at most, so that a robot hemmed in cannot spin here
+        for _ in range(4):
+            if self._busy():
+                return
+            if self._plan:
+                kind, value = self._plan.popleft()
+                self._forward = False
+                self._guard(self.drive.rotate if kind == "rotate" else self.drive.reverse, value)
+                self._busy_kind = kind
+                continue
+            if not self._want_forward:
+                self._guard(self._stop_forward)
+                return
+            if self._avoid(now):
+                continue
+            if not self._forward:
+                self._guard(self.drive.forward, self.config.speed_mps)
+                self._forward = True
             return
-        if self._plan:
-            kind, value = self._plan.popleft()
-            self._forward = False
-            self._guard(self.drive.rotate if kind == "rotate" else self.drive.reverse, value)
-            self._busy_kind = kind
-            return
-        if not self._want_forward:
-            self._guard(self._stop_forward)
-            return
-        if self._avoid(now):
-            return
-        if not self._forward:
-            self._guard(self.drive.forward, self.config.speed_mps)
-            self._forward = True
 
     def _avoid(self, now: float) -> bool:
         """Check the ranges; start the manoeuvre the avoidance rule asks for, if any."""
@@ -473,10 +477,6 @@ class Follower:
                 )
             )
         self._guard(self._stop_forward)
-        if self._plan:
-            kind, value = self._plan.popleft()
-            self._guard(self.drive.rotate if kind == "rotate" else self.drive.reverse, value)
-            self._busy_kind = kind
         return True
 
     def _range(self, v) -> float:
