@@ -368,3 +368,32 @@ def test_bad_loop_settings_are_refused() -> None:
     loop, _ = make_loop(ScriptedSource([]))
     with pytest.raises(ConfigError, match="duration_s"):
         loop.run(-1.0)
+
+
+def test_a_follow_in_the_testbed_hall_avoids_its_walls() -> None:
+    """The simulated rangers are the world's compiled ultrasonic model and the simulated
+    drive stops its disc at walls: driving at the hall's east wall triggers the avoidance
+    rule, and the robot stays inside the hall."""
+    cfg = SimConfig.preset(
+        "paper",
+        arena={"width_m": 35.0, "height_m": 40.0},
+        mobility={"model": "static", "start": (5.0, 5.0)},
+        robot={"start": (30.0, 20.0), "start_heading_deg": 0.0, "safety": "ultrasonic"},
+        world={"hall": {"width_m": 35.0, "height_m": 40.0}},
+        radio={"sigma_db": 2.0},
+    )
+    loop, world = follower_for(cfg, 2)
+    loop.rangers = world.rangers()
+    xs = []
+    drive_pose = world.drive.pose
+
+    def pose():
+        p = drive_pose()
+        xs.append((p.x, p.y))
+        return p
+
+    world.drive.pose = pose
+    s = loop.run(60.0)
+    assert s.avoidances >= 1 and world.drive.contacts == 0
+    r = cfg.robot.geometry.radius_m
+    assert all(r <= x <= 35.0 - r and r <= y <= 40.0 - r for x, y in xs)

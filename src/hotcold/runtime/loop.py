@@ -42,7 +42,7 @@ from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from hotcold.errors import ConfigError
+from hotcold.errors import ConfigError, HotColdError
 from hotcold.runtime.log import ReadingLog, Row
 from hotcold.runtime.protocols import (
     Clock,
@@ -138,7 +138,9 @@ class TickStatus:
     summary: RunSummary
 
 
-class _StopRun(Exception):
+class _StopRun(HotColdError):
+    """Ends a run (internal: ``Follower.run`` turns it into the summary's stop reason)."""
+
     def __init__(self, reason: str, ok: bool = False) -> None:
         super().__init__(reason)
         self.reason = reason
