@@ -85,9 +85,14 @@ class BleSource:
         self._thread.start()
         if not self._started.wait(start_timeout_s) or self._error is not None:
             self._stop.set()
+            why = (
+                "timed out"
+                if self._error is None
+                else (f"{type(self._error).__name__}: {self._error}")
+            )
             raise HotColdError(
-                f"ble: cannot start scanning for {self.address} ({self._error or 'timed out'});"
-                " is Bluetooth on and the adapter present?"
+                f"ble: cannot start scanning for {self.address} ({why}); is Bluetooth on "
+                "and the adapter present?"
             )
         self.closed = False
 
