@@ -358,15 +358,15 @@ class _StatusLine:
 
     def update(self, st) -> None:
         def dbm(v):
-            return "   —   " if v is None else f"{v:7.2f}"
+            return "  —  " if v is None else f"{v:5.1f}"
 
-        dist = "" if st.distance_m is None else f"  distance {st.distance_m:6.2f} m"
+        pair = " → ".join(f"{v:.1f}" for v in st.compared_dbm) or "—"
+        dist = "" if st.distance_m is None else f"  d {st.distance_m:5.1f} m"
         s = st.summary
         text = (
-            f"t {st.time_s:7.1f} s  rssi {dbm(st.rssi_dbm)} dBm  windows "
-            f"{dbm(st.previous_window_dbm)} → {dbm(st.window_dbm)}  "
-            f"{(st.indication or '—'):4}  {st.action:7}{dist}  "
-            f"turns {s.turns}  lost {s.lost + s.missing}  rejected {sum(s.rejected.values())}"
+            f"{st.time_s:6.1f} s  {dbm(st.rssi_dbm)} dBm  window {dbm(st.window_dbm)}  "
+            f"{pair} {st.indication or ''}  {st.action}{dist}  turns {s.turns}  "
+            f"lost {s.lost + s.missing}  bad {sum(s.rejected.values())}"
         )
         self.live.update(text)
 

@@ -130,8 +130,8 @@ class TickStatus:
     time_s: float  # since the start of the run
     rssi_dbm: float | None  # the newest valid reading of the period, if any
     window_dbm: float | None  # the newest window value
-    previous_window_dbm: float | None  # the one before it
-    indication: str | None  # the newest hot/cold indication
+    compared_dbm: tuple[float, ...]  # the window values of the newest comparison
+    indication: str | None  # its hot/cold indication
     action: str  # "forward", "stand", "rotate", "avoid", …
     halted: bool
     distance_m: float | None  # the true distance, where known (simulation)
@@ -197,7 +197,9 @@ class Follower:
         self._forward = False  # forward driving commanded and not since stopped
         self._last_time: float | None = None
         self._periods_without = 0
-        self._windows: deque[float] = deque(maxlen=2)
+        self._windows: list[float] = []  # window values since the last comparison
+        self._compared: tuple[float, ...] = ()
+        self._newest_window: float | None = None
         self._indication: str | None = None
         self._halted = False
         self._t0 = 0.0
@@ -328,13 +330,12 @@ class Follower:
         else:
             self._periods_without = 0
         if self.on_tick is not None:
-            w = list(self._windows)
             self.on_tick(
                 TickStatus(
                     time_s=self._rel(now),
                     rssi_dbm=newest,
-                    window_dbm=w[-1] if w else None,
-                    previous_window_dbm=w[-2] if len(w) > 1 else None,
+                    window_dbm=self._newest_window,
+                    compared_dbm=self._compared,
                     indication=self._indication,
                     action=self._action(),
                     halted=self._halted,
@@ -376,9 +377,12 @@ class Follower:
         s = self.summary
         s.steps += 1
         if d.window_dbm is not None:
-            self._windows.append(d.window_dbm)
+            self._newest_window = d.window_dbm
+            self._windows = [*self._windows[-99:], d.window_dbm]
         if d.indication is not None:
             self._indication = d.indication
+            self._compared = tuple(self._windows)
+            self._windows = []
         self._halted = d.halted
         if d.halted:
             s.halts += 1
