@@ -397,3 +397,16 @@ def test_a_follow_in_the_testbed_hall_avoids_its_walls() -> None:
     assert s.avoidances >= 1 and world.drive.contacts == 0
     r = cfg.robot.geometry.radius_m
     assert all(r <= x <= 35.0 - r and r <= y <= 40.0 - r for x, y in xs)
+
+
+def test_the_status_of_each_period_shows_the_compared_windows() -> None:
+    cfg = SimConfig.preset("paper", cycles=200, radio={"sigma_db": 5.0})
+    seen = []
+    loop, _ = follower_for(cfg, 4, on_tick=seen.append)
+    s = loop.run(100.0)
+    assert len(seen) == s.ticks == 200
+    assert [round(t.time_s, 9) for t in seen] == [k * 0.5 for k in range(200)]
+    compared = {(t.compared_dbm, t.indication) for t in seen if t.indication}
+    assert len(compared) > 5
+    for values, indication in compared:  # Algorithm 1: cold when the second value is lower
+        assert len(values) == 2 and indication == ("cold" if values[1] < values[0] else "hot")
