@@ -15,7 +15,10 @@ Two named link budgets, both of the form ``RSS(d) = A - 10·n·log10(d)`` [dBm, 
         RSS(d) = P_tx - (n/2)·20·log10(d) - (n/2)·20·log10(f) + (n/2)·147.55 + G_tx + G_rx
 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
-(represented as NaN) when ``drop_below_sensitivity`` is set.
+(represented as NaN) when ``drop_below_sensitivity`` is set. With ``interference.enabled``,
+Wi-Fi transmitters (``hotcold.interference``, their power from this same propagation model)
+may overlap a packet: it is then lost with the packet error rate of its SINR, and, when it
+is received, reports the energy in the channel (signal plus interference).
 
 The engine's radio stage is :func:`sample` (compiled), on the per-run record
 ``RADIO_DTYPE`` that :func:`pack_radio` fills; :func:`rss_distance` is the inverse link
@@ -31,6 +34,14 @@ from typing import Literal
 import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
+
+from hotcold.interference import (
+    INTERFERENCE_DTYPE,
+    InterferenceConfig,
+    interfere,
+    pack_interference,
+)
+from hotcold.rng import uniform
 
 __all__ = [
     "MIN_DISTANCE_M",
@@ -57,6 +68,7 @@ RADIO_DTYPE = np.dtype(
         ("sigma_db", np.float64),  # log-normal shadowing
         ("sensitivity_dbm", np.float64),
         ("drop_below_sensitivity", np.int64),  # 1: readings below the sensitivity are lost
+        *INTERFERENCE_DTYPE,  # Wi-Fi interference (hotcold.interference)
     ]
 )
 
@@ -75,6 +87,7 @@ class RadioConfig(BaseModel):
     sensitivity_dbm: float = Field(-94.0, ge=-200, le=0, allow_inf_nan=False)
     sigma_db: float = Field(0.0, ge=0, le=50, allow_inf_nan=False)
     drop_below_sensitivity: bool = True
+    interference: InterferenceConfig = InterferenceConfig()
 
     def link_budget(self) -> LinkBudget:
         """The noise-free link budget of this configuration."""
@@ -138,6 +151,20 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["sigma_db"] = cfg.sigma_db
     rec["sensitivity_dbm"] = link.sensitivity_dbm
     rec["drop_below_sensitivity"] = int(cfg.drop_below_sensitivity)
+    icfg = cfg.interference
+    budgets = [
+        LinkBudget.from_config(
+            cfg.model_copy(
+                update={
+                    "tx_power_dbm": it.tx_power_dbm,
+                    "tx_gain_dbi": it.antenna_gain_dbi,
+                    "frequency_hz": icfg.wifi_center_hz,
+                }
+            )
+        )
+        for it in icfg.interferers
+    ]
+    pack_interference(icfg, cfg.frequency_hz, [(b.intercept_dbm, b.slope_db) for b in budgets], rec)
     return rec
 
 
@@ -154,12 +181,24 @@ def rss_distance(intercept_dbm: float, slope_db: float, rss_dbm: float) -> float
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def sample(radio, distance_m: float, z: float) -> tuple[float, bool]:
-    """One reading at ``distance_m`` with standard-normal fading draw ``z``: ``(dBm, valid)``.
+def sample(
+    radio, distance_m: float, z: float, x: float, y: float, key: np.uint64, counter: int
+) -> tuple[float, bool]:
+    """One reading at ``distance_m`` with standard-normal fading draw ``z``, received at
+    ``(x, y)``: ``(dBm, valid)``.
 
     ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
-    (lost) when the record says so.
+    (lost) when the record says so. With its interference model on, draws ``3·counter``,
+    ``3·counter + 1`` and ``3·counter + 2`` of the stream ``key`` (the run's
+    ``STREAM_INTERFERENCE``) decide whether a Wi-Fi frame overlaps the packet, whose it is,
+    and whether the packet is lost (``hotcold.interference``).
     """
     reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
     valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    if radio.interference == 1 and valid:
+        c = 3 * counter
+        reading, lost, _ = interfere(
+            radio, reading, x, y, uniform(key, c), uniform(key, c + 1), uniform(key, c + 2)
+        )
+        valid = not lost
     return reading, valid

@@ -24,8 +24,9 @@ layer, the tail beyond R = 3.4426) is sampled exactly by rejection from the furt
 ``w_t = mix64(w₀ + t·GOLDEN)``. The method is exact: the draws are N(0, 1) up to the 53-bit
 resolution of the uniforms, and each costs about one mix and one table look-up.
 
-Streams used by the simulator (``STREAM_*``): the target's mobility, and the fading of each
-receive antenna. The compiled functions are plain numba functions, usable from any kernel.
+Streams used by the simulator (``STREAM_*``): the target's mobility, the fading of each
+receive antenna, and the Wi-Fi interference of the radio stage (``hotcold.interference``).
+The compiled functions are plain numba functions, usable from any kernel.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from numba import njit
 
 __all__ = [
     "STREAM_FADING",
+    "STREAM_INTERFERENCE",
     "STREAM_MOBILITY",
     "normal",
     "stream_key",
@@ -46,6 +48,7 @@ __all__ = [
 
 STREAM_MOBILITY = 0
 STREAM_FADING = 1  # antenna a uses stream STREAM_FADING + a
+STREAM_INTERFERENCE = 16  # after the antennas' streams, with room for more antennas
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

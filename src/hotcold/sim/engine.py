@@ -38,7 +38,7 @@ from hotcold.policies.config import pack_policy
 from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
 from hotcold.radio import RADIO_DTYPE, pack_radio
 from hotcold.registry import CYCLE_ORDERS
-from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, stream_keys
+from hotcold.rng import STREAM_FADING, STREAM_INTERFERENCE, STREAM_MOBILITY, stream_keys
 from hotcold.safety import SAFETY_DTYPE, pack_safety
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
@@ -127,14 +127,17 @@ def simulate(
     trajectories: bool | Iterable[tuple[int, int]] = False,
     chunk_cycles: int | None = None,
     block_runs: int = 4096,
+    trajectory_tables: bool = True,
 ) -> SimResult:
     """Run every configuration with every seed.
 
     ``chunk_cycles``: cycles of target path and fading prepared at a time per seed (``None``:
     ``DEFAULT_CHUNK_CYCLES``); ``block_runs``: runs per block. Neither changes a result.
     ``trajectories``: ``True`` for all runs, or ``(config_index, seed)`` pairs; each is a
-    pandas table of ``TRAJ_FIELDS`` per cycle. The result's columns are ``config``,
-    ``seed``, ``avg_distance_m``, ``cycles_in_range``, ``cycles_in_halt``, and for Hot-Cold
+    pandas table of ``TRAJ_FIELDS`` per cycle, or with ``trajectory_tables=False`` a numpy
+    array ``[cycle, field]`` of the ``TRAJ_FIELDS`` (no per-run table to build). The
+    result's columns are ``config``, ``seed``, ``avg_distance_m``, ``cycles_in_range``,
+    ``cycles_in_halt``, and for Hot-Cold
     ``decisions`` (window-pair comparisons) and ``correct_decisions`` (those whose Hot/Cold
     indication agreed with the sign of the true change of the mean distance over the pair).
     """
@@ -163,7 +166,7 @@ def simulate(
         world = _World([configs[i] for i in members], members)
         nb = max(1, block_runs // len(members))
         for b0 in range(0, seed_arr.shape[0], nb):
-            part, tr = world.run(seed_arr[b0 : b0 + nb], wanted, chunk_cycles)
+            part, tr = world.run(seed_arr[b0 : b0 + nb], wanted, chunk_cycles, trajectory_tables)
             parts.append(part)
             trajs.update(tr)
     columns = {c: np.concatenate([p[c] for p in parts]) for c in RUN_COLUMNS}
@@ -226,7 +229,11 @@ class _World:
         self.antennas = int(self.antenna_count.max())
 
     def run(
-        self, seeds: np.ndarray, wanted: set[tuple[int, int]], chunk_cycles: int
+        self,
+        seeds: np.ndarray,
+        wanted: set[tuple[int, int]],
+        chunk_cycles: int,
+        tables: bool = True,
     ) -> tuple[dict[str, np.ndarray], dict[tuple[int, int], Any]]:
         w = self.world
         ns = seeds.shape[0]
@@ -238,6 +245,8 @@ class _World:
         fading_keys = np.empty((ns, self.antennas), dtype=np.uint64)
         for a in range(self.antennas):  # antenna a: stream STREAM_FADING + a
             stream_keys(seeds, STREAM_FADING + a, fading_keys[:, a])
+        interference_keys = np.empty(ns, dtype=np.uint64)
+        stream_keys(seeds, STREAM_INTERFERENCE, interference_keys)
         runs = np.empty(n, dtype=K.RUN_DTYPE)
         runs["cycle_order"] = np.repeat(self.order, ns)
         runs["antennas"] = np.repeat(self.antenna_count, ns)
@@ -287,6 +296,7 @@ class _World:
                 self.script,
                 mobility_keys,
                 fading_keys,
+                interference_keys,
                 target_state,
                 runs,
                 radio,
@@ -310,7 +320,9 @@ class _World:
             "correct_decisions": metrics["correct_decisions"].copy(),
         }
         trajs: dict[tuple[int, int], Any] = {}
-        if traj_keys:
+        if traj_keys and not tables:
+            trajs = {key: traj[row] for row, key in enumerate(traj_keys)}
+        elif traj_keys:
             import pandas as pd
 
             t = np.arange(w.cycles)

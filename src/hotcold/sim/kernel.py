@@ -9,10 +9,12 @@ every run of that seed. Per run and cycle ``k``:
   1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
   2. the reading's distance: from the target at the start of the cycle (``reading_first``)
      or after its move (``target_moves_first``, the published simulator's order);
-  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity (a
+  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity, Wi-Fi
+                             interference at the robot's position (a
                              three-antenna robot also samples antennas 1 and 2, placed by
                              ``motion.antenna_position``, with fading from streams of their
-                             own, so antenna 0 keeps every policy's common random numbers);
+                             own, so antenna 0 keeps every policy's common random numbers;
+                             the three share the cycle's interference draws);
   4. ``policy_step``         the decision, from the reading and the robot's own pose only;
   5. ``safety_filter``       the layer between decision and drive;
   6. ``motion.drive``        turn time, free-turn rule, one step;
@@ -82,9 +84,11 @@ def _advance_run(
     metrics_params: np.ndarray,
     metrics: np.ndarray,
     traj: np.ndarray,
+    ikey: np.uint64,
 ) -> None:
     """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
-    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[antenna, nk]``."""
+    target positions in ``targets[nk+1, 2]``, its fading draws in ``fading[antenna, nk]`` and
+    its interference stream's key ``ikey``."""
     run = runs[r]
     row = run.traj_row
     target_first = run.cycle_order == TARGET_MOVES_FIRST
@@ -118,11 +122,13 @@ def _advance_run(
             ex = rx - qx
             ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
-        reading, valid = sample(rad, d_read, fading[0, j])
+        reading, valid = sample(rad, d_read, fading[0, j], rx, ry, ikey, k0 + j)
         if three:
             for a in range(2):
                 ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
-                za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j])
+                za, ok = sample(
+                    rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j], ax, ay, ikey, k0 + j
+                )
                 aux[3 * a] = ax
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
@@ -155,6 +161,7 @@ def _simulate_seed(
     script,
     mobility_keys,
     fading_keys,
+    interference_keys,
     target_state,
     runs,
     radio,
@@ -201,6 +208,7 @@ def _simulate_seed(
                 metrics_params,
                 metrics,
                 traj,
+                interference_keys[s],
             )
         k0 += nk
 
@@ -214,6 +222,7 @@ def simulate_block(
     script,
     mobility_keys,
     fading_keys,
+    interference_keys,
     target_state,
     runs,
     radio,
@@ -232,9 +241,9 @@ def simulate_block(
     the whole segment; the state records carry over to the next segment.
 
     ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
-    its scripted waypoints, ``mobility_keys[ns]`` and ``fading_keys[ns, antennas]`` the
-    seeds' stream keys (one fading stream per antenna that any run of the block has: 1 or
-    3), ``target_state[ns, 8]``
+    its scripted waypoints, ``mobility_keys[ns]``, ``fading_keys[ns, antennas]`` and
+    ``interference_keys[ns]`` the seeds' stream keys (one fading stream per antenna that any
+    run of the block has: 1 or 3), ``target_state[ns, 8]``
     the targets' state; every other array is a record array per run; ``traj[row, k, field]``.
     """
     ns = mobility_keys.shape[0]
@@ -251,6 +260,7 @@ def simulate_block(
             script,
             mobility_keys,
             fading_keys,
+            interference_keys,
             target_state,
             runs,
             radio,
@@ -275,6 +285,7 @@ def simulate_block_serial(
     script,
     mobility_keys,
     fading_keys,
+    interference_keys,
     target_state,
     runs,
     radio,
@@ -303,6 +314,7 @@ def simulate_block_serial(
             script,
             mobility_keys,
             fading_keys,
+            interference_keys,
             target_state,
             runs,
             radio,

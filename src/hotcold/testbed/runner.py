@@ -1,0 +1,150 @@
+"""Run the testbed's scenarios on the engine and measure what the paper reports.
+
+Per iteration (one seed): the time to reach the target (the first start-of-cycle time at
+which the robot is within the halt distance of it; ``None`` when it never is within the
+iteration), the mean robot–target distance over the iteration, and the packets lost (the
+broadcasts that gave no reading). Over many seeded iterations: the median and quartiles of
+the time to reach (over the iterations that reach) and the fraction that reach within the
+iteration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hotcold.testbed.scenarios import scenario, testbed_config
+
+__all__ = ["ScenarioRun", "iteration_metrics", "run_scenario", "statistics"]
+
+
+def iteration_metrics(
+    distance_m: np.ndarray, rssi_dbm: np.ndarray, cycle_s: float, halt_m: float
+) -> dict[str, Any]:
+    """The KPIs of one iteration from its per-cycle distances and readings (NaN: lost)."""
+    within = np.flatnonzero(distance_m <= halt_m)
+    return {
+        "time_to_reach_s": float(within[0] * cycle_s) if within.size else None,
+        "mean_distance_m": float(np.mean(distance_m)),
+        "min_distance_m": float(np.min(distance_m)),
+        "final_distance_m": float(distance_m[-1]),
+        "packets_lost": int(np.count_nonzero(np.isnan(rssi_dbm))),
+        "packets": int(rssi_dbm.shape[0]),
+    }
+
+
+@dataclass
+class ScenarioRun:
+    """The iterations of one scenario under one noise level, and statistics over many."""
+
+    scenario: int
+    noise: str
+    preset: str
+    seeds: list[int]
+    config: Any  # SimConfig
+    note: str
+    iterations: list[dict[str, Any]]
+    samples: Any  # pandas table, one row per iteration and cycle
+    statistics: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "noise": self.noise,
+            "preset": self.preset,
+            "note": self.note,
+            "seeds": self.seeds,
+            "halt_distance_m": self.config.policy.halt_distance_m,
+            "iterations": self.iterations,
+            "statistics": self.statistics,
+        }
+
+
+def run_scenario(
+    number: int,
+    noise: str,
+    *,
+    iterations: int = 4,
+    seed: int = 1,
+    statistics_iterations: int = 0,
+    preset: str = "paper",
+    scenario2_destination: str = "corrected",
+    **overrides: Any,
+) -> ScenarioRun:
+    """Run scenario ``number`` under ``noise``: ``iterations`` seeded iterations
+    (seeds ``seed .. seed + iterations - 1``) with every sample kept, and, when
+    ``statistics_iterations`` is more than 0, statistics over that many iterations (seeds
+    from ``seed`` on: the kept iterations are the first of them). One engine call."""
+    import pandas as pd
+
+    from hotcold.sim import simulate
+    from hotcold.sim.kernel import TRAJ_FIELDS
+
+    cfg = testbed_config(
+        number, noise, preset=preset, scenario2_destination=scenario2_destination, **overrides
+    )
+    sc = scenario(number, scenario2_destination=scenario2_destination)
+    halt = cfg.policy.halt_distance_m
+    seeds = list(range(seed, seed + max(iterations, statistics_iterations)))
+    res = simulate(cfg, seeds, trajectories=True, trajectory_tables=False)
+    col = {name: i for i, name in enumerate(TRAJ_FIELDS)}
+    metrics = [
+        iteration_metrics(
+            res.trajectories[(0, s)][:, col["distance_m"]],
+            res.trajectories[(0, s)][:, col["rssi_dbm"]],
+            cfg.cycle_s,
+            halt,
+        )
+        for s in seeds
+    ]
+    kept = seeds[:iterations]
+    rows = [{"iteration": i + 1, "seed": s, **metrics[i]} for i, s in enumerate(kept)]
+    frames = []
+    for i, s in enumerate(kept):
+        a = res.trajectories[(0, s)]
+        df = pd.DataFrame(a, columns=list(TRAJ_FIELDS))
+        cycle = np.arange(a.shape[0])
+        df.insert(0, "t_s", cycle * cfg.cycle_s)
+        df.insert(0, "cycle", cycle)
+        df.insert(0, "seed", s)
+        df.insert(0, "iteration", i + 1)
+        df.insert(0, "noise", noise)
+        df.insert(0, "scenario", number)
+        df["halted"] = df["halted"].astype(bool)
+        df["moved"] = df["moved"].astype(bool)
+        df["lost"] = df["rssi_dbm"].isna()
+        frames.append(df)
+    samples = pd.concat(frames, ignore_index=True)
+    run = ScenarioRun(number, noise, preset, kept, cfg, sc.note, rows, samples)
+    if statistics_iterations > 0:
+        run.statistics = statistics(metrics[:statistics_iterations], seeds[:statistics_iterations])
+    return run
+
+
+def statistics(metrics: list[dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
+    """Median and quartiles of the time to reach (over the iterations that reach), the
+    fraction that reach, and the quartiles of the mean distance, over many iterations."""
+    times = np.array(
+        [math.nan if m["time_to_reach_s"] is None else m["time_to_reach_s"] for m in metrics]
+    )
+    mean_d = np.array([m["mean_distance_m"] for m in metrics])
+    lost = np.array([m["packets_lost"] for m in metrics])
+    reached = times[~np.isnan(times)]
+
+    def quartiles(v: np.ndarray) -> dict[str, float | None]:
+        if v.size == 0:
+            return {"q25": None, "median": None, "q75": None}
+        q = np.percentile(v, [25, 50, 75])
+        return {"q25": float(q[0]), "median": float(q[1]), "q75": float(q[2])}
+
+    return {
+        "iterations": len(metrics),
+        "seeds": [int(seeds[0]), int(seeds[-1])],
+        "fraction_reached": float(reached.size / times.size),
+        "time_to_reach_s": quartiles(reached),
+        "mean_distance_m": quartiles(mean_d),
+        "packets_lost_mean": float(lost.mean()),
+    }
