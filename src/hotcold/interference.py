@@ -147,12 +147,13 @@ class InterferenceConfig(BaseModel):
         "channel's centre is the link's frequency (radio.frequency_hz)",
     )
     duty_cycle: float = Field(
-        0.3,
+        0.1,
         ge=0,
         lt=1,
         allow_inf_nan=False,
         description="fraction of the time a Wi-Fi frame is on the air (assumption: the "
-        "paper does not give the traffic)",
+        "paper does not give the traffic, and reports every reading relayed, so most "
+        "broadcasts got through: 10 % airtime, 28 % of the packets overlapped)",
     )
     frame_s: float = Field(
         1e-3,
