@@ -20,6 +20,12 @@ Wi-Fi transmitters (``hotcold.interference``, their power from this same propaga
 may overlap a packet: it is then lost with the packet error rate of its SINR, and, when it
 is received, reports the energy in the channel (signal plus interference).
 
+Walls (optional, off by default): in a world with walls, ``wall_loss_db`` > 0 subtracts a
+fixed loss per wall that the straight line between robot and target crosses, the wall term
+of the COST 231 multi-wall model, ``L = L_free(d) + Σ k_w·L_w`` with one wall type
+(``through_walls``, applied in ``sample`` before any interference; COST 231 gives about 3.4 dB for
+a light wall and 6.9 dB for a heavy one at 1.8 GHz).
+
 The engine's radio stage is :func:`sample` (compiled), on the per-run record
 ``RADIO_DTYPE`` that :func:`pack_radio` fills; :func:`rss_distance` is the inverse link
 budget that range-based policies (trilateration) use. The model is evaluated at no less than
@@ -54,6 +60,7 @@ __all__ = [
     "pack_radio",
     "rss_distance",
     "sample",
+    "through_walls",
 ]
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
@@ -68,6 +75,7 @@ RADIO_DTYPE = np.dtype(
         ("sigma_db", np.float64),  # log-normal shadowing
         ("sensitivity_dbm", np.float64),
         ("drop_below_sensitivity", np.int64),  # 1: readings below the sensitivity are lost
+        ("wall_loss_db", np.float64),  # loss per wall crossed (multi-wall model; 0: none)
         *INTERFERENCE_DTYPE,  # Wi-Fi interference (hotcold.interference)
     ]
 )
@@ -87,6 +95,13 @@ class RadioConfig(BaseModel):
     sensitivity_dbm: float = Field(-94.0, ge=-200, le=0, allow_inf_nan=False)
     sigma_db: float = Field(0.0, ge=0, le=50, allow_inf_nan=False)
     drop_below_sensitivity: bool = True
+    wall_loss_db: float = Field(
+        0.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="loss per wall between robot and target in a world (COST 231 multi-wall)",
+    )
     interference: InterferenceConfig = InterferenceConfig()
 
     def link_budget(self) -> LinkBudget:
@@ -151,6 +166,7 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["sigma_db"] = cfg.sigma_db
     rec["sensitivity_dbm"] = link.sensitivity_dbm
     rec["drop_below_sensitivity"] = int(cfg.drop_below_sensitivity)
+    rec["wall_loss_db"] = cfg.wall_loss_db
     icfg = cfg.interference
     budgets = [
         LinkBudget.from_config(
@@ -181,20 +197,41 @@ def rss_distance(intercept_dbm: float, slope_db: float, rss_dbm: float) -> float
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def through_walls(radio, reading: float, valid: bool, walls: int) -> tuple[float, bool]:
+    """A reading after ``walls`` walls: ``reading - walls·wall_loss_db`` [dBm], lost if that
+    falls below the sensitivity (when the record drops such readings)."""
+    if walls == 0 or radio.wall_loss_db == 0.0:
+        return reading, valid
+    reading -= walls * radio.wall_loss_db
+    valid = valid and not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    return reading, valid
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def sample(
-    radio, distance_m: float, z: float, x: float, y: float, key: np.uint64, counter: int
+    radio,
+    distance_m: float,
+    z: float,
+    walls: int,
+    x: float,
+    y: float,
+    key: np.uint64,
+    counter: int,
 ) -> tuple[float, bool]:
-    """One reading at ``distance_m`` with standard-normal fading draw ``z``, received at
-    ``(x, y)``: ``(dBm, valid)``.
+    """One reading at ``distance_m`` with standard-normal fading draw ``z``, through
+    ``walls`` walls, received at ``(x, y)``: ``(dBm, valid)``.
 
     ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
-    (lost) when the record says so. With its interference model on, draws ``3·counter``,
+    (lost) when the record says so. The signal loses ``wall_loss_db`` per wall
+    (:func:`through_walls`). With its interference model on, draws ``3·counter``,
     ``3·counter + 1`` and ``3·counter + 2`` of the stream ``key`` (the run's
     ``STREAM_INTERFERENCE``) decide whether a Wi-Fi frame overlaps the packet, whose it is,
-    and whether the packet is lost (``hotcold.interference``).
+    and whether the packet is lost; a packet received under interference reports signal
+    plus interference (``hotcold.interference``).
     """
     reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
     valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    reading, valid = through_walls(radio, reading, valid, walls)
     if radio.interference == 1 and valid:
         c = 3 * counter
         reading, lost, _ = interfere(
