@@ -8,7 +8,7 @@ from hotcold.testbed.scenarios import (
     SCENARIOS,
     Scenario,
     scenario,
-    testbed_config,
+    scenario_config,
 )
 
 __all__ = [
@@ -21,5 +21,5 @@ __all__ = [
     "run_scenario",
     "scenario",
     "statistics",
-    "testbed_config",
+    "scenario_config",
 ]

@@ -2,10 +2,10 @@
 
 Per iteration (one seed): the time to reach the target (the first start-of-cycle time at
 which the robot is within the halt distance of it; ``None`` when it never is within the
-iteration), the mean robot–target distance over the iteration, and the packets lost (the
-broadcasts that gave no reading). Over many seeded iterations: the median and quartiles of
-the time to reach (over the iterations that reach) and the fraction that reach within the
-iteration.
+iteration), the mean, closest and final robot–target distance over the iteration, and the
+packets lost (the broadcasts that gave no reading). Over many seeded iterations: the
+median and quartiles of the time to reach (over the iterations that reach) and the fraction
+that reach within the iteration.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hotcold.testbed.scenarios import scenario, testbed_config
+from hotcold.testbed.scenarios import scenario, scenario_config
 
 __all__ = ["ScenarioRun", "iteration_metrics", "run_scenario", "statistics"]
 
@@ -83,7 +83,7 @@ def run_scenario(
     from hotcold.sim import simulate
     from hotcold.sim.kernel import TRAJ_FIELDS
 
-    cfg = testbed_config(
+    cfg = scenario_config(
         number, noise, preset=preset, scenario2_destination=scenario2_destination, **overrides
     )
     sc = scenario(number, scenario2_destination=scenario2_destination)
@@ -115,6 +115,8 @@ def run_scenario(
         df.insert(0, "scenario", number)
         df["halted"] = df["halted"].astype(bool)
         df["moved"] = df["moved"].astype(bool)
+        if "avoidances" in df:
+            df["avoidances"] = df["avoidances"].astype(np.int64)
         df["lost"] = df["rssi_dbm"].isna()
         frames.append(df)
     samples = pd.concat(frames, ignore_index=True)
@@ -126,11 +128,13 @@ def run_scenario(
 
 def statistics(metrics: list[dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
     """Median and quartiles of the time to reach (over the iterations that reach), the
-    fraction that reach, and the quartiles of the mean distance, over many iterations."""
+    fraction that reach, and the quartiles of the mean and of the closest distance, over
+    many iterations."""
     times = np.array(
         [math.nan if m["time_to_reach_s"] is None else m["time_to_reach_s"] for m in metrics]
     )
     mean_d = np.array([m["mean_distance_m"] for m in metrics])
+    min_d = np.array([m["min_distance_m"] for m in metrics])
     lost = np.array([m["packets_lost"] for m in metrics])
     reached = times[~np.isnan(times)]
 
@@ -146,5 +150,6 @@ def statistics(metrics: list[dict[str, Any]], seeds: list[int]) -> dict[str, Any
         "fraction_reached": float(reached.size / times.size),
         "time_to_reach_s": quartiles(reached),
         "mean_distance_m": quartiles(mean_d),
+        "min_distance_m": quartiles(min_d),
         "packets_lost_mean": float(lost.mean()),
     }

@@ -52,7 +52,7 @@ __all__ = [
     "SCENARIO2_DESTINATIONS",
     "Scenario",
     "scenario",
-    "testbed_config",
+    "scenario_config",
 ]
 
 HALL_WIDTH_M = 35.0  # along x
@@ -146,7 +146,7 @@ def scenario(number: int, *, scenario2_destination: str = "corrected") -> Scenar
 SCENARIOS = (1, 2, 3)
 
 
-def testbed_config(
+def scenario_config(
     number: int,
     noise: Literal["normal", "elevated"] | str,
     *,
@@ -156,8 +156,9 @@ def testbed_config(
     **overrides: Any,
 ):
     """The ``SimConfig`` of scenario ``number`` under ``noise`` (``normal``/``elevated``):
-    the hall as the arena, the scenario's scripted target and robot start, the paper's robot
-    and Hot-Cold settings, and for ``elevated`` the Wi-Fi interference model."""
+    the hall (its walls, and as the arena), the robot's ultrasonic obstacle avoidance
+    (section 5.2.1), the scenario's scripted target and robot start, the paper's robot and
+    Hot-Cold settings, and for ``elevated`` the Wi-Fi interference model."""
     from hotcold.sim.config import SimConfig, _merge
 
     if noise not in NOISE_LEVELS:
@@ -167,6 +168,8 @@ def testbed_config(
         "cycles": round(ITERATION_S / CYCLE_S),
         "cycle_s": CYCLE_S,
         "arena": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M},
+        # the hall's four walls, and the prototype's obstacle avoidance (section 5.2.1)
+        "world": {"hall": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M}},
         "radio": {
             "model": "paper",
             "frequency_hz": LINK_FREQUENCY_HZ,
@@ -183,6 +186,7 @@ def testbed_config(
             "turn_cycles": round(TURN_S / CYCLE_S),
             "start": sc.robot_start,
             "start_heading_deg": sc.robot_heading_deg,
+            "safety": "ultrasonic",
         },
         "policy": {
             "name": "hotcold",
