@@ -9,13 +9,12 @@ from typing import Annotated
 import typer
 
 from hotcold.cli.options import announce_compile, nonempty_path, output_dir
+from hotcold.testbed.scenarios import TESTBED_PRESETS
 
 __all__ = ["testbed"]
 
 ScenarioChoice = StrEnum("ScenarioChoice", {"1": "1", "2": "2", "3": "3", "all": "all"})
 NoiseChoice = StrEnum("NoiseChoice", {"normal": "normal", "elevated": "elevated", "all": "all"})
-#: the testbed's presets: the paper's Hot-Cold robot
-TESTBED_PRESETS = ("paper",)
 Preset = StrEnum("Preset", {n: n for n in TESTBED_PRESETS})
 
 
@@ -56,7 +55,11 @@ def testbed(
         bool, typer.Option("--json", help="Print the summary as one JSON object.")
     ] = False,
     preset: Annotated[
-        Preset, typer.Option(help="The robot's program: paper (Algorithm 1, section 5.2.1).")
+        Preset,
+        typer.Option(
+            help="The robot's program: paper (Algorithm 1, the avoidance of section 5.2.1) or "
+            "prototype (the authors' published program, PROTOTYPE.md)."
+        ),
     ] = Preset.paper,
 ) -> None:
     """Run the paper's testbed scenarios in the 35 m x 40 m hall: robot-target distance

@@ -153,7 +153,7 @@ def _advance_run(
                 aux[3 * a + 2] = za if ok else np.nan
         rh = rob.heading
         move, heading, halted, win, ind = policy_step(
-            pol, st, bufr, reading, valid, rx, ry, rh, aux
+            pol, st, bufr, reading, valid, rx, ry, rh, aux, rob.turn_left > 0
         )
         move, heading = safety_filter(saf, move, heading)
         if row >= 0 and world:

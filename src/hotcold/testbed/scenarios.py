@@ -31,6 +31,11 @@ Scenarios (the target's timed waypoints; the engine's ``scripted`` mobility):
 
 Noise levels: ``normal`` (shadowing only) and ``elevated`` (plus the Wi-Fi interferers of
 ``hotcold.interference`` with their defaults: the paper's two devices).
+
+Presets: ``paper`` (Algorithm 1, the avoidance rule of the paper's text, halting within 3 m)
+and ``prototype`` (the authors' program, ``SimConfig.prototype``: window medians, readings
+while turning clear the window, a stop above -50 dBm, its own avoidance). Either way the
+robot is "at the target" once within ``HALT_DISTANCE_M`` of it.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ __all__ = [
     "NOISE_LEVELS",
     "SCENARIOS",
     "SCENARIO2_DESTINATIONS",
+    "TESTBED_PRESETS",
     "Scenario",
     "scenario",
     "scenario_config",
@@ -75,6 +81,9 @@ HALT_DISTANCE_M = 3.0
 ON_SIGNAL_LOSS = "continue"
 
 NOISE_LEVELS = ("normal", "elevated")
+#: the robot's program: the paper's (Algorithm 1 with the avoidance of section 5.2.1), or the
+#: authors' published program (``SimConfig.prototype``, PROTOTYPE.md)
+TESTBED_PRESETS = ("paper", "prototype")
 #: scenario 2's end point: read as (30, 35), or the printed (50, 35) clipped at the wall
 SCENARIO2_DESTINATIONS = ("corrected", "clipped")
 
@@ -161,6 +170,8 @@ def scenario_config(
     Hot-Cold settings, and for ``elevated`` the Wi-Fi interference model."""
     from hotcold.sim.config import SimConfig, _merge
 
+    if preset not in TESTBED_PRESETS:
+        raise ConfigError(f"preset: must be one of {', '.join(TESTBED_PRESETS)}, got {preset!r}")
     if noise not in NOISE_LEVELS:
         raise ConfigError(f"noise: must be one of {', '.join(NOISE_LEVELS)}, got {noise!r}")
     sc = scenario(number, scenario2_destination=scenario2_destination)
@@ -186,7 +197,6 @@ def scenario_config(
             "turn_cycles": round(TURN_S / CYCLE_S),
             "start": sc.robot_start,
             "start_heading_deg": sc.robot_heading_deg,
-            "safety": "ultrasonic",
         },
         "policy": {
             "name": "hotcold",
@@ -196,4 +206,8 @@ def scenario_config(
             "on_signal_loss": ON_SIGNAL_LOSS,
         },
     }
+    if preset == "paper":  # the avoidance rule of the paper's text (section 5.2.1)
+        base["robot"]["safety"] = "ultrasonic"
+    else:  # the program's own settings: its halt at -50 dBm, its avoidance, its turns
+        del base["policy"]["halt_distance_m"], base["policy"]["sws"], base["policy"]["phi_deg"]
     return SimConfig.preset(preset, **_merge(base, overrides))
