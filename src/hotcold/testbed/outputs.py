@@ -27,6 +27,11 @@ from hotcold.testbed.scenarios import HALL_HEIGHT_M, HALL_WIDTH_M, scenario
 
 __all__ = ["summary", "write_outputs"]
 
+#: the times to reach the paper reports (section 5.2.3) [s]: scenario 1, normal noise, three
+#: iterations at about 20 s and one at about 37 s; scenario 2, about 2 s after the target's
+#: arrival at 28 s, one iteration sixteen seconds later
+PAPER_REACH_S = {(1, "normal"): (20.0, 20.0, 20.0, 37.0), (2, "normal"): (30.0, 30.0, 30.0, 46.0)}
+
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 
 
@@ -191,6 +196,11 @@ def _statistics_figure(runs: list[ScenarioRun], path: Path) -> Path:
         ax.text(
             i, 61.5, f"{100 * st['fraction_reached']:.0f} %", ha="center", va="bottom", fontsize=9
         )
+        paper = PAPER_REACH_S.get((r.scenario, r.noise))
+        if paper is not None:
+            first = not ax.get_legend_handles_labels()[0]
+            label = "the paper's four iterations (its testbed)" if first else None
+            ax.plot([i + 0.38] * len(paper), paper, "kx", ms=6, label=label)
         labels.append(f"S{r.scenario}\n{r.noise}")
     ax.set_xticks(range(len(withstats)), labels)
     ax.set_xlim(-0.6, len(withstats) - 0.4)
@@ -203,6 +213,8 @@ def _statistics_figure(runs: list[ScenarioRun], path: Path) -> Path:
         fontsize=9,
     )
     ax.grid(axis="y", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
