@@ -70,6 +70,8 @@ BAD_INPUTS = [
     (["analyze", "convergence", "--phi", "90"], "--phi"),
     (["analyze", "convergence", "--cases", "100000000"], "--cases"),
     (["analyze", "exhaustive", "--out", "{tmp}/afile"], "--out"),
+    (["testbed", "--scenario", "4"], "--scenario"),
+    (["testbed", "--out", "{tmp}/afile"], "--out"),
 ]
 
 

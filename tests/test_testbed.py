@@ -80,6 +80,16 @@ def test_config_is_the_paper_setting_of_the_one_engine() -> None:
         scenario_config(1, "loud")
 
 
+def test_prototype_preset_keeps_the_programs_own_settings() -> None:
+    cfg = scenario_config(1, "elevated", preset="prototype")
+    assert cfg.policy.variant == "prototype" and cfg.policy.halt_dbm == -50.0
+    assert cfg.robot.safety == "ultrasonic_prototype"
+    assert cfg.robot.start == (30.0, 35.0) and cfg.world.hall is not None
+    assert cfg.radio.interference.enabled
+    with pytest.raises(ConfigError, match="preset"):
+        scenario_config(1, "normal", preset="reference")
+
+
 def test_the_engine_walks_the_target_through_the_waypoints() -> None:
     cfg = scenario_config(3, "normal")
     df = simulate(cfg, [1], trajectories=True).trajectories[(0, 1)]
