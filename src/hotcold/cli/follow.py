@@ -166,6 +166,15 @@ def follow(
         str | None,
         typer.Option(help="node: access token (default: $HOTCOLD_NODE_TOKEN)."),
     ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            exists=True,
+            dir_okay=False,
+            help="TOML/JSON file of configuration overrides on the preset (a world with "
+            "walls, the robot's geometry, ...); options given on the command line win.",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option(help="No live status line.")] = False,
 ) -> None:
     """Follow the target: the robot runtime on a simulated or real radio and drive."""
@@ -194,12 +203,17 @@ def follow(
         overrides["radio"]["sigma_db"] = sigma
 
     from hotcold.errors import ConfigError, Interrupted
-    from hotcold.sim.config import SimConfig
+    from hotcold.sim.config import SimConfig, load_config
 
     try:
-        cfg = SimConfig.preset(preset.value, **overrides)
+        if config is not None:
+            cfg = load_config(config, preset=preset.value).with_(**overrides)
+        else:
+            cfg = SimConfig.preset(preset.value, **overrides)
     except (ConfigError, ValueError) as exc:
-        raise typer.BadParameter(str(exc)) from exc
+        raise typer.BadParameter(
+            str(exc), param_hint="--config" if config is not None else None
+        ) from exc
     summary, log_path, final = _run(
         cfg, kind, arg, drive, duration, log, seed, realtime, stale_periods, baud, token, quiet
     )
@@ -239,11 +253,11 @@ def _run(
     parts: list[Any] = []
     try:
         if drive_kind is DriveKind.sim:
-            from hotcold.runtime.adapters.sim import SimRangers, SimWorld
+            from hotcold.runtime.adapters.sim import SimWorld
 
             world = SimWorld(cfg, seed, clock)
             drv = world.drive
-            rangers = SimRangers(drv, _wall_sensor(cfg))
+            rangers = world.rangers()
         else:
             from hotcold.runtime.adapters.ev3 import Ev3Drive, Ev3Rangers
 
@@ -294,17 +308,6 @@ def _run(
 def _close_quietly(part) -> None:
     with contextlib.suppress(Exception):  # closing after a failed start
         part.close()
-
-
-def _wall_sensor(cfg):
-    """The simulated ultrasonic sensors' function of the configuration's walls, where the
-    world module provides them; an open field (NaN ranges) otherwise."""
-    try:
-        from hotcold import world as world_mod  # the 2-D world with walls
-    except ImportError:
-        return None
-    factory = getattr(world_mod, "ranger_function", None)
-    return factory(cfg) if factory is not None else None
 
 
 def _source(kind, arg, clock, world, cfg, baud, token):

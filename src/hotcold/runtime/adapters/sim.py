@@ -1,6 +1,14 @@
 """Simulated adapters: a drive with the testbed robot's kinematics, the project's radio model
 and range sensors, all on one simulated world (``SimWorld``).
 
+In a configuration with walls (``SimConfig.world``, ``hotcold.world``) the world's own
+compiled stages are used: the ultrasonic ranges are ``hotcold.world.ultrasonic_ranges`` on
+the compiled wall segments and the robot's geometry (``robot.geometry``), every translation
+of the robot's disc is cut at its first contact with a wall (``hotcold.world.free_distance``)
+and a reading loses ``radio.wall_loss_db`` per wall between robot and target
+(``hotcold.radio.through_walls``). Without walls the robot is in an open field and both
+sensors see nothing (NaN).
+
 The world is the simulator's, not a copy: the target moves by ``hotcold.mobility``
 (``advance_target``, the run's counter-based mobility stream), each broadcast is sampled by
 the compiled radio stage ``hotcold.radio.sample`` with fading draw ``j`` of the run's
@@ -24,9 +32,10 @@ from numba import njit
 
 from hotcold.errors import ConfigError
 from hotcold.policies.controller import Pose
-from hotcold.radio import pack_radio, sample
+from hotcold.radio import pack_radio, sample, through_walls
 from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, normal, stream_key
 from hotcold.runtime.protocols import Reading
+from hotcold.world.geometry import free_distance, ultrasonic_ranges, walls_crossed
 
 __all__ = [
     "TESTBED_TRACK_WIDTH_M",
@@ -68,6 +77,8 @@ class SimDrive:
         x: float = 0.0,
         y: float = 0.0,
         heading: float = 0.0,
+        walls: np.ndarray | None = None,
+        radius_m: float = 0.135,
     ) -> None:
         rate = rotation_rate() if rotation_rate_rad_s is None else rotation_rate_rad_s
         for name, v in (
@@ -93,6 +104,10 @@ class SimDrive:
         self._left = 0.0  # rotation [rad, signed] or reversal [m] left
         self.commands: list[tuple[float, str, float]] = []  # (time, command, value)
         self.closed = False
+        # walls [n, 4] (hotcold.world.compile_world) that stop the robot's disc
+        self.walls = np.zeros((0, 4)) if walls is None else np.asarray(walls, dtype=float)
+        self.radius_m = radius_m
+        self.contacts = 0  # translations cut short by a wall
 
     @property
     def wheel_speed_rotating_mps(self) -> float:
@@ -106,8 +121,7 @@ class SimDrive:
         if dt <= 0:
             return
         if self._mode == "forward":
-            self.x += self._speed * dt * math.cos(self.heading)
-            self.y += self._speed * dt * math.sin(self.heading)
+            self._translate(self._speed * dt, 1.0)
         elif self._mode == "rotate":
             step = self.rotation_rate_rad_s * dt
             if step >= abs(self._left) - _EPS_S * self.rotation_rate_rad_s:
@@ -123,9 +137,23 @@ class SimDrive:
             if step >= self._left - _EPS_S * self.reverse_speed_mps:
                 step = self._left
                 self._mode = "stand"
-            self.x -= step * math.cos(self.heading)
-            self.y -= step * math.sin(self.heading)
+            if self._translate(step, -1.0) < step:  # backed into a wall: the reversal ends
+                self._mode = "stand"
             self._left -= step
+
+    def _translate(self, dist: float, sense: float) -> float:
+        """Move ``dist`` along (``sense`` +1) or against (-1) the heading, up to the first
+        contact with a wall; return the distance moved."""
+        c = sense * math.cos(self.heading)
+        s = sense * math.sin(self.heading)
+        if self.walls.shape[0] > 0:
+            free = free_distance(self.walls, self.x, self.y, c, s, self.radius_m, dist)
+            if free < dist:
+                self.contacts += 1
+                dist = free
+        self.x += dist * c
+        self.y += dist * s
+        return dist
 
     def _command(self, name: str, value: float) -> None:
         if self.closed:
@@ -184,9 +212,14 @@ class SimDrive:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _sample_reading(radio: np.ndarray, distance_m: float, key: np.uint64, j: int):
-    """Broadcast ``j``'s reading at ``distance_m``: the radio stage with fading draw ``j``."""
-    return sample(radio[0], distance_m, normal(key, j))
+def _sample_reading(radio, walls, rx: float, ry: float, tx: float, ty: float, key, j: int):
+    """Broadcast ``j``'s reading of a robot at ``(rx, ry)`` from a target at ``(tx, ty)``:
+    the radio stage with fading draw ``j``, then the walls between them (as the engine)."""
+    rad = radio[0]
+    reading, valid = sample(rad, math.hypot(rx - tx, ry - ty), normal(key, j))
+    if rad.wall_loss_db > 0.0 and walls.shape[0] > 0:
+        reading, valid = through_walls(rad, reading, valid, walls_crossed(walls, rx, ry, tx, ty))
+    return reading, valid
 
 
 class SimWorld:
@@ -230,12 +263,15 @@ class SimWorld:
         self.link = config.radio.link_budget()
         self.radio = pack_radio(config.radio, self.link)[None]
         r = config.robot
-        if r.start is not None:
-            rx, ry = r.start
-        else:
-            off = r.start_offset or (0.0, self.link.range_m / 2.0)
-            rx, ry = start[0] + off[0], start[1] + off[1]
+        rx, ry = config.robot_start()
         heading = math.radians(r.start_heading_deg) % TWO_PI
+        self.geometry = r.geometry
+        if getattr(config, "world", None) is not None:
+            from hotcold.world import compile_world
+
+            self.walls = compile_world(config.world)
+        else:
+            self.walls = np.zeros((0, 4))
         if drive is None:
             turn_s = r.turn_cycles * config.cycle_s
             drive = SimDrive(
@@ -245,6 +281,8 @@ class SimWorld:
                 x=rx,
                 y=ry,
                 heading=heading,
+                walls=self.walls,
+                radius_m=r.geometry.radius_m,
             )
         self.drive = drive
         self.target_first = config.cycle_order == "target_moves_first"
@@ -282,8 +320,30 @@ class SimWorld:
         """Broadcast ``j``'s reading where the robot is now: ``(dBm, received)``."""
         tx, ty = self.target_at_cycle(j + 1 if self.target_first else j)
         p = self.drive.pose()
-        value, valid = _sample_reading(self.radio, math.hypot(p.x - tx, p.y - ty), self._fkey, j)
+        value, valid = _sample_reading(self.radio, self.walls, p.x, p.y, tx, ty, self._fkey, j)
         return float(value), bool(valid)
+
+    def rangers(self) -> SimRangers:
+        """The robot's two ultrasonic sensors in this world (open field: NaN)."""
+        if self.walls.shape[0] == 0:
+            return SimRangers(self.drive)
+        g = self.geometry
+        walls = self.walls
+        half = math.radians(g.sensor_half_angle_deg)
+
+        def sensor(x: float, y: float, heading: float) -> tuple[float, float]:
+            return ultrasonic_ranges(
+                walls,
+                x,
+                y,
+                heading,
+                g.sensor_forward_m,
+                g.sensor_lateral_m,
+                half,
+                g.sensor_range_m,
+            )
+
+        return SimRangers(self.drive, sensor)
 
 
 class SimRadio:
