@@ -6,7 +6,9 @@ compiled stages are used: the ultrasonic ranges are ``hotcold.world.ultrasonic_r
 the compiled wall segments and the robot's geometry (``robot.geometry``), every translation
 of the robot's disc is cut at its first contact with a wall (``hotcold.world.free_distance``)
 and a reading loses ``radio.wall_loss_db`` per wall between robot and target
-(``hotcold.radio.through_walls``). Without walls the robot is in an open field and both
+(``hotcold.radio.through_walls``, inside ``hotcold.radio.sample``); with
+``radio.interference`` on, the Wi-Fi interference draws come from the run's interference
+stream, as in the engine. Without walls the robot is in an open field and both
 sensors see nothing (NaN).
 
 The world is the simulator's, not a copy: the target moves by ``hotcold.mobility``
@@ -32,8 +34,8 @@ from numba import njit
 
 from hotcold.errors import ConfigError
 from hotcold.policies.controller import Pose
-from hotcold.radio import pack_radio, sample, through_walls
-from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, normal, stream_key
+from hotcold.radio import pack_radio, sample
+from hotcold.rng import STREAM_FADING, STREAM_INTERFERENCE, STREAM_MOBILITY, normal, stream_key
 from hotcold.runtime.protocols import Reading
 from hotcold.world.geometry import free_distance, ultrasonic_ranges, walls_crossed
 
@@ -212,14 +214,15 @@ class SimDrive:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _sample_reading(radio, walls, rx: float, ry: float, tx: float, ty: float, key, j: int):
+def _sample_reading(radio, walls, rx: float, ry: float, tx: float, ty: float, key, ikey, j: int):
     """Broadcast ``j``'s reading of a robot at ``(rx, ry)`` from a target at ``(tx, ty)``:
-    the radio stage with fading draw ``j``, then the walls between them (as the engine)."""
+    the radio stage with fading draw ``j`` of stream ``key``, the walls between them and
+    the interference draws ``j`` of stream ``ikey`` (as the engine)."""
     rad = radio[0]
-    reading, valid = sample(rad, math.hypot(rx - tx, ry - ty), normal(key, j))
+    nw = 0
     if rad.wall_loss_db > 0.0 and walls.shape[0] > 0:
-        reading, valid = through_walls(rad, reading, valid, walls_crossed(walls, rx, ry, tx, ty))
-    return reading, valid
+        nw = walls_crossed(walls, rx, ry, tx, ty)
+    return sample(rad, math.hypot(rx - tx, ry - ty), normal(key, j), nw, rx, ry, ikey, j)
 
 
 class SimWorld:
@@ -257,6 +260,7 @@ class SimWorld:
         self._tstate = initial_target_state(start, 1)[0]
         self._mkey = np.uint64(stream_key(seed, STREAM_MOBILITY))
         self._fkey = np.uint64(stream_key(seed, STREAM_FADING))
+        self._ikey = np.uint64(stream_key(seed, STREAM_INTERFERENCE))
         self._chunk = 256
         self._targets = np.empty((0, 2))
         self._k0 = 0  # cycle of self._targets[0]
@@ -320,7 +324,9 @@ class SimWorld:
         """Broadcast ``j``'s reading where the robot is now: ``(dBm, received)``."""
         tx, ty = self.target_at_cycle(j + 1 if self.target_first else j)
         p = self.drive.pose()
-        value, valid = _sample_reading(self.radio, self.walls, p.x, p.y, tx, ty, self._fkey, j)
+        value, valid = _sample_reading(
+            self.radio, self.walls, p.x, p.y, tx, ty, self._fkey, self._ikey, j
+        )
         return float(value), bool(valid)
 
     def rangers(self) -> SimRangers:
