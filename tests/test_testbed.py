@@ -88,6 +88,8 @@ def test_prototype_preset_keeps_the_programs_own_settings() -> None:
     assert cfg.radio.interference.enabled
     with pytest.raises(ConfigError, match="preset"):
         scenario_config(1, "normal", preset="reference")
+    with pytest.raises(ConfigError, match="iterations"):
+        run_scenario(1, "normal", iterations=0)
 
 
 def test_the_engine_walks_the_target_through_the_waypoints() -> None:
@@ -157,6 +159,8 @@ def test_json_fields_and_files(tmp_path: Path, capsys) -> None:
         [5, 6, 7],
     )
     assert "outside" in r["note"]  # the decision about scenario 2's end point is stated
+    assert r["config"]["robot"]["start"] == [30.0, 5.0]  # the parameters that produced it
+    assert r["config"]["radio"]["interference"]["enabled"] is True
     samples = pd.read_csv(out / "samples.csv")
     assert len(samples) == 3 * 120
     for it in r["iterations"]:

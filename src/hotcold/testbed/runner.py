@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from hotcold.errors import ConfigError
 from hotcold.testbed.scenarios import scenario, scenario_config
 
 __all__ = ["ScenarioRun", "iteration_metrics", "run_scenario", "statistics"]
@@ -60,6 +61,7 @@ class ScenarioRun:
             "halt_distance_m": self.config.policy.halt_distance_m,
             "iterations": self.iterations,
             "statistics": self.statistics,
+            "config": self.config.model_dump(mode="json"),
         }
 
 
@@ -82,6 +84,13 @@ def run_scenario(
 
     from hotcold.sim import simulate
     from hotcold.sim.kernel import TRAJ_FIELDS
+
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise ConfigError(f"iterations: must be an integer >= 1, got {iterations!r}")
+    if not isinstance(statistics_iterations, int) or statistics_iterations < 0:
+        raise ConfigError(
+            f"statistics_iterations: must be an integer >= 0, got {statistics_iterations!r}"
+        )
 
     cfg = scenario_config(
         number, noise, preset=preset, scenario2_destination=scenario2_destination, **overrides
