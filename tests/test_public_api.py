@@ -98,7 +98,8 @@ def test_the_command_line_help_loads_no_simulator() -> None:
         "import sys; from hotcold.cli import app; "
         "from typer.testing import CliRunner; "
         "[CliRunner().invoke(app, a) for a in (['--help'], ['simulate', '--help'], "
-        "['sweep', '--help'], ['reproduce', '--help'], ['analyze', '--help'])]; "
+        "['sweep', '--help'], ['reproduce', '--help'], ['analyze', '--help'], "
+        "['testbed', '--help'])]; "
         "print(' '.join(m for m in ('numba', 'pandas', 'dask', 'matplotlib', 'pyarrow') "
         "if m in sys.modules))"
     )

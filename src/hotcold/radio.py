@@ -15,12 +15,15 @@ Two named link budgets, both of the form ``RSS(d) = A - 10·n·log10(d)`` [dBm, 
         RSS(d) = P_tx - (n/2)·20·log10(d) - (n/2)·20·log10(f) + (n/2)·147.55 + G_tx + G_rx
 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
-(represented as NaN) when ``drop_below_sensitivity`` is set.
+(represented as NaN) when ``drop_below_sensitivity`` is set. With ``interference.enabled``,
+Wi-Fi transmitters (``hotcold.interference``, their power from this same propagation model)
+may overlap a packet: it is then lost with the packet error rate of its SINR, and, when it
+is received, reports the energy in the channel (signal plus interference).
 
 Walls (optional, off by default): in a world with walls, ``wall_loss_db`` > 0 subtracts a
 fixed loss per wall that the straight line between robot and target crosses, the wall term
 of the COST 231 multi-wall model, ``L = L_free(d) + Σ k_w·L_w`` with one wall type
-(``through_walls``, applied by the engine after ``sample``; COST 231 gives about 3.4 dB for
+(``through_walls``, applied in ``sample`` before any interference; COST 231 gives about 3.4 dB for
 a light wall and 6.9 dB for a heavy one at 1.8 GHz).
 
 The engine's radio stage is :func:`sample` (compiled), on the per-run record
@@ -37,6 +40,14 @@ from typing import Literal
 import numpy as np
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
+
+from hotcold.interference import (
+    INTERFERENCE_DTYPE,
+    InterferenceConfig,
+    interfere,
+    pack_interference,
+)
+from hotcold.rng import uniform
 
 __all__ = [
     "MIN_DISTANCE_M",
@@ -65,6 +76,7 @@ RADIO_DTYPE = np.dtype(
         ("sensitivity_dbm", np.float64),
         ("drop_below_sensitivity", np.int64),  # 1: readings below the sensitivity are lost
         ("wall_loss_db", np.float64),  # loss per wall crossed (multi-wall model; 0: none)
+        *INTERFERENCE_DTYPE,  # Wi-Fi interference (hotcold.interference)
     ]
 )
 
@@ -90,6 +102,7 @@ class RadioConfig(BaseModel):
         allow_inf_nan=False,
         description="loss per wall between robot and target in a world (COST 231 multi-wall)",
     )
+    interference: InterferenceConfig = InterferenceConfig()
 
     def link_budget(self) -> LinkBudget:
         """The noise-free link budget of this configuration."""
@@ -154,6 +167,20 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["sensitivity_dbm"] = link.sensitivity_dbm
     rec["drop_below_sensitivity"] = int(cfg.drop_below_sensitivity)
     rec["wall_loss_db"] = cfg.wall_loss_db
+    icfg = cfg.interference
+    budgets = [
+        LinkBudget.from_config(
+            cfg.model_copy(
+                update={
+                    "tx_power_dbm": it.tx_power_dbm,
+                    "tx_gain_dbi": it.antenna_gain_dbi,
+                    "frequency_hz": icfg.wifi_center_hz,
+                }
+            )
+        )
+        for it in icfg.interferers
+    ]
+    pack_interference(icfg, cfg.frequency_hz, [(b.intercept_dbm, b.slope_db) for b in budgets], rec)
     return rec
 
 
@@ -170,23 +197,45 @@ def rss_distance(intercept_dbm: float, slope_db: float, rss_dbm: float) -> float
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def sample(radio, distance_m: float, z: float) -> tuple[float, bool]:
-    """One reading at ``distance_m`` with standard-normal fading draw ``z``: ``(dBm, valid)``.
-
-    ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
-    (lost) when the record says so.
-    """
-    reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
-    valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
-    return reading, valid
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def through_walls(radio, reading: float, valid: bool, walls: int) -> tuple[float, bool]:
-    """A reading of :func:`sample` after ``walls`` walls: ``reading - walls·wall_loss_db``
-    [dBm], lost if that falls below the sensitivity (when the record drops such readings)."""
+    """A reading after ``walls`` walls: ``reading - walls·wall_loss_db`` [dBm], lost if that
+    falls below the sensitivity (when the record drops such readings)."""
     if walls == 0 or radio.wall_loss_db == 0.0:
         return reading, valid
     reading -= walls * radio.wall_loss_db
     valid = valid and not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    return reading, valid
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def sample(
+    radio,
+    distance_m: float,
+    z: float,
+    walls: int,
+    x: float,
+    y: float,
+    key: np.uint64,
+    counter: int,
+) -> tuple[float, bool]:
+    """One reading at ``distance_m`` with standard-normal fading draw ``z``, through
+    ``walls`` walls, received at ``(x, y)``: ``(dBm, valid)``.
+
+    ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
+    (lost) when the record says so. The signal loses ``wall_loss_db`` per wall
+    (:func:`through_walls`). With its interference model on, draws ``3·counter``,
+    ``3·counter + 1`` and ``3·counter + 2`` of the stream ``key`` (the run's
+    ``STREAM_INTERFERENCE``) decide whether a Wi-Fi frame overlaps the packet, whose it is,
+    and whether the packet is lost; a packet received under interference reports signal
+    plus interference (``hotcold.interference``).
+    """
+    reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
+    valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
+    reading, valid = through_walls(radio, reading, valid, walls)
+    if radio.interference == 1 and valid:
+        c = 3 * counter
+        reading, lost, _ = interfere(
+            radio, reading, x, y, uniform(key, c), uniform(key, c + 1), uniform(key, c + 2)
+        )
+        valid = not lost
     return reading, valid

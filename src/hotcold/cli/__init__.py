@@ -11,6 +11,7 @@ from hotcold.cli.follow import follow
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
+from hotcold.cli.testbed import testbed
 from hotcold.errors import Interrupted
 
 app = typer.Typer(
@@ -47,6 +48,7 @@ def _root(
 app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
+app.command("testbed")(testbed)
 app.command("follow")(follow)
 app.add_typer(analyze_app, name="analyze")
 

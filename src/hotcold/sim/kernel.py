@@ -9,10 +9,12 @@ every run of that seed. Per run and cycle ``k``:
   1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
   2. the reading's distance: from the target at the start of the cycle (``reading_first``)
      or after its move (``target_moves_first``, the published simulator's order);
-  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity (a
+  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity, Wi-Fi
+                             interference at the robot's position (a
                              three-antenna robot also samples antennas 1 and 2, placed by
                              ``motion.antenna_position``, with fading from streams of their
-                             own, so antenna 0 keeps every policy's common random numbers);
+                             own, so antenna 0 keeps every policy's common random numbers;
+                             the three share the cycle's interference draws);
   4. ``policy_step``         the decision, from the reading and the robot's own pose only;
   5. ``safety_filter``       the layer between decision and drive;
   6. ``motion.drive``        turn time, free-turn rule, one step; or, in a world with walls
@@ -23,7 +25,7 @@ every run of that seed. Per run and cycle ``k``:
 
 A world's walls are ``segments[n, 4]`` (``hotcold.world``; empty in an open field); with
 ``wall_loss_db`` the reading of step 3 loses that much per wall between robot and target
-(``radio.through_walls``).
+(``radio.through_walls``, inside ``radio.sample``, before any interference).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from numba import njit, prange
 
 from hotcold.mobility import advance_target
 from hotcold.policies.core import policy_step
-from hotcold.radio import sample, through_walls
+from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
 from hotcold.safety import safety_filter
@@ -96,9 +98,11 @@ def _advance_run(
     metrics: np.ndarray,
     traj: np.ndarray,
     segments: np.ndarray,
+    ikey: np.uint64,
 ) -> None:
     """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
-    target positions in ``targets[nk+1, 2]`` and its fading draws in ``fading[antenna, nk]``."""
+    target positions in ``targets[nk+1, 2]``, its fading draws in ``fading[antenna, nk]`` and
+    its interference stream's key ``ikey``."""
     run = runs[r]
     row = run.traj_row
     target_first = run.cycle_order == TARGET_MOVES_FIRST
@@ -135,17 +139,15 @@ def _advance_run(
             ex = rx - qx
             ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
-        reading, valid = sample(rad, d_read, fading[0, j])
-        if walls:
-            reading, valid = through_walls(
-                rad, reading, valid, walls_crossed(segments, rx, ry, qx, qy)
-            )
+        nw = walls_crossed(segments, rx, ry, qx, qy) if walls else 0
+        reading, valid = sample(rad, d_read, fading[0, j], nw, rx, ry, ikey, k0 + j)
         if three:
             for a in range(2):
                 ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
-                za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j])
-                if walls:
-                    za, ok = through_walls(rad, za, ok, walls_crossed(segments, ax, ay, qx, qy))
+                nw = walls_crossed(segments, ax, ay, qx, qy) if walls else 0
+                za, ok = sample(
+                    rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j], nw, ax, ay, ikey, k0 + j
+                )
                 aux[3 * a] = ax
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
@@ -201,6 +203,7 @@ def _simulate_seed(
     script,
     mobility_keys,
     fading_keys,
+    interference_keys,
     target_state,
     runs,
     radio,
@@ -249,6 +252,7 @@ def _simulate_seed(
                 metrics,
                 traj,
                 segments,
+                interference_keys[s],
             )
         k0 += nk
 
@@ -262,6 +266,7 @@ def simulate_block(
     script,
     mobility_keys,
     fading_keys,
+    interference_keys,
     target_state,
     runs,
     radio,
@@ -281,9 +286,9 @@ def simulate_block(
     the whole segment; the state records carry over to the next segment.
 
     ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
-    its scripted waypoints, ``mobility_keys[ns]`` and ``fading_keys[ns, antennas]`` the
-    seeds' stream keys (one fading stream per antenna that any run of the block has: 1 or
-    3), ``target_state[ns, 8]``
+    its scripted waypoints, ``mobility_keys[ns]``, ``fading_keys[ns, antennas]`` and
+    ``interference_keys[ns]`` the seeds' stream keys (one fading stream per antenna that any
+    run of the block has: 1 or 3), ``target_state[ns, 8]``
     the targets' state; ``segments[n, 4]`` the world's walls (shared by the block; empty in
     an open field); every other array is a record array per run; ``traj[row, k, field]``.
     """
@@ -301,6 +306,7 @@ def simulate_block(
             script,
             mobility_keys,
             fading_keys,
+            interference_keys,
             target_state,
             runs,
             radio,
@@ -326,6 +332,7 @@ def simulate_block_serial(
     script,
     mobility_keys,
     fading_keys,
+    interference_keys,
     target_state,
     runs,
     radio,
@@ -355,6 +362,7 @@ def simulate_block_serial(
             script,
             mobility_keys,
             fading_keys,
+            interference_keys,
             target_state,
             runs,
             radio,
