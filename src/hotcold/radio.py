@@ -17,6 +17,12 @@ Two named link budgets, both of the form ``RSS(d) = A - 10·n·log10(d)`` [dBm, 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
 (represented as NaN) when ``drop_below_sensitivity`` is set.
 
+Non-stationary fading (off by default): σ may vary along a run, by time (``sigma_schedule``:
+σ per segment of cycles) and by place (``shadow_zones``: rectangles of heavy shadowing with
+their own σ, looked up at the receiving robot's position; the first zone that contains it
+wins, and a zone overrides the schedule). :func:`sigma_at` is the one place where the σ of a
+reading is decided; :func:`sample_at` is :func:`sample` with that σ.
+
 The engine's radio stage is :func:`sample` (compiled), on the per-run record
 ``RADIO_DTYPE`` that :func:`pack_radio` fills; :func:`rss_distance` is the inverse link
 budget that range-based policies (trilateration) use. The model is evaluated at no less than
@@ -30,7 +36,7 @@ from typing import Literal
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
     "MIN_DISTANCE_M",
@@ -41,13 +47,23 @@ __all__ = [
     "RadioConfig",
     "mean_rss",
     "pack_radio",
+    "MAX_SCHEDULE",
+    "MAX_ZONES",
+    "ShadowZone",
+    "SigmaSegment",
     "rss_distance",
     "sample",
+    "sample_at",
+    "sigma_at",
 ]
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
 RADIO_MODELS = ("paper", "reference")
 MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
+
+#: most segments of a σ schedule and most shadowing zones
+MAX_SCHEDULE = 32
+MAX_ZONES = 16
 
 #: per-run parameters of the radio stage
 RADIO_DTYPE = np.dtype(
@@ -57,8 +73,43 @@ RADIO_DTYPE = np.dtype(
         ("sigma_db", np.float64),  # log-normal shadowing
         ("sensitivity_dbm", np.float64),
         ("drop_below_sensitivity", np.int64),  # 1: readings below the sensitivity are lost
+        # non-stationary fading (sigma_at): 0 = off, sigma_db everywhere
+        ("sigma_varies", np.int64),
+        ("schedule_n", np.int64),  # segments of the σ schedule (0: none)
+        ("schedule_end", np.int64, (MAX_SCHEDULE,)),  # first cycle after each segment
+        ("schedule_sigma", np.float64, (MAX_SCHEDULE,)),  # σ of each segment [dB]
+        ("zones_n", np.int64),  # shadowing zones (0: none)
+        ("zones", np.float64, (MAX_ZONES, 5)),  # x0, y0, x1, y1 [m], σ [dB] of each zone
     ]
 )
+
+
+class SigmaSegment(BaseModel):
+    """A segment of the σ schedule: ``sigma_db`` for the next ``cycles`` cycles."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    cycles: int = Field(ge=1, le=100_000_000)
+    sigma_db: float = Field(ge=0, le=50, allow_inf_nan=False)
+
+
+class ShadowZone(BaseModel):
+    """A rectangle ``[x0, x1] × [y0, y1]`` [m] of heavy shadowing with its own σ."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    x0: float = Field(allow_inf_nan=False)
+    y0: float = Field(allow_inf_nan=False)
+    x1: float = Field(allow_inf_nan=False)
+    y1: float = Field(allow_inf_nan=False)
+    sigma_db: float = Field(ge=0, le=50, allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ShadowZone:
+        if not (self.x0 < self.x1 and self.y0 < self.y1):
+            raise ValueError(
+                f"a zone needs x0 < x1 and y0 < y1, got x {self.x0}..{self.x1}, "
+                f"y {self.y0}..{self.y1}"
+            )
+        return self
 
 
 class RadioConfig(BaseModel):
@@ -75,6 +126,18 @@ class RadioConfig(BaseModel):
     sensitivity_dbm: float = Field(-94.0, ge=-200, le=0, allow_inf_nan=False)
     sigma_db: float = Field(0.0, ge=0, le=50, allow_inf_nan=False)
     drop_below_sensitivity: bool = True
+    sigma_schedule: tuple[SigmaSegment, ...] = Field(
+        (),
+        max_length=MAX_SCHEDULE,
+        description="non-stationary fading: sigma per segment of cycles, in order; after "
+        "the last segment its sigma holds; empty = sigma_db throughout",
+    )
+    shadow_zones: tuple[ShadowZone, ...] = Field(
+        (),
+        max_length=MAX_ZONES,
+        description="non-stationary fading: rectangles with their own sigma, looked up at "
+        "the robot's position (the first containing zone wins; overrides the schedule)",
+    )
 
     def link_budget(self) -> LinkBudget:
         """The noise-free link budget of this configuration."""
@@ -138,6 +201,16 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["sigma_db"] = cfg.sigma_db
     rec["sensitivity_dbm"] = link.sensitivity_dbm
     rec["drop_below_sensitivity"] = int(cfg.drop_below_sensitivity)
+    rec["sigma_varies"] = int(bool(cfg.sigma_schedule or cfg.shadow_zones))
+    rec["schedule_n"] = len(cfg.sigma_schedule)
+    end = 0
+    for i, seg in enumerate(cfg.sigma_schedule):
+        end += seg.cycles
+        rec["schedule_end"][i] = end
+        rec["schedule_sigma"][i] = seg.sigma_db
+    rec["zones_n"] = len(cfg.shadow_zones)
+    for i, z in enumerate(cfg.shadow_zones):
+        rec["zones"][i] = (z.x0, z.y0, z.x1, z.y1, z.sigma_db)
     return rec
 
 
@@ -160,6 +233,37 @@ def sample(radio, distance_m: float, z: float) -> tuple[float, bool]:
     ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
     (lost) when the record says so.
     """
-    reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + radio.sigma_db * z
+    return _reading(radio, radio.sigma_db, distance_m, z)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _reading(radio, sigma_db: float, distance_m: float, z: float) -> tuple[float, bool]:
+    reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m) + sigma_db * z
     valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
     return reading, valid
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def sigma_at(radio, k: int, x: float, y: float) -> float:
+    """The fading σ [dB] of a reading at cycle ``k`` received at ``(x, y)`` [m]: the first
+    shadowing zone containing the point, else the schedule's segment of cycle ``k`` (the
+    last segment's after the schedule), else ``sigma_db``."""
+    if radio.sigma_varies == 0:
+        return radio.sigma_db
+    for i in range(radio.zones_n):
+        zone = radio.zones[i]
+        if zone[0] <= x <= zone[2] and zone[1] <= y <= zone[3]:
+            return zone[4]
+    n = radio.schedule_n
+    if n == 0:
+        return radio.sigma_db
+    for i in range(n):
+        if k < radio.schedule_end[i]:
+            return radio.schedule_sigma[i]
+    return radio.schedule_sigma[n - 1]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def sample_at(radio, distance_m: float, z: float, k: int, x: float, y: float):
+    """:func:`sample` with the σ of :func:`sigma_at` (cycle ``k``, receiver at ``x``, ``y``)."""
+    return _reading(radio, sigma_at(radio, k, x, y), distance_m, z)

@@ -29,7 +29,8 @@ __all__ = [
 ]
 
 #: tracker policies
-POLICIES = MappingProxyType({"hotcold": 0, "trilateration": 1, "static": 2})
+#: (``adaptive``: Hot-Cold choosing SWS and φ from a tuned table by the fading it measures)
+POLICIES = MappingProxyType({"hotcold": 0, "trilateration": 1, "static": 2, "adaptive": 3})
 #: trilateration designs (``hotcold.policies.trilateration``): one antenna fitting the
 #: target's position and velocity, one antenna with eq. 1 over the last anchors, or three
 #: antennas giving three readings per broadcast

@@ -10,6 +10,7 @@ from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
+from hotcold.cli.tune import tune
 from hotcold.errors import Interrupted
 
 app = typer.Typer(
@@ -46,6 +47,7 @@ def _root(
 app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
+app.command("tune")(tune)
 app.add_typer(analyze_app, name="analyze")
 
 

@@ -6,8 +6,9 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from hotcold.policies.adaptive_table import AdaptiveEntry, check_table, default_table, pack_table
 from hotcold.radio import LinkBudget
 from hotcold.registry import (
     ESTIMATORS,
@@ -20,7 +21,7 @@ from hotcold.registry import (
 __all__ = ["POLICIES_NEEDING_POSE", "PolicyConfig", "pack_policy"]
 
 #: policies whose decision uses the robot's own position (odometry)
-POLICIES_NEEDING_POSE = frozenset({"trilateration"})
+POLICIES_NEEDING_POSE = frozenset({"trilateration", "adaptive"})
 
 PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
 VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
@@ -136,6 +137,62 @@ class PolicyConfig(BaseModel):
         "range, along the least-squares bearing",
     )
 
+    adaptive_table: tuple[AdaptiveEntry, ...] | None = Field(
+        None,
+        description="adaptive: the (robot step, sigma) -> (SWS, phi) table; None = the "
+        "package's (hotcold.policies.adaptive_table.default_table); load a hotcold tune file "
+        "with hotcold.policies.adaptive_table.load_table",
+    )
+    adaptive_hysteresis_db: float = Field(
+        0.3,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="adaptive: the sigma estimate must pass a midpoint between two table "
+        "columns by this much before the column changes [dB]",
+    )
+    adaptive_tau: float = Field(
+        50.0,
+        ge=1,
+        le=1e6,
+        allow_inf_nan=False,
+        description="adaptive: blocks of 6 readings the sigma estimate averages over",
+    )
+    adaptive_min_blocks: int = Field(
+        10, ge=0, le=1_000_000, description="adaptive: blocks before the first change"
+    )
+    adaptive_initial_sigma_db: float = Field(
+        2.0,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="adaptive: the table column used until the estimate is ready [dB]",
+    )
+    adaptive_target_step_m: float = Field(
+        0.5,
+        ge=0,
+        le=1000,
+        allow_inf_nan=False,
+        description="adaptive: the target's step assumed by the sigma estimator [m/cycle]",
+    )
+    adaptive_max_ratio: float = Field(
+        0.4,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="adaptive: blocks where (robot step + target step) / distance exceeds "
+        "this are not used by the sigma estimator",
+    )
+
+    @field_validator("adaptive_table")
+    @classmethod
+    def _table_ok(cls, v: tuple[AdaptiveEntry, ...] | None) -> tuple[AdaptiveEntry, ...] | None:
+        return None if v is None else check_table(v)
+
+    def table(self) -> tuple[AdaptiveEntry, ...]:
+        """Adaptive Hot-Cold's table: ``adaptive_table`` or the package's."""
+        return default_table() if self.adaptive_table is None else self.adaptive_table
+
     def halt_threshold_dbm(self, link: LinkBudget) -> float:
         """The halt threshold in dBm: given directly, or the RSS at the halt distance."""
         if self.halt_dbm is not None:
@@ -144,7 +201,10 @@ class PolicyConfig(BaseModel):
 
     def buffer_size(self) -> int:
         """Scratch buffer length needed per robot."""
-        return max(self.sws, 3 * self.anchors, 4 * self.window)
+        size = max(self.sws, 3 * self.anchors, 4 * self.window)
+        if self.name == "adaptive":
+            size = max(size, max(e.sws for e in self.table()))
+        return size
 
     @property
     def probe_leg_cycles(self) -> int:
@@ -202,4 +262,11 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
     p["probe_std_m"] = cfg.probe_std_m
     p["lead_cycles"] = cfg.lead_cycles
     p["max_speed"] = cfg.max_speed
+    if cfg.name == "adaptive":
+        pack_table(cfg.table(), p, sign, cfg.adaptive_initial_sigma_db)
+    p["ad_hyst_db"] = cfg.adaptive_hysteresis_db
+    p["ad_tau"] = cfg.adaptive_tau
+    p["ad_min_blocks"] = cfg.adaptive_min_blocks
+    p["ad_target_step_m"] = cfg.adaptive_target_step_m
+    p["ad_max_ratio"] = cfg.adaptive_max_ratio
     return p

@@ -27,8 +27,10 @@ import numpy as np
 from numba import njit
 
 from hotcold import estimators
+from hotcold.policies import adaptive as _adaptive
 from hotcold.policies import hotcold as _hotcold
 from hotcold.policies import trilateration as _trilateration
+from hotcold.policies.adaptive import adaptive_step
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
 from hotcold.policies.hotcold import hotcold_step
 from hotcold.policies.static import static_step
@@ -40,6 +42,7 @@ __all__ = ["PARAMS_DTYPE", "STATE_DTYPE", "policy_step", "policy_step_batch"]
 POLICY_HOTCOLD = POLICIES["hotcold"]
 POLICY_TRILATERATION = POLICIES["trilateration"]
 POLICY_STATIC = POLICIES["static"]
+POLICY_ADAPTIVE = POLICIES["adaptive"]
 LOSS_STOP = SIGNAL_LOSS_RULES["stop"]
 LOSS_REVERSE = SIGNAL_LOSS_RULES["reverse"]
 
@@ -57,10 +60,18 @@ STATE_FIELDS = [
 ]
 
 PARAMS_DTYPE = np.dtype(
-    PARAM_FIELDS + estimators.PARAM_FIELDS + _hotcold.PARAM_FIELDS + _trilateration.PARAM_FIELDS
+    PARAM_FIELDS
+    + estimators.PARAM_FIELDS
+    + _hotcold.PARAM_FIELDS
+    + _trilateration.PARAM_FIELDS
+    + _adaptive.PARAM_FIELDS
 )
 STATE_DTYPE = np.dtype(
-    STATE_FIELDS + estimators.STATE_FIELDS + _hotcold.STATE_FIELDS + _trilateration.STATE_FIELDS
+    STATE_FIELDS
+    + estimators.STATE_FIELDS
+    + _hotcold.STATE_FIELDS
+    + _trilateration.STATE_FIELDS
+    + _adaptive.STATE_FIELDS
 )
 
 
@@ -83,6 +94,8 @@ def policy_step(
         move, heading, halted, win, ind = trilateration_step(
             p, s, buf, reading, valid, x, y, h, aux
         )
+    elif code == POLICY_ADAPTIVE:
+        move, heading, halted, win, ind = adaptive_step(p, s, buf, reading, valid, x, y, h)
     elif code == POLICY_STATIC:
         move, heading, halted, win, ind = static_step(p, s, reading, valid, h)
     else:

@@ -46,7 +46,7 @@ from hotcold.policies.decision import (
 )
 from hotcold.registry import HOTCOLD_VARIANTS
 
-__all__ = ["PARAM_FIELDS", "STATE_FIELDS", "hotcold_step"]
+__all__ = ["PARAM_FIELDS", "STATE_FIELDS", "hotcold_step", "hotcold_window_step"]
 
 VARIANT_ALGORITHM1 = HOTCOLD_VARIANTS["algorithm1"]
 
@@ -67,8 +67,7 @@ STATE_FIELDS = [
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _algorithm1(p, s, window, reading, heading):
-    sws = p.sws
+def _algorithm1(p, s, window, reading, heading, sws, phi):
     count = s.count
     estimator_add(p, s, window, count, reading)
     count += 1  # i: index of this sample in the window, 1-based
@@ -91,15 +90,14 @@ def _algorithm1(p, s, window, reading, heading):
                 cold = s.slot0 > s.slot1
                 indication = COLD if cold else HOT
                 if cold:
-                    new_heading = heading + p.phi
+                    new_heading = heading + phi
                 move = True
     s.count = count
     return move, new_heading, is_halt, win, indication
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _reference(p, s, window, reading, heading):
-    sws = p.sws
+def _reference(p, s, window, reading, heading, sws, phi):
     count = s.count
     new_heading = heading
     win = WINDOW_OPEN
@@ -132,7 +130,7 @@ def _reference(p, s, window, reading, heading):
             cold = s.slot1 < s.slot0
             indication = COLD if cold else HOT
             if cold and s.halted == 0:
-                new_heading = heading + p.phi
+                new_heading = heading + phi
             s.slot = 0
         else:
             s.slot = 1
@@ -148,13 +146,27 @@ def hotcold_step(p, s, window: np.ndarray, reading: float, valid: bool, heading:
     ``p``/``s`` are the robot's policy parameter/state records; ``heading`` is its current
     heading [rad] and the returned heading is the commanded one.
     """
+    return hotcold_window_step(p, s, window, reading, valid, heading, p.sws, p.phi)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def hotcold_window_step(
+    p, s, window: np.ndarray, reading: float, valid: bool, heading: float, sws: int, phi: float
+):
+    """:func:`hotcold_step` with the window size ``sws`` and rotation ``phi`` [rad] given by
+    the caller instead of the parameter record (adaptive Hot-Cold chooses them as it runs;
+    a change is safe only between window pairs: ``s.count == 0`` and no half-filled pair)."""
     if not valid:
         halted = s.halted == 1
         return not halted, heading, halted, WINDOW_UNUSED, NO_INDICATION
     if p.variant == VARIANT_ALGORITHM1:
-        move, new_heading, halted, win, indication = _algorithm1(p, s, window, reading, heading)
+        move, new_heading, halted, win, indication = _algorithm1(
+            p, s, window, reading, heading, sws, phi
+        )
     else:
-        move, new_heading, halted, win, indication = _reference(p, s, window, reading, heading)
+        move, new_heading, halted, win, indication = _reference(
+            p, s, window, reading, heading, sws, phi
+        )
     s.started = 1
     s.halted = 1 if halted else 0
     return move, new_heading, halted, win, indication

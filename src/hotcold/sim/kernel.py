@@ -9,7 +9,9 @@ every run of that seed. Per run and cycle ``k``:
   1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
   2. the reading's distance: from the target at the start of the cycle (``reading_first``)
      or after its move (``target_moves_first``, the published simulator's order);
-  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity (a
+  3. ``radio.sample_at``     path loss, shadowing (its σ from ``radio.sigma_at``: constant,
+                             or by cycle and the robot's position), loss below the
+                             sensitivity (a
                              three-antenna robot also samples antennas 1 and 2, placed by
                              ``motion.antenna_position``, with fading from streams of their
                              own, so antenna 0 keeps every policy's common random numbers);
@@ -28,7 +30,7 @@ from numba import njit, prange
 
 from hotcold.mobility import advance_target
 from hotcold.policies.core import policy_step
-from hotcold.radio import sample
+from hotcold.radio import sample_at
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
 from hotcold.safety import safety_filter
@@ -118,11 +120,13 @@ def _advance_run(
             ex = rx - qx
             ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
-        reading, valid = sample(rad, d_read, fading[0, j])
+        reading, valid = sample_at(rad, d_read, fading[0, j], k0 + j, rx, ry)
         if three:
             for a in range(2):
                 ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
-                za, ok = sample(rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j])
+                za, ok = sample_at(
+                    rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j], k0 + j, ax, ay
+                )
                 aux[3 * a] = ax
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
