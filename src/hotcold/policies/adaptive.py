@@ -18,7 +18,9 @@ window logic and estimator); this module adds two things around it:
     uniformly random angle to the line of sight, ``E|v|⁴ = (s²+t²)² + 2s²t²``, and the
     distance ``d`` from the block's mean RSS through the link budget. That term is
     subtracted; blocks where ``(s + t)/d`` exceeds ``ad_max_ratio`` (too close for the
-    correction to hold) are not used. Block estimates are averaged (running mean, then an
+    correction to hold) are not used, nor blocks with a lost reading or a mean RSS within
+    ``ad_margin``·σ̂ of the sensitivity (there the readings that remain are a truncated
+    sample, with less spread than σ). Block estimates are averaged (running mean, then an
     exponential average over ``ad_tau`` blocks). ``docs/adaptive.md`` derives it and gives
     its measured bias.
 
@@ -73,6 +75,8 @@ PARAM_FIELDS = [
     ("ad_min_blocks", np.int64),  # blocks before the first change of column
     ("ad_target_step_m", np.float64),  # the target's step assumed [m/cycle]
     ("ad_max_ratio", np.float64),  # blocks with (s + t)/d above this are not used
+    ("ad_floor_dbm", np.float64),  # the receiver's sensitivity [dBm]
+    ("ad_margin", np.float64),  # blocks nearer the sensitivity than this many σ are not used
 ]
 #: fields of the policy state record owned by adaptive Hot-Cold
 STATE_FIELDS = [
@@ -207,18 +211,22 @@ def sigma_add(p, s, reading: float, valid: bool, x: float, y: float) -> None:
     s.ad_n = 0
     rss, rank = _block_rss(s)
     dof = n - rank
-    if dof < 1:
+    span = float(k - s.ad_k0)
+    if dof < 1 or span + 1.0 != n:  # a reading of the block was lost
         return
     level = s.ad_z0 + g[0] / n  # the block's mean reading [dBm]
+    if level - p.ad_floor_dbm < p.ad_margin * max(sigma_value(s), 1.0):
+        return  # near the sensitivity the readings that remain are a truncated sample
     dist = 10.0 ** ((p.intercept_dbm - level) / p.slope_db)
-    span = float(k - s.ad_k0)
     step = s.ad_path / span if span > 0 else 0.0  # robot displacement per cycle
     t = p.ad_target_step_m
     if dist <= 0.0 or (step + t) / dist > p.ad_max_ratio:
         return
     v4 = (step * step + t * t) ** 2 + 2.0 * step * step * t * t
     grad = p.slope_db / LN10
-    bias = grad * grad * v4 / (8.0 * dist**4) * curvature_norm(int(span) + 1)
+    bias = grad * grad * v4 / (8.0 * dist**4) * curvature_norm(n)
+    if rank > 2:  # position columns beyond the straight line absorb part of the curvature
+        bias *= (n - rank) / (n - 2.0)
     est = (rss - bias) / dof
     blocks = s.ad_blocks + 1
     s.ad_blocks = blocks

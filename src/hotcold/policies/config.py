@@ -169,7 +169,7 @@ class PolicyConfig(BaseModel):
         description="adaptive: the table column used until the estimate is ready [dB]",
     )
     adaptive_target_step_m: float = Field(
-        0.5,
+        0.0,
         ge=0,
         le=1000,
         allow_inf_nan=False,
@@ -182,6 +182,15 @@ class PolicyConfig(BaseModel):
         allow_inf_nan=False,
         description="adaptive: blocks where (robot step + target step) / distance exceeds "
         "this are not used by the sigma estimator",
+    )
+
+    adaptive_margin: float = Field(
+        2.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="adaptive: blocks whose mean RSS is within this many sigma of the "
+        "receiver sensitivity are not used by the sigma estimator",
     )
 
     @field_validator("adaptive_table")
@@ -269,4 +278,6 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
     p["ad_min_blocks"] = cfg.adaptive_min_blocks
     p["ad_target_step_m"] = cfg.adaptive_target_step_m
     p["ad_max_ratio"] = cfg.adaptive_max_ratio
+    p["ad_floor_dbm"] = link.sensitivity_dbm
+    p["ad_margin"] = cfg.adaptive_margin
     return p
