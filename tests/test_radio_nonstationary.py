@@ -49,7 +49,7 @@ CFG = RadioConfig(
 
 
 def test_sigma_at_matches_the_reference():
-    rec = pack_radio(CFG)
+    rec = pack_radio(CFG)[()]  # the record itself (numba: a record, not a 0-d array)
     rng = np.random.default_rng(0)
     ks = np.concatenate([np.arange(0, 160), rng.integers(0, 10_000, 200)])
     pts = np.concatenate(
@@ -63,18 +63,18 @@ def test_sigma_at_matches_the_reference():
 
 def test_schedule_only_and_zones_only():
     sched = RadioConfig(sigma_db=9.0, sigma_schedule=[{"cycles": 3, "sigma_db": 1.0}])
-    rec = pack_radio(sched)
+    rec = pack_radio(sched)[()]
     assert [sigma_at(rec, k, 0.0, 0.0) for k in (0, 2, 3, 1000)] == [1.0, 1.0, 1.0, 1.0]
     zones = RadioConfig(
         sigma_db=2.0, shadow_zones=[{"x0": 0, "y0": 0, "x1": 1, "y1": 1, "sigma_db": 7.0}]
     )
-    rec = pack_radio(zones)
+    rec = pack_radio(zones)[()]
     assert sigma_at(rec, 5, 0.5, 0.5) == 7.0
     assert sigma_at(rec, 5, 1.5, 0.5) == 2.0
 
 
 def test_off_is_the_stationary_sample():
-    rec = pack_radio(RadioConfig(sigma_db=3.7))
+    rec = pack_radio(RadioConfig(sigma_db=3.7))[()]
     rng = np.random.default_rng(1)
     for d, z, k, x, y in zip(
         rng.uniform(0, 80, 200),
