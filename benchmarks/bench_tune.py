@@ -46,8 +46,10 @@ def main() -> None:
         f"grid: {len(sws)} SWS x {len(phi)} phi x {len(seeds)} seeds x {args.cycles} cycles, "
         f"sigma {args.sigma:g} dB"
     )
-    print(f"halving: {th:7.2f} s, {rh.robot_cycles / 1e6:8.1f} M robot-cycles, survivors "
-          f"per stage {rh.survivors}")
+    print(
+        f"halving: {th:7.2f} s, {rh.robot_cycles / 1e6:8.1f} M robot-cycles, survivors "
+        f"per stage {rh.survivors}"
+    )
     print(f"full:    {tf:7.2f} s, {rf.robot_cycles / 1e6:8.1f} M robot-cycles")
     print(f"ratio full/halving: time {tf / th:.2f}x, work {rf.robot_cycles / rh.robot_cycles:.2f}x")
     print(f"engine rate (full): {rf.robot_cycles / tf / 1e6:.1f} M robot-cycles/s")

@@ -83,13 +83,18 @@ def nonstationary_scenarios(cycles: int) -> dict[str, SimConfig]:
             "shadow_zones": [{"x0": -1e4, "y0": -1e4, "x1": 50.0, "y1": 1e4, "sigma_db": 6.0}],
         },
     )
-    return {"schedule 1 → 5 → 2 dB (thirds of the run)": schedule,
-            "zone: σ 6 dB west of x = 50 m, 1 dB east": zone}
+    return {
+        "schedule 1 → 5 → 2 dB (thirds of the run)": schedule,
+        "zone: σ 6 dB west of x = 50 m, 1 dB east": zone,
+    }
 
 
 def _markdown(rows: list[dict], ns: dict[str, dict]) -> str:
-    lines = ["| σ [dB] | robot [km/h] | adaptive [m] | best fixed SWS | its distance [m] | "
-             "adaptive − best, 95 % CI [m] | verdict |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| σ [dB] | robot [km/h] | adaptive [m] | best fixed SWS | its distance [m] | "
+        "adaptive − best, 95 % CI [m] | verdict |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         lo, hi = r["ci"]
         verdict = "better" if hi < 0 else ("within CI" if lo <= 0 else "worse")
