@@ -136,3 +136,28 @@ def test_cli_errors(tmp_path, capsys, args, needle):
 def test_cli_refuses_a_bad_output(tmp_path, capsys):
     assert _run(["tune", "--out", str(tmp_path / "t.txt")]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_full_search_through_the_sweep_machinery_equals_the_in_process_search(tmp_path):
+    """``run_dask`` (here with ``workers=0``: the sweep's tasks in this process) reduces the
+    sweep's per-run table to the same answer as the in-process full search; a second call
+    finds every run stored (resumable) and rewrites no part."""
+    from hotcold.experiments.tune import run_dask
+
+    cond = Condition(sigma_db=2.0, robot_speed_kmh=10.8, target_speed_kmh=3.6)
+    seeds = list(range(1, 9))
+    sws, phi = [2, 5], [120.0, 137.0]
+    full = search(BASE, cond, sws, phi, seeds, halving=False)
+    runs = tmp_path / "runs.parquet"
+    table = run_dask(BASE, [cond], sws, phi, seeds, runs, workers=0, progress=False)
+    row = table.iloc[0]
+    assert (row["sws"], row["phi_deg"]) == full.best
+    assert (row["runner_up_sws"], row["runner_up_phi_deg"]) == full.runner_up
+    assert row["value"] == pytest.approx(full.best_value, rel=1e-12)
+    assert (row["diff_ci_low"], row["diff_ci_high"]) == pytest.approx(full.diff_ci)
+    parts = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs.parquet.parts").iterdir()}
+    assert parts
+    again = run_dask(BASE, [cond], sws, phi, seeds, runs, workers=0, progress=False)
+    assert again.equals(table)
+    after = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs.parquet.parts").iterdir()}
+    assert after == parts  # nothing recomputed or rewritten

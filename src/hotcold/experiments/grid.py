@@ -5,7 +5,8 @@ estimator, Kalman R, radio model) plus the seeds; :func:`expand` turns one or mo
 into a de-duplicated list of :class:`Point` (one simulator configuration each, with the
 seeds it must run). Axes that do not affect a setting are collapsed to the preset's value
 so that no setting is run twice under different labels: SWS, estimator and R for the
-trilateration and static policies, R for estimators other than ``kalman``.
+trilateration and static policies, SWS for adaptive Hot-Cold (its table chooses it), R for
+estimators other than ``kalman``.
 
 Every point has a stable key (a hash of its preset and full configuration), and
 :func:`flatten` gives every parameter of a point as flat table columns.
@@ -108,12 +109,13 @@ def _config(grid: Grid, preset: str, combo: dict[str, Any]) -> SimConfig:
     if grid.cycles is not None:
         over["cycles"] = grid.cycles
     hotcold = combo["policy"] == "hotcold"
+    windowed = combo["policy"] in ("hotcold", "adaptive")  # adaptive: SWS from its table
     if hotcold and combo["sws"] is not None:
         over["policy"]["sws"] = int(combo["sws"])
-    if hotcold and combo["estimator"] is not None:
+    if windowed and combo["estimator"] is not None:
         over["policy"]["estimator"] = combo["estimator"]
     estimator = over["policy"].get("estimator", base.policy.estimator)
-    if hotcold and estimator == "kalman" and combo["kalman_r"] is not None:
+    if windowed and estimator == "kalman" and combo["kalman_r"] is not None:
         over["policy"]["kalman_r"] = float(combo["kalman_r"])
     if combo["sigma_db"] is not None:
         over["radio"]["sigma_db"] = float(combo["sigma_db"])
