@@ -12,6 +12,7 @@ from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
 from hotcold.cli.testbed import testbed
+from hotcold.cli.tune import tune
 from hotcold.errors import Interrupted
 
 app = typer.Typer(
@@ -50,6 +51,7 @@ app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
 app.command("testbed")(testbed)
 app.command("follow")(follow)
+app.command("tune")(tune)
 app.add_typer(analyze_app, name="analyze")
 
 

@@ -9,8 +9,9 @@ every run of that seed. Per run and cycle ``k``:
   1. ``metrics.book_cycle``  KPIs from the distance at the start of the cycle;
   2. the reading's distance: from the target at the start of the cycle (``reading_first``)
      or after its move (``target_moves_first``, the published simulator's order);
-  3. ``radio.sample``        path loss, shadowing, loss below the sensitivity, Wi-Fi
-                             interference at the robot's position (a
+  3. ``radio.sample``        path loss, shadowing (its σ from ``radio.sigma_at``: constant,
+                             or by cycle and the robot's position), loss below the
+                             sensitivity, Wi-Fi interference at the robot's position (a
                              three-antenna robot also samples antennas 1 and 2, placed by
                              ``motion.antenna_position``, with fading from streams of their
                              own, so antenna 0 keeps every policy's common random numbers;
