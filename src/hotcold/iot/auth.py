@@ -1,0 +1,174 @@
+"""Bearer tokens for the node's REST API: per end user, stored hashed, revocable, scoped.
+
+A token is ``hct_`` followed by 43 URL-safe characters (32 random bytes). Only its SHA-256
+is stored (a fast hash is enough for 256 bits of entropy: there is nothing to brute-force), in
+the ``tokens`` table of the node's database, with a unique name, its scopes and, once revoked,
+the revocation time. Scopes:
+
+``read``
+    every ``GET`` endpoint (things, datastreams, observations, latest, stream, health).
+``ingest``
+    ``POST /v1/ingest`` (a relaying node's token).
+``admin``
+    everything.
+
+On the first start of a node with no token, :meth:`TokenStore.ensure_admin` creates the token
+``admin`` and returns it so that it is shown once; afterwards it can only be replaced
+(``hotcold tokens create/revoke``). Tokens travel only in the ``Authorization: Bearer`` header,
+never in a URL (so they are never in an access log); the node's access log is off.
+
+A request without a valid token gets ``401 {"detail": "unauthorized"}`` whatever it asked
+for, before the path's parameters are looked at, so the answer is the same for an existing and
+a missing platform; a valid token without the scope gets ``403 {"detail": "forbidden"}``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import re
+import secrets
+import sqlite3
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hotcold.errors import ConfigError
+
+__all__ = ["SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
+
+SCOPES = ("read", "ingest", "admin")
+TOKEN_PREFIX = "hct_"
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._@-]{0,63}")
+_TOKEN_RE = re.compile(r"hct_[A-Za-z0-9_-]{43}")
+
+
+@dataclass(frozen=True, slots=True)
+class Principal:
+    """Who made a request: the token's name and scopes."""
+
+    name: str
+    scopes: frozenset[str]
+
+    def allows(self, scope: str) -> bool:
+        return "admin" in self.scopes or scope in self.scopes
+
+
+@dataclass(frozen=True, slots=True)
+class TokenInfo:
+    name: str
+    scopes: tuple[str, ...]
+    created: float
+    revoked: float | None
+
+
+def _digest(token: str) -> bytes:
+    return hashlib.sha256(token.encode("utf-8")).digest()
+
+
+class TokenStore:
+    """The tokens of one node, in the ``tokens`` table of an SQLite file."""
+
+    def __init__(self, path: str | Path) -> None:
+        self._lock = threading.Lock()
+        self._db = sqlite3.connect(
+            str(path), isolation_level=None, check_same_thread=False, timeout=30.0
+        )
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute(
+            "CREATE TABLE IF NOT EXISTS tokens (name TEXT PRIMARY KEY, digest BLOB NOT NULL "
+            "UNIQUE, scopes TEXT NOT NULL, created REAL NOT NULL, revoked REAL)"
+        )
+
+    def create(self, name: str, scopes: tuple[str, ...] | list[str] = ("read",)) -> str:
+        """A new token named ``name`` with ``scopes``; returns the token (the only time it is
+        seen: only its hash is kept). A name in use (even revoked) is refused."""
+        if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+            raise ConfigError(
+                f"token name {name!r} is invalid: 1-64 of A-Z a-z 0-9 . _ @ -, "
+                "starting with a letter or digit"
+            )
+        scopes = tuple(dict.fromkeys(scopes))
+        bad = [s for s in scopes if s not in SCOPES]
+        if bad or not scopes:
+            raise ConfigError(f"token scopes {list(scopes)!r} invalid: choose from {SCOPES}")
+        token = TOKEN_PREFIX + secrets.token_urlsafe(32)
+        with self._lock:
+            try:
+                self._db.execute(
+                    "INSERT INTO tokens (name, digest, scopes, created) VALUES (?, ?, ?, ?)",
+                    (name, _digest(token), " ".join(scopes), time.time()),
+                )
+            except sqlite3.IntegrityError:
+                raise ConfigError(f"a token named {name!r} exists already") from None
+        return token
+
+    def ensure_admin(self) -> str | None:
+        """Create the token ``admin`` (scope admin) when the store has no token at all; return
+        it, or None when tokens exist already."""
+        with self._lock:
+            n = self._db.execute("SELECT COUNT(*) FROM tokens").fetchone()[0]
+        return self.create("admin", ("admin",)) if n == 0 else None
+
+    def revoke(self, name: str) -> bool:
+        """Revoke the token ``name`` (at once: it is checked on every request and every
+        heartbeat of a stream); False when there is no such live token."""
+        with self._lock:
+            cur = self._db.execute(
+                "UPDATE tokens SET revoked = ? WHERE name = ? AND revoked IS NULL",
+                (time.time(), name),
+            )
+        return cur.rowcount == 1
+
+    def list(self) -> list[TokenInfo]:
+        with self._lock:
+            rows = self._db.execute(
+                "SELECT name, scopes, created, revoked FROM tokens ORDER BY created"
+            ).fetchall()
+        return [TokenInfo(n, tuple(s.split()), c, r) for n, s, c, r in rows]
+
+    def verify(self, token: str | None) -> Principal | None:
+        """The principal of a live token, or None."""
+        if not token or not _TOKEN_RE.fullmatch(token):
+            return None
+        digest = _digest(token)
+        with self._lock:
+            row = self._db.execute(
+                "SELECT name, digest, scopes FROM tokens WHERE digest = ? AND revoked IS NULL",
+                (digest,),
+            ).fetchone()
+        if row is None or not hmac.compare_digest(row[1], digest):
+            return None
+        return Principal(row[0], frozenset(row[2].split()))
+
+    def close(self) -> None:
+        with self._lock:
+            self._db.close()
+
+
+def require(tokens: TokenStore, scope: str):
+    """A FastAPI dependency that admits a request whose bearer token has ``scope``; it returns
+    the ``Principal`` (401 without a valid token, 403 without the scope)."""
+    from fastapi import Depends, HTTPException
+    from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+    if scope not in SCOPES:
+        raise ValueError(f"unknown scope {scope!r}")
+    bearer = HTTPBearer(auto_error=False, description="a node token: Authorization: Bearer hct_...")
+
+    def dependency(
+        credentials: HTTPAuthorizationCredentials | None = Depends(bearer),  # noqa: B008
+    ) -> Principal:
+        principal = None
+        if credentials is not None and credentials.scheme.lower() == "bearer":
+            principal = tokens.verify(credentials.credentials)
+        if principal is None:
+            raise HTTPException(
+                status_code=401, detail="unauthorized", headers={"WWW-Authenticate": "Bearer"}
+            )
+        if not principal.allows(scope):
+            raise HTTPException(status_code=403, detail="forbidden")
+        return principal
+
+    return dependency
