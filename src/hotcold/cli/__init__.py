@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from hotcold.cli.analyze import app as analyze_app
+from hotcold.cli.iot import keys_app, node, platform, tokens_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -47,6 +48,10 @@ app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
 app.add_typer(analyze_app, name="analyze")
+app.command("platform")(platform)
+app.command("node")(node)
+app.add_typer(keys_app, name="keys")
+app.add_typer(tokens_app, name="tokens")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,0 +1,211 @@
+"""The IoT commands: ``platform``, ``node``, ``keys``, ``tokens`` (hotcold.iot is imported
+inside each command, so ``hotcold --help`` stays light)."""
+
+from __future__ import annotations
+
+import ipaddress
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+__all__ = ["keys_app", "node", "platform", "tokens_app"]
+
+
+def parse_address(text: str, option: str) -> tuple[str, int]:
+    """``HOST:PORT`` (IPv4 or bracketed IPv6) -> (host, port); a bad one names the option."""
+    host, sep, port = text.rpartition(":")
+    host = host.strip("[]")
+    try:
+        ipaddress.ip_address(host)
+        port_n = int(port)
+        if not sep or not 0 <= port_n <= 65535:
+            raise ValueError
+    except ValueError:
+        raise typer.BadParameter(
+            f"{text!r} is not IP:PORT (e.g. 127.0.0.1:9000, port 0-65535)", param_hint=option
+        ) from None
+    return host, port_n
+
+
+def _warn_if_exposed(host: str, what: str) -> None:
+    if not ipaddress.ip_address(host).is_loopback:
+        typer.echo(f"hotcold: note: {what} listens on {host}, beyond this machine", err=True)
+
+
+def platform(
+    platform_id: Annotated[str, typer.Option("--id", help="Platform id (in the key file).")],
+    key_file: Annotated[Path, typer.Option(help="Key file holding this platform's key.")],
+    to: Annotated[str, typer.Option(help="Node's UDP address IP:PORT.")] = "127.0.0.1:9000",
+    events: Annotated[
+        str | None,
+        typer.Option(
+            help="Scripted events NAME@SECONDS,... (fall, desaturation, lie_down, stand_up)."
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the vitals generator.")] = 0,
+    interval: Annotated[
+        float, typer.Option(min=0.01, max=60.0, help="Broadcast period [s].")
+    ] = 0.5,
+    count: Annotated[
+        int | None, typer.Option(min=1, help="Stop after this many packets (default: never).")
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option(min=0.0, help="Stop after this many seconds.")
+    ] = None,
+) -> None:
+    """The sensor platform: broadcast generated e-health readings to a node every 0.5 s."""
+    import threading
+
+    from hotcold.iot.errors import KeyFileError
+    from hotcold.iot.keys import load_keys
+    from hotcold.iot.platform import SensorPlatform, run_platform
+    from hotcold.iot.vitals import parse_events
+
+    dest = parse_address(to, "--to")
+    keys = load_keys(key_file)
+    if platform_id not in keys:
+        raise KeyFileError(f"key file {key_file} has no key for platform {platform_id!r}")
+    sensor = SensorPlatform(platform_id, keys[platform_id], seed=seed, events=parse_events(events))
+    stop = threading.Event()
+    typer.echo(f"platform {platform_id}: broadcasting to {dest[0]}:{dest[1]} every {interval} s")
+    sent = run_platform(sensor, dest, interval_s=interval, count=count, duration_s=duration,
+                        stop=stop)  # fmt: skip
+    typer.echo(f"platform {platform_id}: sent {sent} packets")
+
+
+def node(
+    listen_udp: Annotated[str, typer.Option(help="UDP address for packets, IP:PORT.")] = (
+        "127.0.0.1:9000"
+    ),
+    http: Annotated[str, typer.Option(help="REST address, IP:PORT.")] = "127.0.0.1:8080",
+    db: Annotated[Path, typer.Option(help="SQLite database (created on first start).")] = Path(
+        "node.db"
+    ),
+    keys: Annotated[Path, typer.Option(help="Key file of the accepted platforms.")] = Path(
+        "keys.json"
+    ),
+    node_id: Annotated[str, typer.Option(help="This node's name.")] = "node",
+    relay: Annotated[
+        str | None, typer.Option(help="Forward everything to this upstream node's base URL.")
+    ] = None,
+    relay_token_file: Annotated[
+        Path | None, typer.Option(help="File with a token of the upstream (scope ingest).")
+    ] = None,
+    admin_token_file: Annotated[
+        Path | None,
+        typer.Option(
+            help="On first start write the admin token here (mode 0600) instead of printing it."
+        ),
+    ] = None,
+    synchronous: Annotated[
+        str, typer.Option(help="SQLite synchronous: FULL (power-cut safe) or NORMAL.")
+    ] = "FULL",
+) -> None:
+    """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
+    import asyncio
+    import os
+
+    from hotcold.errors import ConfigError
+    from hotcold.iot.keys import load_keys
+    from hotcold.iot.node import NodeConfig, serve
+    from hotcold.iot.relay import RelayConfig, read_token_file
+
+    udp_host, udp_port = parse_address(listen_udp, "--listen-udp")
+    http_host, http_port = parse_address(http, "--http")
+    if synchronous not in ("FULL", "NORMAL"):
+        raise typer.BadParameter("must be FULL or NORMAL", param_hint="--synchronous")
+    if (relay is None) != (relay_token_file is None):
+        raise ConfigError("--relay and --relay-token-file go together")
+    relays = []
+    if relay is not None:
+        if not relay.startswith(("http://", "https://")):
+            raise typer.BadParameter("must be an http(s):// URL", param_hint="--relay")
+        relays.append(RelayConfig(relay, read_token_file(relay_token_file)))
+    _warn_if_exposed(udp_host, "the UDP receiver")
+    _warn_if_exposed(http_host, "the REST API")
+    config = NodeConfig(
+        db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
+        http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
+    )  # fmt: skip
+
+    async def main() -> None:
+        started = asyncio.get_running_loop().create_future()
+        task = asyncio.ensure_future(serve(config, started=started))
+        await asyncio.wait({started, task}, return_when=asyncio.FIRST_COMPLETED)
+        if task.done():
+            task.result()
+        bound = started.result()
+        if bound.admin_token is not None:
+            if admin_token_file is not None:
+                fd = os.open(admin_token_file, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+                with os.fdopen(fd, "w") as fh:
+                    fh.write(bound.admin_token + "\n")
+                typer.echo(f"admin token written to {admin_token_file}")
+            else:
+                typer.echo(f"admin token (shown once, keep it): {bound.admin_token}")
+        u, h = bound.udp_address, bound.http_address
+        typer.echo(f"node {node_id}: packets on udp {u[0]}:{u[1]}, REST on http://{h[0]}:{h[1]}",
+                   )  # fmt: skip
+        await task
+
+    asyncio.run(main())
+
+
+keys_app = typer.Typer(help="Platform keys (HMAC) in a key file.", no_args_is_help=True)
+
+
+@keys_app.command("add")
+def keys_add(
+    key_file: Annotated[Path, typer.Argument(help="Key file (created, mode 0600).")],
+    platform_id: Annotated[str, typer.Argument(help="Platform id.")],
+) -> None:
+    """Add a platform with a fresh random key (copy the file to the platform and the node)."""
+    from hotcold.iot.keys import add_platform
+
+    add_platform(key_file, platform_id)
+    typer.echo(f"added platform {platform_id} to {key_file}")
+
+
+tokens_app = typer.Typer(help="Bearer tokens of a node (its --db).", no_args_is_help=True)
+
+
+@tokens_app.command("create")
+def tokens_create(
+    name: Annotated[str, typer.Argument(help="Who the token is for.")],
+    db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
+    scope: Annotated[
+        list[str] | None, typer.Option(help="read, ingest or admin (repeatable).")
+    ] = None,
+) -> None:
+    """Create a token and print it once (only its hash is stored)."""
+    from hotcold.iot.auth import TokenStore
+
+    token = TokenStore(db).create(name, tuple(scope or ["read"]))
+    typer.echo(token)
+
+
+@tokens_app.command("list")
+def tokens_list(
+    db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
+) -> None:
+    """List tokens (names, scopes, state; never the tokens)."""
+    from hotcold.iot.auth import TokenStore
+
+    for t in TokenStore(db).list():
+        state = "revoked" if t.revoked else "live"
+        typer.echo(f"{t.name}\t{','.join(t.scopes)}\t{state}")
+
+
+@tokens_app.command("revoke")
+def tokens_revoke(
+    name: Annotated[str, typer.Argument(help="The token's name.")],
+    db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
+) -> None:
+    """Revoke a token at once (streams using it end at their next heartbeat)."""
+    from hotcold.errors import ConfigError
+    from hotcold.iot.auth import TokenStore
+
+    if not TokenStore(db).revoke(name):
+        raise ConfigError(f"no live token named {name!r}")
+    typer.echo(f"revoked {name}")

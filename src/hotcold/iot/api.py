@@ -1,0 +1,232 @@
+"""The sensor node's REST API (FastAPI): the contract in ``docs/iot.md``.
+
+Every route, ``/openapi.json`` included, requires ``Authorization: Bearer <token>``; the
+token check runs before any parameter is looked at (``auth.require``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
+from fastapi.responses import JSONResponse, StreamingResponse
+
+from hotcold.iot.auth import require
+from hotcold.iot.hub import sse_frame
+from hotcold.iot.models import (
+    Datastream,
+    Health,
+    IngestBatch,
+    IngestResult,
+    ObservationModel,
+    ObservationPage,
+    Thing,
+)
+from hotcold.iot.packet import ECG_RATE_HZ, VITALS
+from hotcold.iot.store import Observation
+
+__all__ = ["DATASTREAMS", "build_app"]
+
+#: the datastreams of every platform
+DATASTREAMS: tuple[Datastream, ...] = (
+    *(Datastream(name=v.name, unit=v.unit, description=v.description) for v in VITALS),
+    Datastream(
+        name="ecg_mv",
+        unit="mV",
+        description=f"electrocardiogram samples at {ECG_RATE_HZ:g} Hz ending at the packet's time",
+    ),
+    Datastream(name="body_position", unit="class", description="body position (accelerometer)"),
+    Datastream(name="rssi_dbm", unit="dBm", description="signal strength at the receiving node"),
+)
+_STREAM_NAMES = [d.name for d in DATASTREAMS]
+MAX_PAGE = 1000
+BACKLOG_PAGE = 500
+NOT_FOUND = {404: {"description": "no such thing (for an authorised caller)"}}
+AUTH_ERRORS = {
+    401: {"description": "no valid bearer token"},
+    403: {"description": "the token lacks the scope"},
+}
+_Since = Annotated[float | None, Query(allow_inf_nan=False, description="time >= since [Unix s]")]
+_Until = Annotated[float | None, Query(allow_inf_nan=False, description="time <= until [Unix s]")]
+
+
+def build_app(node) -> FastAPI:
+    """The FastAPI application of a started ``node.SensorNode``."""
+    from hotcold import __version__
+
+    read = Depends(require(node.tokens, "read"))
+    ingest = Depends(require(node.tokens, "ingest"))
+    app = FastAPI(
+        title="hotcold sensor node",
+        version=__version__,
+        description="Readings of the sensor platforms this node receives (the regional network).",
+        openapi_url=None,
+        docs_url=None,
+        redoc_url=None,
+    )
+    router = APIRouter(responses=AUTH_ERRORS)
+
+    async def known(thing: str) -> None:
+        if thing not in node.last_seen:
+            raise HTTPException(status_code=404, detail="no such thing")
+
+    @router.get("/health", response_model=Health, dependencies=[read])
+    async def health() -> Health:
+        return Health(
+            node_id=node.node_id,
+            platforms=len(node.last_seen),
+            stored=node.stored,
+            rejected=dict(node.rejected),
+        )
+
+    @router.get("/v1/things", response_model=list[Thing], dependencies=[read])
+    async def things() -> list[Thing]:
+        return [
+            Thing(id=t, name=t, last_seen=seen, datastreams=_STREAM_NAMES)
+            for t, seen in sorted(node.last_seen.items())
+        ]
+
+    @router.get(
+        "/v1/things/{thing}/datastreams",
+        response_model=list[Datastream],
+        dependencies=[read],
+        responses=NOT_FOUND,
+    )
+    async def datastreams(thing: str) -> list[Datastream]:
+        await known(thing)
+        return list(DATASTREAMS)
+
+    @router.get(
+        "/v1/things/{thing}/observations",
+        response_model=ObservationPage,
+        dependencies=[read],
+        responses=NOT_FOUND,
+    )
+    async def observations(
+        thing: str,
+        since: _Since = None,
+        until: _Until = None,
+        after_id: Annotated[int | None, Query(ge=0, le=2**63 - 1)] = None,
+        limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 100,
+    ) -> ObservationPage:
+        await known(thing)
+        rows = await node.read(
+            node.store.query, thing, since=since, until=until, after_id=after_id, limit=limit
+        )
+        return ObservationPage(
+            items=[r.to_json() for r in rows],
+            next_after_id=rows[-1].id if len(rows) == limit else None,
+        )
+
+    @router.get(
+        "/v1/things/{thing}/latest",
+        response_model=ObservationModel,
+        dependencies=[read],
+        responses=NOT_FOUND,
+    )
+    async def latest(thing: str) -> dict:
+        await known(thing)
+        ob = await node.read(node.store.latest, thing)
+        if ob is None:
+            raise HTTPException(status_code=404, detail="no such thing")
+        return ob.to_json()
+
+    @router.get(
+        "/v1/stream",
+        response_class=StreamingResponse,
+        dependencies=[read],
+        responses={
+            200: {
+                "description": "server-sent events: `event: observation`, `id: <observation "
+                "id>`, `data: <Observation JSON>`; a comment heartbeat every 15 s",
+                "content": {"text/event-stream": {"schema": {"type": "string"}}},
+            }
+        },
+    )
+    async def stream(
+        request: Request,
+        thing: Annotated[str | None, Query(description="only this platform")] = None,
+        last_event_id: Annotated[
+            int | None,
+            Header(alias="Last-Event-ID", ge=0, le=2**63 - 1, description="resume after this id"),
+        ] = None,
+    ) -> StreamingResponse:
+        token = request.headers.get("authorization", "").partition(" ")[2].strip()
+        return StreamingResponse(
+            _events(node, thing, last_event_id, token),
+            media_type="text/event-stream",
+            headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+        )
+
+    @router.post("/v1/ingest", response_model=IngestResult, dependencies=[ingest])
+    async def ingest_batch(batch: IngestBatch) -> IngestResult:
+        obs = [Observation.from_json(o.model_dump()) for o in batch.observations]
+        stored = await node.insert(obs)
+        return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
+
+    @app.get("/openapi.json", include_in_schema=False, dependencies=[read])
+    async def openapi() -> JSONResponse:
+        return JSONResponse(app.openapi())
+
+    app.include_router(router)
+    return app
+
+
+async def _events(node, thing: str | None, last_event_id: int | None, token: str):
+    """The SSE body: the backlog after ``last_event_id`` (from the store), then live frames,
+    each id exactly once and in order; a comment heartbeat every ``node.heartbeat_s``, at which
+    the token is checked again (a revoked token ends the stream)."""
+    hub = node.hub
+    sub = hub.subscribe(thing)
+    try:
+        yield b"retry: 1000\n: connected\n\n"
+        last = 0
+        if last_event_id is not None:
+            last = last_event_id
+            async for chunk, upto in _backlog(node, thing, last_event_id):
+                yield chunk
+                last = upto
+        next_beat = time.monotonic() + node.heartbeat_s
+        while True:
+            if sub.overflowed:  # fell behind: what the queue lost is in the store
+                while not sub.queue.empty():
+                    sub.queue.get_nowait()
+                sub.overflowed = False
+                async for chunk, upto in _backlog(node, thing, last):
+                    yield chunk
+                    last = upto
+            try:
+                first = await asyncio.wait_for(
+                    sub.queue.get(), max(0.0, next_beat - time.monotonic())
+                )
+            except TimeoutError:
+                first = None
+            out = []
+            if first is not None:
+                frames = [first]
+                while len(frames) < 256 and not sub.queue.empty():
+                    frames.append(sub.queue.get_nowait())
+                for f in frames:
+                    if f.id > last:
+                        out.append(f.data)
+                        last = f.id
+            if time.monotonic() >= next_beat:
+                if node.tokens.verify(token) is None:
+                    return
+                out.append(b": heartbeat\n\n")
+                next_beat = time.monotonic() + node.heartbeat_s
+            if out:
+                yield b"".join(out)
+    finally:
+        hub.unsubscribe(sub)
+
+
+async def _backlog(node, thing: str | None, last: int):
+    while True:
+        rows = await node.read(node.store.after, last, thing=thing, limit=BACKLOG_PAGE)
+        if not rows:
+            return
+        last = rows[-1].id
+        yield b"".join(sse_frame(ob).data for ob in rows), last

@@ -1,0 +1,120 @@
+"""The REST contract's JSON objects as pydantic models (the OpenAPI schema is made from them).
+
+The same models validate what a relaying node posts to ``/v1/ingest``: an observation from
+upstream is held to the ranges a packet is held to (``packet.VITALS``).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model
+
+from hotcold.iot.keys import PLATFORM_ID_RE
+from hotcold.iot.packet import BODY_POSITIONS, ECG_LIMIT_MV, MAX_ECG_SAMPLES, MAX_SEQ, VITALS
+
+__all__ = [
+    "Datastream",
+    "Health",
+    "IngestBatch",
+    "IngestResult",
+    "IngestedObservation",
+    "ObservationModel",
+    "ObservationPage",
+    "Point",
+    "ReadingsModel",
+    "Thing",
+]
+
+MAX_INGEST_BATCH = 1000
+ThingId = Annotated[str, Field(pattern=f"^{PLATFORM_ID_RE.pattern}$", description="platform id")]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+EcgSample = Annotated[float, Field(ge=-ECG_LIMIT_MV, le=ECG_LIMIT_MV, allow_inf_nan=False)]
+
+
+class Health(BaseModel):
+    status: Literal["ok"] = "ok"
+    node_id: str
+    platforms: int = Field(description="platforms with stored observations")
+    stored: int = Field(description="observations in the store")
+    rejected: dict[str, int] = Field(description="datagrams rejected since start, by reason")
+
+
+class Thing(BaseModel):
+    id: str
+    name: str
+    last_seen: float = Field(description="receive time of the newest observation [Unix s]")
+    datastreams: list[str]
+
+
+class Datastream(BaseModel):
+    name: str
+    unit: str
+    description: str
+
+
+_reading_fields = {
+    v.name: (
+        float,
+        Field(ge=v.lo, le=v.hi, allow_inf_nan=False, description=f"{v.description} [{v.unit}]"),
+    )
+    for v in VITALS
+}
+ReadingsModel = create_model(
+    "Readings",
+    __config__=ConfigDict(extra="forbid"),
+    **_reading_fields,
+    ecg_mv=(
+        list[EcgSample],
+        Field(min_length=1, max_length=MAX_ECG_SAMPLES, description="ECG samples [mV]"),
+    ),
+    body_position=(Literal[BODY_POSITIONS], Field(description="body position class")),  # type: ignore[valid-type]
+)
+ReadingsModel.__doc__ = "The e-health readings of one packet."
+
+
+class Point(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    x: Finite
+    y: Finite
+
+
+class _ObservationFields(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    thing: ThingId
+    seq: int = Field(ge=0, le=MAX_SEQ)
+    time: float = Field(gt=0, le=2.0**53 / 1000, description="the platform's clock [Unix s]")
+    received: float = Field(gt=0, le=2.0**53 / 1000, description="receive time at the node")
+    rssi_dbm: float | None = Field(ge=-200, le=50, allow_inf_nan=False)
+    readings: ReadingsModel  # type: ignore[valid-type]
+    robot: Point | None = None
+    target: Point | None = None
+
+
+class ObservationModel(_ObservationFields):
+    """One stored observation; ``id`` is its place in the node's store (the SSE event id)."""
+
+    id: int = Field(ge=1)
+
+
+class IngestedObservation(_ObservationFields):
+    """An observation posted by a relaying node (its upstream id, if any, is ignored)."""
+
+    id: int | None = Field(default=None, ge=0)
+
+
+class ObservationPage(BaseModel):
+    items: list[ObservationModel]
+    next_after_id: int | None = Field(
+        description="pass as after_id for the next page; null when this page is the last"
+    )
+
+
+class IngestBatch(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    observations: list[IngestedObservation] = Field(max_length=MAX_INGEST_BATCH)
+
+
+class IngestResult(BaseModel):
+    accepted: int = Field(description="observations newly stored")
+    duplicates: int = Field(description="observations already stored (same thing and seq)")

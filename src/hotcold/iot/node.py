@@ -1,0 +1,372 @@
+"""The sensor node: receives the platforms' packets, stores them, streams and serves them.
+
+Data path of one datagram (all on the node's event loop except the database write)::
+
+    UDP datagram ─ packet.decode (size, header, HMAC, body) ─ replay/order check
+        ─ RSSI + positions (rssi.RssiProvider) ─ batch ─ store.insert (one transaction, on
+        the writer thread) ─ hub.publish (SSE subscribers) ─ relays
+
+A reading is *accepted* once its batch is committed; only accepted readings are streamed,
+served or relayed, so a crash loses nothing that anybody has seen. Rejected datagrams are
+counted by reason (``errors.REJECT_REASONS``) and never raise out of the receive path.
+
+Starting a node in-process (tests, ``hotcold demo``)::
+
+    from hotcold.iot.node import NodeConfig, start_node
+    node = start_node(NodeConfig(db="node.db", keys="keys.json"))   # ports chosen by the OS
+    node.url, node.udp_address, node.admin_token   # http://127.0.0.1:PORT, (host, port), hct_...
+    node.stop()
+
+``await serve(config)`` runs the same node on the caller's event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import socket
+import threading
+import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hotcold.iot import packet as pk
+from hotcold.iot.auth import TokenStore
+from hotcold.iot.errors import REJECT_REASONS, PacketError
+from hotcold.iot.hub import Hub
+from hotcold.iot.keys import load_keys
+from hotcold.iot.rssi import NoRssi, RssiProvider
+from hotcold.iot.store import Observation, ObservationStore, SqliteStore
+
+__all__ = ["NodeConfig", "RunningNode", "SensorNode", "serve", "start_node"]
+
+log = logging.getLogger("hotcold.iot.node")
+RECENT_SEQS = 256  # per platform: recently accepted seqs, to tell a replay from reordering
+UDP_RCVBUF = 4 << 20  # receive buffer [bytes]: absorbs bursts while a batch is committed
+
+
+@dataclass
+class NodeConfig:
+    """Everything a node needs. ``keys``: a key file path or a dict platform id -> key.
+    Port 0 lets the OS choose (see ``RunningNode.url`` / ``udp_address``)."""
+
+    db: str | Path
+    keys: str | Path | dict
+    node_id: str = "node"
+    udp_host: str = "127.0.0.1"
+    udp_port: int = 0
+    http_host: str = "127.0.0.1"
+    http_port: int = 0
+    rssi: RssiProvider | None = None
+    heartbeat_s: float = 15.0  # SSE comment heartbeat period [s]
+    synchronous: str = "FULL"  # SQLite: FULL survives a power cut, NORMAL a process crash
+    relays: list = field(default_factory=list)  # relay.RelayConfig: upstream nodes
+
+
+class SensorNode:
+    """The node's state and receive path, independent of the HTTP server."""
+
+    def __init__(
+        self,
+        node_id: str,
+        store: ObservationStore,
+        tokens: TokenStore,
+        keys: dict[str, bytes],
+        rssi: RssiProvider | None = None,
+        heartbeat_s: float = 15.0,
+    ) -> None:
+        self.node_id = node_id
+        self.store = store
+        self.tokens = tokens
+        self.keys = dict(keys)
+        self.rssi = rssi if rssi is not None else NoRssi()
+        self.heartbeat_s = heartbeat_s
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        self.accepted = 0
+        self.store_failures = 0  # observations whose batch could not be committed
+        self.relays: list = []
+        self.hub: Hub | None = None  # made on the loop in start()
+        self._last_seq: dict[str, int] = store.max_seqs()
+        self.last_seen: dict[str, float] = {t.thing: t.last_seen for t in store.things()}
+        self.stored = store.count()
+        self._recent: dict[str, deque] = {}
+        self._pending: list[Observation] = []
+        self._flushing = False
+        self._writer = ThreadPoolExecutor(1, thread_name_prefix="hotcold-store")
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._idle = asyncio.Event()
+
+    # -- receive path ------------------------------------------------------------------
+    def on_datagram(self, data: bytes, received: float | None = None) -> None:
+        """Handle one datagram; never raises (a rejection is counted)."""
+        received = time.time() if received is None else received
+        try:
+            p = pk.decode(data, self.keys)
+            self._check_order(p)
+            rssi, robot, target = self.rssi.measure(p.platform_id, received)
+        except PacketError as exc:
+            self.rejected[exc.reason] += 1
+            return
+        except Exception:  # noqa: BLE001 - a broken RSSI provider must not stop the node
+            log.exception("receive path failed on a datagram; it is dropped")
+            self.rejected["malformed"] += 1
+            return
+        self._accept_seq(p)
+        ob = Observation(
+            thing=p.platform_id,
+            seq=p.seq,
+            time=p.time,
+            received=received,
+            rssi_dbm=rssi,
+            readings=p.readings.as_dict(),
+            robot=robot,
+            target=target,
+        )
+        self.submit([ob])
+
+    def _check_order(self, p: pk.Packet) -> None:
+        last = self._last_seq.get(p.platform_id)
+        if last is None or p.seq > last:
+            return
+        recent = self._recent.get(p.platform_id)
+        if (recent is not None and p.seq in recent) or self.store.has_seq(p.platform_id, p.seq):
+            raise PacketError("replayed", f"seq {p.seq} of {p.platform_id} was accepted already")
+        raise PacketError("out_of_order", f"seq {p.seq} of {p.platform_id} is below {last}")
+
+    def _accept_seq(self, p: pk.Packet) -> None:
+        self._last_seq[p.platform_id] = p.seq
+        recent = self._recent.get(p.platform_id)
+        if recent is None:
+            recent = self._recent[p.platform_id] = deque(maxlen=RECENT_SEQS)
+        recent.append(p.seq)
+
+    def submit(self, observations: list[Observation]) -> None:
+        """Queue observations for the next committed batch (on the loop)."""
+        self._pending.extend(observations)
+        if not self._flushing:
+            self._flushing = True
+            self._idle.clear()
+            asyncio.get_running_loop().create_task(self._flush())
+
+    async def _flush(self) -> None:
+        loop = asyncio.get_running_loop()
+        try:
+            while self._pending:
+                batch, self._pending = self._pending, []
+                try:
+                    stored = await loop.run_in_executor(self._writer, self.store.insert, batch)
+                except Exception:  # noqa: BLE001 - e.g. a full disk: the batch is not accepted
+                    log.exception("could not store a batch of %d observations", len(batch))
+                    self.store_failures += len(batch)
+                    continue
+                self._published(stored)
+        finally:
+            self._flushing = False
+            self._idle.set()
+
+    async def insert(self, observations: list[Observation]) -> list[Observation]:
+        """Store observations from elsewhere (ingest) in order with the receive path; return
+        the newly stored ones (published to the stream)."""
+        await self.drain()
+        loop = asyncio.get_running_loop()
+        stored = await loop.run_in_executor(self._writer, self.store.insert, observations)
+        self._published(stored)
+        return stored
+
+    def _published(self, stored: list[Observation]) -> None:
+        self.accepted += len(stored)
+        self.stored += len(stored)
+        for ob in stored:
+            if ob.received > self.last_seen.get(ob.thing, float("-inf")):
+                self.last_seen[ob.thing] = ob.received
+        self.hub.publish(stored)
+
+    async def drain(self) -> None:
+        """Wait until every queued observation is committed and published."""
+        while self._flushing:
+            await self._idle.wait()
+
+    async def read(self, fn, *args, **kwargs):
+        """Run a store read off the loop."""
+        loop = asyncio.get_running_loop()
+        return await loop.run_in_executor(None, lambda: fn(*args, **kwargs))
+
+    def start(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        self.hub = Hub()
+        self._idle = asyncio.Event()
+        self._idle.set()
+
+    def close(self) -> None:
+        self._writer.shutdown(wait=True)
+
+
+class _Datagrams(asyncio.DatagramProtocol):
+    def __init__(self, node: SensorNode) -> None:
+        self.node = node
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        self.node.on_datagram(data)
+
+    def error_received(self, exc: Exception) -> None:  # ICMP errors on a UDP socket
+        log.debug("UDP error: %s", exc)
+
+
+def _bind(kind: int, host: str, port: int) -> socket.socket:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, kind)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    if kind == socket.SOCK_DGRAM:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF)
+    sock.bind((host, port))
+    sock.setblocking(False)
+    return sock
+
+
+@dataclass
+class _Bound:
+    node: SensorNode
+    udp_address: tuple[str, int]
+    http_address: tuple[str, int]
+    admin_token: str | None
+
+
+async def serve(
+    config: NodeConfig,
+    *,
+    started: asyncio.Future | None = None,
+    stop: asyncio.Event | None = None,
+) -> None:
+    """Run a node on the running loop until ``stop`` is set (or the task is cancelled).
+
+    ``started`` (if given) receives a ``_Bound`` with the node, the bound addresses and the
+    admin token created on first start (None when the database had tokens already).
+    """
+    import uvicorn
+
+    from hotcold.iot.api import build_app
+    from hotcold.iot.relay import Relay
+
+    keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
+    store = SqliteStore(config.db, synchronous=config.synchronous)
+    tokens = TokenStore(config.db)
+    admin = tokens.ensure_admin()
+    node = SensorNode(config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s)
+    node.start()
+    loop = asyncio.get_running_loop()
+    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port)
+    tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port)
+    transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)
+    app = build_app(node)
+    server = uvicorn.Server(
+        uvicorn.Config(
+            app, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1
+        )
+    )
+    server.install_signal_handlers = lambda: None  # type: ignore[method-assign]
+    serving = loop.create_task(server.serve(sockets=[tcp]))
+    relays = [Relay(node, rc) for rc in config.relays]
+    relay_tasks = [loop.create_task(r.run()) for r in relays]
+    node.relays = relays
+    try:
+        while not server.started:
+            if serving.done():
+                serving.result()
+            await asyncio.sleep(0.01)
+        if started is not None and not started.done():
+            started.set_result(_Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin))
+        if stop is None:
+            await asyncio.Event().wait()
+        else:
+            await stop.wait()
+    finally:
+        transport.close()
+        for t in relay_tasks:
+            t.cancel()
+        await asyncio.gather(*relay_tasks, return_exceptions=True)
+        await node.drain()
+        server.should_exit = True
+        await asyncio.gather(serving, return_exceptions=True)
+        tcp.close()
+        node.close()
+        store.close()
+        tokens.close()
+
+
+class RunningNode:
+    """A node running on its own event loop in a background thread (see :func:`start_node`)."""
+
+    def __init__(self, config: NodeConfig, timeout_s: float = 30.0) -> None:
+        self.config = config
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+        self._bound: _Bound | None = None
+        self._thread = threading.Thread(target=self._run, name="hotcold-node", daemon=True)
+        self._thread.start()
+        if not self._ready.wait(timeout_s):
+            raise TimeoutError("the node did not start")
+        if self._error is not None:
+            raise self._error
+
+    def _run(self) -> None:
+        async def main() -> None:
+            self._loop = asyncio.get_running_loop()
+            self._stop = asyncio.Event()
+            started = self._loop.create_future()
+            task = self._loop.create_task(serve(self.config, started=started, stop=self._stop))
+            done, _ = await asyncio.wait({started, task}, return_when=asyncio.FIRST_COMPLETED)
+            if started.done():
+                self._bound = started.result()
+            else:
+                self._error = task.exception() or RuntimeError("the node stopped at start")
+            self._ready.set()
+            await asyncio.gather(task, return_exceptions=True)
+
+        try:
+            asyncio.run(main())
+        except BaseException as exc:  # noqa: BLE001 - reported to the starting thread
+            self._error = exc
+            self._ready.set()
+
+    @property
+    def node(self) -> SensorNode:
+        return self._bound.node
+
+    @property
+    def udp_address(self) -> tuple[str, int]:
+        return self._bound.udp_address
+
+    @property
+    def http_address(self) -> tuple[str, int]:
+        return self._bound.http_address
+
+    @property
+    def url(self) -> str:
+        host, port = self._bound.http_address
+        return f"http://{host}:{port}"
+
+    @property
+    def admin_token(self) -> str | None:
+        return self._bound.admin_token
+
+    def call(self, coro_fn, *args, timeout_s: float = 30.0):
+        """Run ``coro_fn(*args)`` on the node's loop and return its result."""
+        return asyncio.run_coroutine_threadsafe(coro_fn(*args), self._loop).result(timeout_s)
+
+    def stop(self, timeout_s: float = 30.0) -> None:
+        if self._thread.is_alive():
+            self._loop.call_soon_threadsafe(self._stop.set)
+            self._thread.join(timeout_s)
+
+    def __enter__(self) -> RunningNode:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def start_node(config: NodeConfig, timeout_s: float = 30.0) -> RunningNode:
+    """Start a node in a background thread; returns once it receives and serves."""
+    return RunningNode(config, timeout_s)
