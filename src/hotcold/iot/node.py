@@ -216,7 +216,11 @@ class _Datagrams(asyncio.DatagramProtocol):
 
 def _bind(kind: int, host: str, port: int) -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, kind)
+    # proto given: asyncio sets TCP_NODELAY only on sockets whose proto is IPPROTO_TCP (an
+    # accepted socket inherits it), and without it every response waits ~40 ms (Nagle and
+    # delayed ACK on the header/body pair)
+    proto = socket.IPPROTO_TCP if kind == socket.SOCK_STREAM else socket.IPPROTO_UDP
+    sock = socket.socket(family, kind, proto)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     if kind == socket.SOCK_DGRAM:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF)

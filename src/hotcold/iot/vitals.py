@@ -90,8 +90,8 @@ class VitalsGenerator:
         self._temp = _OU(36.8, 0.05, 600.0)
         self._scl = _OU(5.0, 0.5, 120.0)
         self._t = 0.0
-        self._beat = self.rng.uniform()  # phase of the heart beat [0, 1)
-        self._breath = self.rng.uniform(0, 2 * math.pi)  # breathing phase [rad]
+        self._beat = float(self.rng.uniform())  # phase of the heart beat [0, 1)
+        self._breath = float(self.rng.uniform(0, 2 * math.pi))  # breathing phase [rad]
         self._scr: list[tuple[float, float]] = []  # (onset time [s], amplitude [uS])
         self._fired = 0
         self._fall_at: float | None = None
@@ -127,7 +127,7 @@ class VitalsGenerator:
             raise ConfigError(f"time {t_s} s is before the previous sample at {self._t} s")
         dt = max(t_s - self._t, 1.0 / ECG_RATE_HZ)
         n_ecg = int(round(min(dt, 1.0) * ECG_RATE_HZ))
-        z = self.rng.standard_normal(8)
+        z = [float(x) for x in self.rng.standard_normal(8)]
         self._fire_events(t_s)
         fall = self._fall_gain(t_s)
         hr_rest = self._hr.step(dt, z[0])
