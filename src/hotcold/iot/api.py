@@ -6,8 +6,6 @@ token check runs before any parameter is looked at (``auth.require``).
 
 from __future__ import annotations
 
-import asyncio
-import time
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
@@ -188,35 +186,24 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
             async for chunk, upto in _backlog(node, thing, last_event_id):
                 yield chunk
                 last = upto
-        next_beat = time.monotonic() + node.heartbeat_s
         while True:
+            await sub.wake.wait()
             if sub.overflowed:  # fell behind: what the queue lost is in the store
-                while not sub.queue.empty():
-                    sub.queue.get_nowait()
+                sub.take()
                 sub.overflowed = False
                 async for chunk, upto in _backlog(node, thing, last):
                     yield chunk
                     last = upto
-            try:
-                first = await asyncio.wait_for(
-                    sub.queue.get(), max(0.0, next_beat - time.monotonic())
-                )
-            except TimeoutError:
-                first = None
             out = []
-            if first is not None:
-                frames = [first]
-                while len(frames) < 256 and not sub.queue.empty():
-                    frames.append(sub.queue.get_nowait())
-                for f in frames:
-                    if f.id > last:
-                        out.append(f.data)
-                        last = f.id
-            if time.monotonic() >= next_beat:
+            for f in sub.take():
+                if f.id > last:
+                    out.append(f.data)
+                    last = f.id
+            if sub.beat:
+                sub.beat = False
                 if node.tokens.verify(token) is None:
                     return
                 out.append(b": heartbeat\n\n")
-                next_beat = time.monotonic() + node.heartbeat_s
             if out:
                 yield b"".join(out)
     finally:

@@ -1,15 +1,18 @@
 """Fan-out of stored observations to live stream subscribers.
 
 Each observation is serialised once into its SSE frame; every subscriber has a bounded queue
-of frames. A subscriber that falls behind by more than its queue is not slowed down nor are
-frames dropped silently: it is marked ``overflowed`` and its stream re-reads from the store
-after the last id it sent, so a slow client sees every observation exactly once.
+of frames (a deque and an event: no future, task or timer per frame). A subscriber that falls
+behind by more than its queue is not slowed down nor are frames dropped silently: it is marked
+``overflowed`` and its stream re-reads from the store after the last id it sent, so a slow
+client sees every observation exactly once. ``beat`` wakes every subscriber for its heartbeat
+(one timer for all of them).
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+from collections import deque
 from dataclasses import dataclass, field
 
 from hotcold.iot.store import Observation
@@ -32,8 +35,17 @@ def sse_frame(ob: Observation) -> Frame:
 @dataclass(eq=False)
 class Subscription:
     thing: str | None
-    queue: asyncio.Queue = field(default_factory=lambda: asyncio.Queue(maxsize=Hub.QUEUE_FRAMES))
+    frames: deque = field(default_factory=deque)
+    wake: asyncio.Event = field(default_factory=asyncio.Event)
     overflowed: bool = False
+    beat: bool = False  # a heartbeat is due
+
+    def take(self) -> list[Frame]:
+        """Every queued frame, oldest first (and clear the wake-up)."""
+        self.wake.clear()
+        out = list(self.frames)
+        self.frames.clear()
+        return out
 
 
 class Hub:
@@ -64,13 +76,25 @@ class Hub:
         for sub in self._subs:
             if sub.overflowed:
                 continue
-            for f in frames:
-                if sub.thing is not None and f.thing != sub.thing:
-                    continue
-                try:
-                    sub.queue.put_nowait(f)
-                except asyncio.QueueFull:
-                    sub.overflowed = True
-                    break
+            mine = frames if sub.thing is None else [f for f in frames if f.thing == sub.thing]
+            if not mine:
+                continue
+            if len(sub.frames) + len(mine) > self.QUEUE_FRAMES:
+                sub.overflowed = True
+                sub.frames.clear()
+            else:
+                sub.frames.extend(mine)
+            sub.wake.set()
         self.new_data.set()
         self.new_data = asyncio.Event()
+
+    def beat(self) -> None:
+        """Mark a heartbeat due on every subscriber and wake it."""
+        for sub in self._subs:
+            sub.beat = True
+            sub.wake.set()
+
+    async def run_heartbeat(self, period_s: float) -> None:
+        while True:
+            await asyncio.sleep(period_s)
+            self.beat()

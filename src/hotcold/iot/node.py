@@ -273,6 +273,7 @@ async def serve(
     serving = loop.create_task(server.serve(sockets=[tcp]))
     relays = [Relay(node, rc) for rc in config.relays]
     relay_tasks = [loop.create_task(r.run()) for r in relays]
+    relay_tasks.append(loop.create_task(node.hub.run_heartbeat(config.heartbeat_s)))
     node.relays = relays
     try:
         while not server.started:

@@ -237,8 +237,9 @@ def decode(datagram: bytes, keys: dict[str, bytes]) -> Packet:
     ):
         raise PacketError("malformed", f"ecg must be 1..{MAX_ECG_SAMPLES} int16 samples")
     ecg = _le(array("h", ecg_raw))
+    limit_uv = round(ECG_LIMIT_MV * 1000)
+    if min(ecg) < -limit_uv or max(ecg) > limit_uv:
+        raise PacketError("malformed", f"an ecg_mv sample is outside +-{ECG_LIMIT_MV} mV")
     ecg_mv = tuple(s / 1000.0 for s in ecg)
-    for x in ecg_mv:
-        _check_range("ecg_mv sample", x, -ECG_LIMIT_MV, ECG_LIMIT_MV)
     readings = Readings(**values, ecg_mv=ecg_mv, body_position=BODY_POSITIONS[pos])
     return Packet(platform_id=pid, seq=seq, time=t_ms / 1000.0, readings=readings)
