@@ -243,3 +243,42 @@ def test_node_rssi_source_reports_a_refused_token(node) -> None:
     with pytest.raises(SourceLost, match="refused"):
         src.poll(0.0)
     src.close()
+
+
+def test_platform_command_sends_to_the_node(node, token, tmp_path, capsys) -> None:
+    from hotcold.cli import run
+    from hotcold.iot.keys import add_platform
+
+    add_platform(tmp_path / "keys.json", "P2", KEYS["P2"])  # P1 has larger seqs already
+    before = node.node.store.count()
+    host, port = node.udp_address
+    keys = str(tmp_path / "keys.json")
+    argv = ["platform", "--id", "P2", "--key-file", keys, "--to", f"{host}:{port}",
+            "--count", "3", "--interval", "0.05", "--events", "fall@0"]  # fmt: skip
+    assert run(argv) == 0
+    assert "sent 3 packets" in capsys.readouterr().out
+    wait_until(lambda: node.node.store.count() == before + 3, what="three packets")
+    assert get(node, "/v1/things/P2/latest", token).json()["readings"]["body_position"] == "prone"
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["platform", "--id", "P9", "--key-file", "{keys}"], "no key for platform 'P9'"),
+        (["platform", "--id", "P1", "--key-file", "{keys}", "--to", "localhost"], "IP:PORT"),
+        (["platform", "--id", "P1", "--key-file", "{keys}", "--events", "jump@3"], "jump@3"),
+        (["platform", "--id", "P1", "--key-file", "{tmp}/none.json"], "No such file"),
+        (["node", "--http", "127.0.0.1:99999"], "IP:PORT"),
+        (["node", "--keys", "{keys}", "--relay", "http://127.0.0.1:1"], "go together"),
+        (["tokens", "create", "x y", "--db", "{tmp}/t.db"], "token name"),
+    ],
+)
+def test_bad_command_lines_exit_2_with_one_line(argv, message, tmp_path, capsys) -> None:
+    from hotcold.cli import run
+    from hotcold.iot.keys import add_platform
+
+    add_platform(tmp_path / "keys.json", "P1")
+    argv = [a.format(keys=tmp_path / "keys.json", tmp=tmp_path) for a in argv]
+    assert run(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err

@@ -138,3 +138,15 @@ def test_tokens_hashed_scoped_revocable(tmp_path) -> None:
         tokens.create("bob", ["write"])
     with pytest.raises(ConfigError, match="name"):
         tokens.create("bad name")
+
+
+def test_the_wal_is_checkpointed_off_the_commit_path_and_truncated_on_close(tmp_path) -> None:
+    s = SqliteStore(tmp_path / "w.db", synchronous="NORMAL")
+    auto = s._db.execute("PRAGMA wal_autocheckpoint").fetchone()[0]
+    assert auto == 0  # no commit waits for a checkpoint
+    s.insert([ob("P1", i) for i in range(3000)])
+    wal = tmp_path / "w.db-wal"
+    assert wal.stat().st_size > 0
+    s.close()
+    assert not wal.exists() or wal.stat().st_size == 0
+    assert SqliteStore(tmp_path / "w.db").count() == 3000

@@ -23,6 +23,7 @@ A server database (PostgreSQL: ``BIGSERIAL`` id, the same UNIQUE constraint,
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sqlite3
 import threading
@@ -169,6 +170,8 @@ class SqliteStore:
     ``"NORMAL"`` (survives a crash of the process, not of the machine; faster).
     """
 
+    CHECKPOINT_S = 1.0  # period of the background WAL checkpoint [s]
+
     def __init__(self, path: str | Path, *, synchronous: str = "FULL") -> None:
         if synchronous not in ("FULL", "NORMAL"):
             raise ValueError("synchronous must be 'FULL' or 'NORMAL'")
@@ -179,6 +182,14 @@ class SqliteStore:
         )
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute(f"PRAGMA synchronous={synchronous}")
+        # the WAL is copied back into the database by a thread of its own (a PASSIVE
+        # checkpoint never blocks a writer), not by whichever commit crosses 1000 pages:
+        # that commit would wait for the copy and its fsyncs, a stall of the whole stream
+        self._db.execute("PRAGMA wal_autocheckpoint=0")
+        self._closed = threading.Event()
+        self._checkpointer = threading.Thread(
+            target=self._checkpoint_loop, name="hotcold-store-checkpoint", daemon=True
+        )
         self._db.execute("PRAGMA foreign_keys=ON")
         with self._lock:
             self._db.execute("BEGIN IMMEDIATE")
@@ -189,6 +200,17 @@ class SqliteStore:
             except BaseException:
                 self._db.execute("ROLLBACK")
                 raise
+        self._checkpointer.start()
+
+    def _checkpoint_loop(self) -> None:
+        db = sqlite3.connect(str(self.path), isolation_level=None, timeout=30.0)
+        try:
+            while not self._closed.wait(self.CHECKPOINT_S):
+                # busy or closing: the next round tries again
+                with contextlib.suppress(sqlite3.Error):
+                    db.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchall()
+        finally:
+            db.close()
 
     # -- writing ---------------------------------------------------------------------------
     def insert(self, observations: Sequence[Observation]) -> list[Observation]:
@@ -302,7 +324,12 @@ class SqliteStore:
         return int(row[0]) if row else 0
 
     def close(self):
+        self._closed.set()
+        if self._checkpointer.is_alive():
+            self._checkpointer.join(5.0)
         with self._lock:
+            with contextlib.suppress(sqlite3.Error):
+                self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
             self._db.close()
 
 
