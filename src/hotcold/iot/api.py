@@ -6,6 +6,7 @@ token check runs before any parameter is looked at (``auth.require``).
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
@@ -40,6 +41,9 @@ DATASTREAMS: tuple[Datastream, ...] = (
 )
 _STREAM_NAMES = [d.name for d in DATASTREAMS]
 MAX_PAGE = 1000
+#: a stream writes at most once per this interval [s]: under load, each write to a socket
+#: costs more than the events in it, so batching them bounds the node's CPU per event
+COALESCE_S = 0.01
 BACKLOG_PAGE = 500
 NOT_FOUND = {404: {"description": "no such thing (for an authorised caller)"}}
 AUTH_ERRORS = {
@@ -186,8 +190,13 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
             async for chunk, upto in _backlog(node, thing, last_event_id):
                 yield chunk
                 last = upto
+        loop = asyncio.get_running_loop()
+        sent_at = 0.0
         while True:
             await sub.wake.wait()
+            linger = sent_at + COALESCE_S - loop.time()
+            if linger > 0:  # gather what arrives meanwhile into one write
+                await asyncio.sleep(linger)
             if sub.overflowed:  # fell behind: what the queue lost is in the store
                 sub.take()
                 sub.overflowed = False
@@ -205,6 +214,7 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
                     return
                 out.append(b": heartbeat\n\n")
             if out:
+                sent_at = loop.time()
                 yield b"".join(out)
     finally:
         hub.unsubscribe(sub)
