@@ -282,3 +282,30 @@ def test_bad_command_lines_exit_2_with_one_line(argv, message, tmp_path, capsys)
     assert run(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_ingest_is_served_while_packets_stream_in(node, token) -> None:
+    import threading
+
+    s = Sender("P2", KEYS["P2"], node.udp_address, seq=2 * 10**13)
+    stop = threading.Event()
+
+    def flood() -> None:  # ~500 packets/s, bounded to 5 s
+        deadline = time.monotonic() + 5
+        while not stop.is_set() and time.monotonic() < deadline:
+            s.send(5)
+            time.sleep(0.01)
+
+    t = threading.Thread(target=flood, daemon=True)
+    t.start()
+    try:
+        ob = get(node, "/v1/things/P1/latest", token).json()
+        for i in range(5):
+            batch = [dict(ob, thing="R7", seq=10 * i + k) for k in range(10)]
+            r = httpx.post(node.url + "/v1/ingest", json={"observations": batch},
+                           headers=auth(token), timeout=3)  # fmt: skip
+            assert r.json() == {"accepted": 10, "duplicates": 0}
+    finally:
+        stop.set()
+        t.join(5)
+    assert [o.seq for o in node.node.store.query("R7", limit=100)] == list(range(50))

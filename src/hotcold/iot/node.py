@@ -142,9 +142,10 @@ class SensorNode:
             recent = self._recent[p.platform_id] = deque(maxlen=RECENT_SEQS)
         recent.append(p.seq)
 
-    def submit(self, observations: list[Observation]) -> None:
-        """Queue observations for the next committed batch (on the loop)."""
-        self._pending.extend(observations)
+    def submit(self, observations: list[Observation], done: asyncio.Future | None = None) -> None:
+        """Queue observations for the next committed batch (on the loop); ``done`` (if given)
+        receives the newly stored ones once their batch is committed."""
+        self._pending.append((observations, done))
         if not self._flushing:
             self._flushing = True
             self._idle.clear()
@@ -154,26 +155,36 @@ class SensorNode:
         loop = asyncio.get_running_loop()
         try:
             while self._pending:
-                batch, self._pending = self._pending, []
+                items, self._pending = self._pending, []
+                batch = [ob for obs, _ in items for ob in obs]
                 try:
                     stored = await loop.run_in_executor(self._writer, self.store.insert, batch)
-                except Exception:  # noqa: BLE001 - e.g. a full disk: the batch is not accepted
+                except Exception as exc:  # noqa: BLE001 - e.g. a full disk: not accepted
                     log.exception("could not store a batch of %d observations", len(batch))
                     self.store_failures += len(batch)
+                    for _, done in items:
+                        if done is not None and not done.done():
+                            done.set_exception(exc)
                     continue
                 self._published(stored)
+                by_key = {(ob.thing, ob.seq): ob for ob in stored}
+                for obs, done in items:
+                    if done is None or done.done():
+                        continue
+                    mine = [
+                        by_key.pop((ob.thing, ob.seq)) for ob in obs if (ob.thing, ob.seq) in by_key
+                    ]
+                    done.set_result(mine)
         finally:
             self._flushing = False
             self._idle.set()
 
     async def insert(self, observations: list[Observation]) -> list[Observation]:
-        """Store observations from elsewhere (ingest) in order with the receive path; return
-        the newly stored ones (published to the stream)."""
-        await self.drain()
-        loop = asyncio.get_running_loop()
-        stored = await loop.run_in_executor(self._writer, self.store.insert, observations)
-        self._published(stored)
-        return stored
+        """Store observations from elsewhere (ingest) in the same batches as the receive path;
+        return the newly stored ones (published to the stream) once committed."""
+        done = asyncio.get_running_loop().create_future()
+        self.submit(list(observations), done)
+        return await done
 
     def _published(self, stored: list[Observation]) -> None:
         self.accepted += len(stored)
