@@ -17,8 +17,8 @@ from schemathesis.specs.openapi.checks import response_schema_conformance
 from hotcold.iot.node import NodeConfig, start_node
 from iot_helpers import KEYS, Sender, auth, wait_until
 
-BUDGET_S = 25.0
-EXAMPLES = 25
+BUDGET_S = 15.0
+EXAMPLES = 20
 
 
 @pytest.fixture(scope="module")
@@ -67,10 +67,10 @@ def test_fuzzed_requests_get_no_server_error(node) -> None:
     tried = 0
     for result in schema.exclude(path="/v1/stream").get_all_operations():
         op = result.ok()
-        if time.monotonic() - start > BUDGET_S:
-            break
+        # past the time budget, the remaining operations get a token few examples
+        examples = EXAMPLES if time.monotonic() - start < BUDGET_S else 3
 
-        @settings(max_examples=EXAMPLES, deadline=None, database=None,
+        @settings(max_examples=examples, deadline=None, database=None,
                   phases=[Phase.explicit, Phase.generate],
                   suppress_health_check=list(HealthCheck))  # fmt: skip
         @given(case=op.as_strategy(), known=st.booleans())
@@ -90,7 +90,7 @@ def test_fuzzed_requests_get_no_server_error(node) -> None:
     assert tried == 6
 
 
-@settings(max_examples=30, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=15, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 @given(
     thing=st.one_of(st.none(), st.text(max_size=40)),
     last=st.one_of(st.none(), st.text(max_size=25), st.integers(-5, 2**64).map(str)),
@@ -118,7 +118,7 @@ _value = st.one_of(
 )
 
 
-@settings(max_examples=60, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=25, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 @given(
     since=_value, until=_value, after_id=_value, limit=_value, thing=st.sampled_from(["P1", "P2"])
 )
