@@ -309,3 +309,20 @@ def test_ingest_is_served_while_packets_stream_in(node, token) -> None:
         stop.set()
         t.join(5)
     assert [o.seq for o in node.node.store.query("R7", limit=100)] == list(range(50))
+
+
+def test_a_subscriber_that_falls_behind_is_caught_up_from_the_store(tmp_path, monkeypatch) -> None:
+    from hotcold.iot.hub import Hub
+
+    monkeypatch.setattr(Hub, "QUEUE_FRAMES", 2)  # any burst of 3 overflows a subscriber
+    with start_node(NodeConfig(db=tmp_path / "n.db", keys=KEYS)) as n:
+        reader = SSEReader(n.url, n.admin_token)
+        s = Sender("P1", KEY1, n.udp_address, seq=1)
+        for _ in range(10):
+            s.send(10)  # bursts of 10 datagrams: batches above the queue's size
+        wait_until(lambda: len(reader.events) >= 100, 10, "all 100 events")
+        time.sleep(0.2)
+        reader.close()
+        assert reader.ids == [o.id for o in n.node.store.after(0, limit=1000)]
+        assert [e[2]["seq"] for e in reader.events] == list(range(1, 101))
+        assert n.node.hub.overflows > 0  # the catch-up path did run

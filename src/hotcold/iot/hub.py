@@ -55,6 +55,7 @@ class Hub:
 
     def __init__(self) -> None:
         self._subs: set[Subscription] = set()
+        self.overflows = 0  # times a subscriber fell behind and was caught up from the store
         self.new_data = asyncio.Event()  # set on every publish (the relay waits on it)
 
     def subscribe(self, thing: str | None = None) -> Subscription:
@@ -82,6 +83,7 @@ class Hub:
             if len(sub.frames) + len(mine) > self.QUEUE_FRAMES:
                 sub.overflowed = True
                 sub.frames.clear()
+                self.overflows += 1
             else:
                 sub.frames.extend(mine)
             sub.wake.set()
