@@ -37,9 +37,9 @@ from hotcold.mobility import (
 from hotcold.policies.config import pack_policy
 from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
 from hotcold.radio import RADIO_DTYPE, pack_radio
-from hotcold.registry import CYCLE_ORDERS, SAFETY_FILTERS
+from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, stream_keys
-from hotcold.safety import SAFETY_DTYPE
+from hotcold.safety import SAFETY_DTYPE, pack_safety
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
 from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
@@ -205,7 +205,7 @@ class _World:
                 cfg.robot.turn_cycles,
                 math.radians(cfg.robot.free_turn_deg),
             )
-            self.safety[c] = (SAFETY_FILTERS[cfg.robot.safety],)
+            self.safety[c] = pack_safety(cfg.robot.safety)
             self.metrics[c] = (
                 link.range_m,
                 int(cfg.metrics.skip_first_distance),
