@@ -105,6 +105,7 @@ def node(
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
     import os
+    import signal
 
     from hotcold.errors import ConfigError
     from hotcold.iot.keys import load_keys
@@ -130,8 +131,11 @@ def node(
     )  # fmt: skip
 
     async def main() -> None:
-        started = asyncio.get_running_loop().create_future()
-        task = asyncio.ensure_future(serve(config, started=started))
+        loop = asyncio.get_running_loop()
+        started = loop.create_future()
+        stop = asyncio.Event()
+        loop.add_signal_handler(signal.SIGTERM, stop.set)  # a clean stop, as on Ctrl-C
+        task = asyncio.ensure_future(serve(config, started=started, stop=stop))
         await asyncio.wait({started, task}, return_when=asyncio.FIRST_COMPLETED)
         if task.done():
             task.result()
