@@ -11,9 +11,9 @@ from hotcold.radio import (
     RadioConfig,
     ShadowZone,
     SigmaSegment,
+    mean_rss,
     pack_radio,
     sample,
-    sample_at,
     sigma_at,
 )
 from hotcold.sim import SimConfig, simulate
@@ -84,7 +84,11 @@ def test_off_is_the_stationary_sample():
         rng.normal(size=200),
         strict=True,
     ):
-        assert sample_at(rec, d, z, int(k), x, y) == sample(rec, d, z)
+        key = np.uint64(12345)
+        reading, valid = sample(rec, d, z, 0, x, y, key, int(k))
+        plain = mean_rss(rec["intercept_dbm"], rec["slope_db"], d) + 3.7 * z
+        assert reading == plain
+        assert valid == (plain >= rec["sensitivity_dbm"])
 
 
 def test_engine_readings_use_the_sigma_of_cycle_and_position():

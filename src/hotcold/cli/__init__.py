@@ -8,6 +8,7 @@ import typer
 
 from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.follow import follow
+from hotcold.cli.iot import keys_app, node, platform, tokens_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -53,6 +54,10 @@ app.command("testbed")(testbed)
 app.command("follow")(follow)
 app.command("tune")(tune)
 app.add_typer(analyze_app, name="analyze")
+app.command("platform")(platform)
+app.command("node")(node)
+app.add_typer(keys_app, name="keys")
+app.add_typer(tokens_app, name="tokens")
 
 
 def main(argv: list[str] | None = None) -> None:

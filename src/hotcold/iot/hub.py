@@ -1,0 +1,102 @@
+"""Fan-out of stored observations to live stream subscribers.
+
+Each observation is serialised once into its SSE frame; every subscriber has a bounded queue
+of frames (a deque and an event: no future, task or timer per frame). A subscriber that falls
+behind by more than its queue is not slowed down nor are frames dropped silently: it is marked
+``overflowed`` and its stream re-reads from the store after the last id it sent, so a slow
+client sees every observation exactly once. ``beat`` wakes every subscriber for its heartbeat
+(one timer for all of them).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections import deque
+from dataclasses import dataclass, field
+
+from hotcold.iot.store import Observation
+
+__all__ = ["Frame", "Hub", "Subscription", "sse_frame"]
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    id: int
+    thing: str
+    data: bytes  # the complete SSE frame
+
+
+def sse_frame(ob: Observation) -> Frame:
+    data = json.dumps(ob.to_json(), separators=(",", ":"), allow_nan=False)
+    return Frame(ob.id, ob.thing, f"event: observation\nid: {ob.id}\ndata: {data}\n\n".encode())
+
+
+@dataclass(eq=False)
+class Subscription:
+    thing: str | None
+    frames: deque = field(default_factory=deque)
+    wake: asyncio.Event = field(default_factory=asyncio.Event)
+    overflowed: bool = False
+    beat: bool = False  # a heartbeat is due
+
+    def take(self) -> list[Frame]:
+        """Every queued frame, oldest first (and clear the wake-up)."""
+        self.wake.clear()
+        out = list(self.frames)
+        self.frames.clear()
+        return out
+
+
+class Hub:
+    """Subscribers of one event loop; ``publish`` must be called on that loop."""
+
+    QUEUE_FRAMES = 4096
+
+    def __init__(self) -> None:
+        self._subs: set[Subscription] = set()
+        self.overflows = 0  # times a subscriber fell behind and was caught up from the store
+        self.new_data = asyncio.Event()  # set on every publish (the relay waits on it)
+
+    def subscribe(self, thing: str | None = None) -> Subscription:
+        sub = Subscription(thing)
+        self._subs.add(sub)
+        return sub
+
+    def unsubscribe(self, sub: Subscription) -> None:
+        self._subs.discard(sub)
+
+    @property
+    def subscribers(self) -> int:
+        return len(self._subs)
+
+    def publish(self, observations: list[Observation]) -> None:
+        if not observations:
+            return
+        frames = [sse_frame(ob) for ob in observations]
+        for sub in self._subs:
+            if sub.overflowed:
+                continue
+            mine = frames if sub.thing is None else [f for f in frames if f.thing == sub.thing]
+            if not mine:
+                continue
+            if len(sub.frames) + len(mine) > self.QUEUE_FRAMES:
+                sub.overflowed = True
+                sub.frames.clear()
+                self.overflows += 1
+            else:
+                sub.frames.extend(mine)
+            sub.wake.set()
+        self.new_data.set()
+        self.new_data = asyncio.Event()
+
+    def beat(self) -> None:
+        """Mark a heartbeat due on every subscriber and wake it."""
+        for sub in self._subs:
+            sub.beat = True
+            sub.wake.set()
+
+    async def run_heartbeat(self, period_s: float) -> None:
+        while True:
+            await asyncio.sleep(period_s)
+            self.beat()
