@@ -1,0 +1,285 @@
+"""A Biobot: the agent that serves the sensor-data service of one sensor node.
+
+It reads the node over REST (``/health``, ``/v1/things``, ``/v1/things/{id}/observations``) and
+relays the node's live stream (``/v1/stream``, resumed with ``Last-Event-ID`` after a break).
+It keeps the last observations of every platform in memory, so that while the node is out of
+reach it still serves the last known data, marked ``"stale": true``; when the node answers
+again it catches up from the node's stream and serves live data again.
+
+All of it runs on the Biospace's event loop; :meth:`Biobot.run` is the agent's life.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections import deque
+from collections.abc import AsyncIterator
+
+import httpx
+
+from hotcold.iot.sse import aparse_lines
+
+__all__ = ["Biobot"]
+
+_NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
+
+
+class Biobot:
+    """The sensor-data service of the node at ``node_url``.
+
+    ``service_id`` names the service in the registry; ``cache_size`` observations are kept per
+    platform (2,000 = 1,000 s of readings at 0.5 s); ``health_s`` is the period [s] of the
+    reachability check that marks the data stale.
+    """
+
+    def __init__(
+        self,
+        node_url: str,
+        token: str,
+        *,
+        service_id: str,
+        node_id: str | None = None,
+        cache_size: int = 2000,
+        health_s: float = 0.5,
+        timeout_s: float = 2.0,
+    ) -> None:
+        self.node_url = node_url.rstrip("/")
+        self.service_id = service_id
+        self.node_id = node_id or service_id
+        self.cache_size = int(cache_size)
+        self.health_s = float(health_s)
+        self._client = httpx.AsyncClient(
+            base_url=self.node_url,
+            headers={"Authorization": f"Bearer {token}"},
+            timeout=httpx.Timeout(timeout_s, read=None),
+            trust_env=False,
+        )
+        self._timeout_s = timeout_s
+        self.things: dict[str, dict] = {}
+        self._cache: dict[str, deque] = {}
+        self.stale = True  # until the node has answered once
+        self.last_contact: float | None = None
+        self.created = time.time()
+        self.health: dict = {}
+        self.last_event_id: str | None = None
+        self.received = 0
+        self._subscribers: set[asyncio.Queue] = set()
+        self._changed: asyncio.Event | None = None
+        self._on_change = None
+
+    # --- the service's description -------------------------------------------------------
+    def describe(self) -> dict:
+        return {
+            "id": self.service_id,
+            "node_id": self.node_id,
+            "stale": self.stale,
+            "last_contact": self.last_contact,
+            "created": self.created,
+            "things": [self._thing_view(t) for t in self.things.values()],
+        }
+
+    def _thing_view(self, thing: dict) -> dict:
+        cache = self._cache.get(thing["id"])
+        latest = cache[-1] if cache else None
+        return {
+            "id": thing["id"],
+            "name": thing.get("name", thing["id"]),
+            "last_seen": thing.get("last_seen"),
+            "datastreams": thing.get("datastreams", []),
+            "latest_time": latest.get("time") if latest else None,
+        }
+
+    def on_change(self, callback) -> None:
+        """``callback()`` after the description changed (stale flag, platforms)."""
+        self._on_change = callback
+
+    def _changed_now(self) -> None:
+        if self._on_change is not None:
+            self._on_change()
+
+    def _set_stale(self, stale: bool) -> None:
+        if stale == self.stale:
+            return
+        self.stale = stale
+        for q in list(self._subscribers):
+            _offer(q, ("status", {"service": self.service_id, "stale": stale}))
+        self._changed_now()
+
+    # --- the agent's life ----------------------------------------------------------------
+    async def run(self) -> None:
+        """Check the node, follow its stream; never returns until cancelled."""
+        try:
+            await asyncio.gather(self._watch_health(), self._follow_stream())
+        finally:
+            await self._client.aclose()
+            for q in list(self._subscribers):
+                _offer(q, ("retired", {"service": self.service_id}))
+
+    async def _watch_health(self) -> None:
+        while True:
+            try:
+                r = await self._client.get("/health", timeout=self._timeout_s)
+                r.raise_for_status()
+                self.health = r.json()
+                self.last_contact = time.time()
+                await self._refresh_things()
+                self._set_stale(False)
+            except _NET_ERRORS:
+                self._set_stale(True)
+            await asyncio.sleep(self.health_s)
+
+    async def _refresh_things(self) -> None:
+        r = await self._client.get("/v1/things", timeout=self._timeout_s)
+        r.raise_for_status()
+        things = {t["id"]: t for t in r.json()}
+        before = set(self.things)
+        self.things.update(things)
+        if set(self.things) != before:
+            self._changed_now()
+
+    async def _follow_stream(self) -> None:
+        backoff = 0.1
+        while True:
+            headers = {"Last-Event-ID": self.last_event_id} if self.last_event_id else {}
+            try:
+                async with self._client.stream("GET", "/v1/stream", headers=headers) as r:
+                    r.raise_for_status()
+                    backoff = 0.1
+                    async for ev in aparse_lines(r.aiter_lines()):
+                        if ev.event == "observation":
+                            self._ingest(ev.json(), ev.id)
+            except _NET_ERRORS:
+                self._set_stale(True)
+            await asyncio.sleep(backoff)
+            backoff = min(backoff * 2, 1.0)
+
+    def _ingest(self, obs: dict, event_id: str | None) -> None:
+        thing = obs.get("thing")
+        if not isinstance(thing, str):
+            return
+        self.last_event_id = event_id or str(obs.get("id"))
+        self.last_contact = time.time()
+        self.received += 1
+        cache = self._cache.get(thing)
+        if cache is None:
+            cache = self._cache[thing] = deque(maxlen=self.cache_size)
+            self.things.setdefault(thing, {"id": thing, "name": thing, "datastreams": []})
+            self._changed_now()
+        cache.append(obs)
+        self.things[thing]["last_seen"] = obs.get("received") or obs.get("time")
+        if self.stale:
+            self._set_stale(False)
+        for q in list(self._subscribers):
+            _offer(q, ("observation", obs))
+
+    # --- serving -------------------------------------------------------------------------
+    def knows(self, thing: str) -> bool:
+        return thing in self.things or thing in self._cache
+
+    async def observations(
+        self,
+        thing: str,
+        *,
+        since: float | None = None,
+        until: float | None = None,
+        after_id: int | None = None,
+        limit: int = 500,
+    ) -> dict:
+        """Observations of one platform, from the node (live) or the cache (``stale``)."""
+        params = {
+            k: v
+            for k, v in {"since": since, "until": until, "after_id": after_id, "limit": limit}.items()
+            if v is not None
+        }
+        if not self.stale:
+            try:
+                r = await self._client.get(
+                    f"/v1/things/{thing}/observations", params=params, timeout=self._timeout_s
+                )
+                r.raise_for_status()
+                body = r.json()
+                return {
+                    "items": body.get("items", []),
+                    "next_after_id": body.get("next_after_id"),
+                    "stale": False,
+                }
+            except _NET_ERRORS:
+                self._set_stale(True)
+        items = [
+            o
+            for o in self._cache.get(thing, ())
+            if (since is None or o.get("time", 0) >= since)
+            and (until is None or o.get("time", 0) < until)
+            and (after_id is None or o.get("id", 0) > after_id)
+        ][:limit]
+        nxt = items[-1]["id"] if len(items) == limit and items else None
+        return {"items": items, "next_after_id": nxt, "stale": True}
+
+    async def latest(self, thing: str) -> dict | None:
+        """The platform's newest observation, with ``stale`` saying where it came from."""
+        cache = self._cache.get(thing)
+        if not self.stale:
+            try:
+                r = await self._client.get(f"/v1/things/{thing}/latest", timeout=self._timeout_s)
+                if r.status_code == 404:
+                    return None
+                r.raise_for_status()
+                return {**r.json(), "stale": False}
+            except _NET_ERRORS:
+                self._set_stale(True)
+        return {**cache[-1], "stale": True} if cache else None
+
+    async def stream(
+        self, thing: str | None, after_id: int | None, *, keepalive_s: float = 10.0
+    ) -> AsyncIterator[tuple]:
+        """``(event, data)`` pairs: cached observations after ``after_id``, then live ones.
+
+        ``("keepalive", None)`` comes after ``keepalive_s`` without news; the stream ends after
+        a ``"retired"`` or ``"closing"`` item.
+        """
+        q: asyncio.Queue = asyncio.Queue(maxsize=1000)
+        self._subscribers.add(q)
+        try:
+            yield ("status", {"service": self.service_id, "stale": self.stale})
+            if after_id is not None:
+                backlog = [
+                    o
+                    for name, cache in self._cache.items()
+                    if thing is None or name == thing
+                    for o in cache
+                    if o.get("id", 0) > after_id
+                ]
+                for o in sorted(backlog, key=lambda o: o.get("id", 0)):
+                    yield ("observation", o)
+                    after_id = o.get("id", after_id)
+            while True:
+                try:
+                    kind, data = await asyncio.wait_for(q.get(), keepalive_s)
+                except TimeoutError:
+                    yield ("keepalive", None)
+                    continue
+                if kind == "observation":
+                    if thing is not None and data.get("thing") != thing:
+                        continue
+                    if after_id is not None and data.get("id", 0) <= after_id:
+                        continue
+                yield (kind, data)
+                if kind in ("retired", "closing"):
+                    return
+        finally:
+            self._subscribers.discard(q)
+
+    def close_streams(self) -> None:
+        """End every open stream (the Biospace is shutting down); call on the event loop."""
+        for q in list(self._subscribers):
+            _offer(q, ("closing", {"service": self.service_id}))
+
+
+def _offer(q: asyncio.Queue, item) -> None:
+    """Put without blocking; a subscriber that cannot keep up loses its oldest item."""
+    with contextlib.suppress(asyncio.QueueFull):
+        if q.full():
+            q.get_nowait()
+        q.put_nowait(item)

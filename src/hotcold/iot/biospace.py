@@ -1,0 +1,510 @@
+"""A Biospace: the platform that hosts Biobots and makes their services discoverable.
+
+One Biospace process (FastAPI on uvicorn, 127.0.0.1 by default):
+
+* creates a :class:`~hotcold.iot.biobot.Biobot` for each sensor node it finds (DNS-SD
+  ``_hotcold-node._tcp`` on loopback, or nodes named by URL) and retires it when the node's
+  announcement is withdrawn or the node stayed unreachable for ``retire_after_s``;
+* registers each Biobot's sensor-data service in its :class:`ServiceRegistry`;
+* federates with other Biospaces (DNS-SD ``_biospace._tcp`` or peers named by URL): it asks
+  each peer for the services the peer hosts, so that an end-user system connected to any one
+  Biospace discovers, and reads through it, the services hosted by all of them;
+* serves the web dashboard (static files, no build step) at ``/``.
+
+Every API endpoint asks for ``Authorization: Bearer <token>``; a request without a valid token
+gets 401 with a body that says nothing about the services.
+
+REST API (all JSON, all under the token):
+
+``GET /health``                                         name, service and peer counts
+``GET /v1/services[?scope=local|all]``                  the services (all: with the peers')
+``GET /v1/services/{sid}``                              one service
+``GET /v1/services/{sid}/things/{thing}/observations``  ``since, until, after_id, limit``
+``GET /v1/services/{sid}/things/{thing}/latest``        the newest observation
+``GET /v1/services/{sid}/stream[?thing=ID]``            SSE: ``observation`` and ``status``
+``GET /v1/peers``                                       the federation as this Biospace sees it
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import quote
+
+import httpx
+from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request
+from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
+from fastapi.staticfiles import StaticFiles
+
+from hotcold.errors import ConfigError
+from hotcold.iot import sse
+from hotcold.iot.biobot import Biobot
+from hotcold.iot.discovery import (
+    BIOSPACE_SERVICE,
+    DEFAULT_REALM,
+    LOOPBACK,
+    NODE_SERVICE,
+    Peer,
+    check_name,
+    parse_peer_url,
+)
+from hotcold.iot.services import ServiceRegistry, UnknownService
+
+__all__ = ["Biospace", "BiospaceConfig", "create_app", "service_id"]
+
+WEB_DIR = Path(__file__).with_name("web")
+_NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
+
+
+def service_id(node_id: str, biospace: str) -> str:
+    """The id of the service a Biobot of ``biospace`` serves for node ``node_id``."""
+    return f"{node_id}@{biospace}"
+
+
+@dataclass(frozen=True)
+class BiospaceConfig:
+    """What a Biospace is and whom it knows.
+
+    ``nodes`` and ``peers`` are static URLs (the fallback where multicast is unavailable);
+    ``discovery`` turns on DNS-SD on ``interfaces`` (loopback only by default) within ``realm``.
+    """
+
+    name: str
+    token: str
+    nodes: tuple[str, ...] = ()
+    peers: tuple[str, ...] = ()
+    discovery: bool = True
+    announce: bool = True
+    realm: str = DEFAULT_REALM
+    interfaces: tuple[str, ...] = LOOPBACK
+    federation_s: float = 1.0  # period of asking the peers for their services [s]
+    health_s: float = 0.5  # period of a Biobot's reachability check [s]
+    retire_after_s: float = 600.0  # a node unreachable this long loses its Biobot [s]
+    cache_size: int = 2000  # observations a Biobot keeps per platform
+    advertised_url: str | None = None  # the URL peers and clients use (set when serving)
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_name("name", self.name)
+        check_name("realm", self.realm)
+        if not self.token:
+            raise ConfigError("token: an empty token is not accepted")
+        object.__setattr__(self, "nodes", tuple(parse_peer_url(u, what="--node") for u in self.nodes))
+        object.__setattr__(self, "peers", tuple(parse_peer_url(u, what="--peer") for u in self.peers))
+        for what in ("federation_s", "health_s", "retire_after_s"):
+            if not getattr(self, what) > 0:
+                raise ConfigError(f"{what}: must be > 0, got {getattr(self, what)}")
+
+
+@dataclass
+class _PeerState:
+    url: str
+    name: str | None = None
+    services: list = field(default_factory=list)
+    ok: bool = False
+    last_ok: float | None = None
+    error: str | None = None
+    static: bool = True
+
+
+class Biospace:
+    """The state of one Biospace; its tasks run on the serving event loop (see ``create_app``)."""
+
+    def __init__(self, config: BiospaceConfig) -> None:
+        self.config = config
+        self.name = config.name
+        self.url = config.advertised_url
+        self.registry = ServiceRegistry()
+        self.bots: dict[str, tuple[Biobot, asyncio.Task]] = {}
+        self.peers: dict[str, _PeerState] = {u: _PeerState(u) for u in config.peers}
+        self._node_urls: dict[str, str] = {}  # node url -> service id
+        self._pending: dict[str, asyncio.Task] = {}  # node url -> task waiting to meet it
+        self._tasks: list[asyncio.Task] = []
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._browser = None
+        self._announcement = None
+        self._http: httpx.AsyncClient | None = None
+        self.closing = asyncio.Event()
+
+    # --- life ----------------------------------------------------------------------------
+    async def start(self, port: int | None = None) -> None:
+        self._loop = asyncio.get_running_loop()
+        self.closing = asyncio.Event()
+        self._http = httpx.AsyncClient(
+            headers={"Authorization": f"Bearer {self.config.token}"},
+            timeout=2.0,
+            trust_env=False,
+        )
+        for url in self.config.nodes:
+            self.add_node(url)
+        self._tasks.append(asyncio.create_task(self._federate(), name="federation"))
+        self._tasks.append(asyncio.create_task(self._retire_unreachable(), name="retire"))
+        if self.config.discovery:
+            from hotcold.iot.discovery import Browser
+
+            self._browser = await asyncio.to_thread(
+                Browser,
+                [NODE_SERVICE, BIOSPACE_SERVICE],
+                self._threadsafe(self._peer_added),
+                self._threadsafe(self._peer_removed),
+                realm=self.config.realm,
+                interfaces=self.config.interfaces,
+            )
+        if self.config.announce and port is not None:
+            from hotcold.iot.discovery import Announcement
+
+            self._announcement = await asyncio.to_thread(
+                Announcement,
+                BIOSPACE_SERVICE,
+                self.name,
+                port,
+                realm=self.config.realm,
+                interfaces=self.config.interfaces,
+            )
+
+    def close_streams(self) -> None:
+        """End the open streams so that the server can stop at once; callable from any thread."""
+        loop = self._loop
+        if loop is None or loop.is_closed():
+            return
+
+        def close() -> None:
+            self.closing.set()
+            for bot, _ in self.bots.values():
+                bot.close_streams()
+
+        loop.call_soon_threadsafe(close)
+
+    async def stop(self) -> None:
+        self.closing.set()
+        for closer in (self._announcement, self._browser):
+            if closer is not None:
+                await asyncio.to_thread(closer.close)
+        tasks = self._tasks + list(self._pending.values()) + [t for _, t in self.bots.values()]
+        for t in tasks:
+            t.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        if self._http is not None:
+            await self._http.aclose()
+
+    def _threadsafe(self, fn):
+        def call(peer: Peer) -> None:
+            loop = self._loop
+            if loop is not None and not loop.is_closed():
+                loop.call_soon_threadsafe(fn, peer)
+
+        return call
+
+    # --- discovery -----------------------------------------------------------------------
+    def _peer_added(self, peer: Peer) -> None:
+        if peer.kind == NODE_SERVICE:
+            self.add_node(peer.url, node_id=peer.name)
+        elif peer.name != self.name and peer.url not in self.peers:
+            self.peers[peer.url] = _PeerState(peer.url, name=peer.name, static=False)
+
+    def _peer_removed(self, peer: Peer) -> None:
+        if peer.kind == NODE_SERVICE:
+            self.remove_node(peer.url)
+        else:
+            state = self.peers.get(peer.url)
+            if state is not None and not state.static:
+                del self.peers[peer.url]
+
+    # --- Biobots -------------------------------------------------------------------------
+    def add_node(self, url: str, node_id: str | None = None) -> None:
+        """Create a Biobot for the node at ``url`` (once its id is known)."""
+        url = url.rstrip("/")
+        if url in self._node_urls or url in self._pending:
+            return
+        if node_id is not None:
+            self._create_bot(url, node_id)
+        else:
+            self._pending[url] = asyncio.create_task(self._meet(url), name=f"meet {url}")
+
+    async def _meet(self, url: str) -> None:
+        """Ask a node named only by URL for its id, until it answers."""
+        while True:
+            try:
+                r = await self._http.get(f"{url}/health")
+                r.raise_for_status()
+                node_id = str(r.json()["node_id"])
+                self._pending.pop(url, None)
+                self._create_bot(url, node_id)
+                return
+            except (*_NET_ERRORS, KeyError):
+                await asyncio.sleep(self.config.health_s)
+
+    def _create_bot(self, url: str, node_id: str) -> None:
+        sid = service_id(node_id, self.name)
+        if sid in self.bots:  # the same node at a new address: follow it there
+            self.retire(sid)
+        bot = Biobot(
+            url,
+            self.config.token,
+            service_id=sid,
+            node_id=node_id,
+            cache_size=self.config.cache_size,
+            health_s=self.config.health_s,
+        )
+        bot.on_change(lambda: self._update(sid))
+        task = asyncio.create_task(bot.run(), name=f"biobot {sid}")
+        self.bots[sid] = (bot, task)
+        self._node_urls[url] = sid
+        self.registry.register(self._describe(bot))
+
+    def remove_node(self, url: str) -> None:
+        url = url.rstrip("/")
+        pending = self._pending.pop(url, None)
+        if pending is not None:
+            pending.cancel()
+        sid = self._node_urls.get(url)
+        if sid is not None:
+            self.retire(sid)
+
+    def retire(self, sid: str) -> None:
+        """Stop a Biobot and remove its service from the registry."""
+        bot, task = self.bots.pop(sid)
+        task.cancel()
+        for url, s in list(self._node_urls.items()):
+            if s == sid:
+                del self._node_urls[url]
+        with contextlib.suppress(UnknownService):
+            self.registry.unregister(sid)
+
+    def _update(self, sid: str) -> None:
+        entry = self.bots.get(sid)
+        if entry is not None:
+            with contextlib.suppress(UnknownService):
+                self.registry.update(self._describe(entry[0]))
+
+    def _describe(self, bot: Biobot) -> dict:
+        return {**bot.describe(), "biospace": self.name, "biospace_url": self.url}
+
+    async def _retire_unreachable(self) -> None:
+        while True:
+            await asyncio.sleep(min(self.config.retire_after_s / 4, 5.0))
+            now = time.time()
+            for sid, (bot, _) in list(self.bots.items()):
+                seen = bot.last_contact or bot.created
+                if bot.stale and now - seen > self.config.retire_after_s:
+                    self.retire(sid)
+
+    # --- federation ----------------------------------------------------------------------
+    async def _federate(self) -> None:
+        while True:
+            await asyncio.gather(
+                *(self._ask_peer(p) for p in list(self.peers.values())), return_exceptions=True
+            )
+            await asyncio.sleep(self.config.federation_s)
+
+    async def _ask_peer(self, peer: _PeerState) -> None:
+        try:
+            r = await self._http.get(f"{peer.url}/v1/services", params={"scope": "local"})
+            r.raise_for_status()
+            body = r.json()
+            if not isinstance(body, list):
+                raise ValueError("the peer's service list is not a list")
+            peer.services = [
+                {**s, "biospace_url": s.get("biospace_url") or peer.url}
+                for s in body
+                if isinstance(s, dict) and isinstance(s.get("id"), str)
+            ]
+            peer.name = next((s.get("biospace") for s in peer.services), peer.name)
+            peer.ok, peer.last_ok, peer.error = True, time.time(), None
+        except _NET_ERRORS as exc:
+            # a peer that does not answer hosts no reachable service
+            peer.ok, peer.services, peer.error = False, [], type(exc).__name__
+
+    # --- what clients see ----------------------------------------------------------------
+    def services(self, scope: str = "all") -> list[dict]:
+        local = [{**s, "local": True} for s in self.registry.services()]
+        if scope == "local":
+            return local
+        seen = {s["id"] for s in local}
+        remote = []
+        for peer in self.peers.values():
+            for s in peer.services:
+                if s["id"] not in seen and s.get("biospace") != self.name:
+                    seen.add(s["id"])
+                    remote.append({**s, "local": False})
+        return local + remote
+
+    def remote_url(self, sid: str) -> str | None:
+        """The base URL of the peer that hosts ``sid``, or None."""
+        for peer in self.peers.values():
+            if any(s["id"] == sid for s in peer.services):
+                return peer.url
+        return None
+
+
+def _check_token(biospace: Biospace, header: str | None) -> bool:
+    import hmac
+
+    if not header or not header.startswith("Bearer "):
+        return False
+    return hmac.compare_digest(header[7:].encode(), biospace.config.token.encode())
+
+
+def create_app(biospace: Biospace, *, port: int | None = None):
+    """The Biospace's FastAPI app; its lifespan starts and stops the Biospace."""
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        await biospace.start(port=port)
+        try:
+            yield
+        finally:
+            await biospace.stop()
+
+    app = FastAPI(title=f"Biospace {biospace.name}", lifespan=lifespan, docs_url=None, redoc_url=None)
+
+    async def require_token(request: Request) -> None:
+        if not _check_token(biospace, request.headers.get("authorization")):
+            raise HTTPException(401, "unauthorized", headers={"WWW-Authenticate": "Bearer"})
+
+    api = APIRouter(dependencies=[Depends(require_token)])
+
+    def not_found(what: str):
+        return JSONResponse({"detail": f"{what} not found"}, 404)
+
+    def bad(msg: str):
+        return JSONResponse({"detail": msg}, 422)
+
+    @api.get("/health")
+    async def health():
+        return {
+            "status": "ok",
+            "biospace": biospace.name,
+            "services": len(biospace.bots),
+            "peers": sum(p.ok for p in biospace.peers.values()),
+        }
+
+    @api.get("/v1/services")
+    async def services(scope: str = "all"):
+        if scope not in ("all", "local"):
+            return bad(f"scope: {scope!r} is not one of 'all', 'local'")
+        return biospace.services(scope)
+
+    @api.get("/v1/peers")
+    async def peers():
+        return [
+            {"url": p.url, "name": p.name, "ok": p.ok, "last_ok": p.last_ok,
+             "services": len(p.services), "error": p.error}
+            for p in biospace.peers.values()
+        ]
+
+    async def forward(request: Request, sid: str, rest: str):
+        """Relay a request for a service hosted by a peer to that peer."""
+        base = biospace.remote_url(sid)
+        if base is None:
+            return not_found(f"service {sid!r}")
+        url = f"{base}/v1/services/{quote(sid, safe='')}{rest}"
+        headers = {"Authorization": request.headers.get("authorization", "")}
+        if "last-event-id" in request.headers:
+            headers["Last-Event-ID"] = request.headers["last-event-id"]
+        if rest == "/stream":
+            client = httpx.AsyncClient(timeout=httpx.Timeout(5.0, read=None), trust_env=False)
+            try:
+                upstream = await client.send(
+                    client.build_request("GET", url, params=request.query_params, headers=headers),
+                    stream=True,
+                )
+            except _NET_ERRORS:
+                await client.aclose()
+                return JSONResponse({"detail": f"service {sid!r}: its Biospace is unreachable"}, 502)
+
+            async def relay():
+                try:
+                    async for chunk in upstream.aiter_raw():
+                        yield chunk
+                except _NET_ERRORS:
+                    return
+                finally:
+                    await upstream.aclose()
+                    await client.aclose()
+
+            return StreamingResponse(
+                relay(), status_code=upstream.status_code, media_type="text/event-stream"
+            )
+        try:
+            r = await biospace._http.get(url, params=request.query_params, headers=headers)
+        except _NET_ERRORS:
+            return JSONResponse({"detail": f"service {sid!r}: its Biospace is unreachable"}, 502)
+        return Response(r.content, r.status_code, media_type="application/json")
+
+    def local_bot(sid: str) -> Biobot | None:
+        entry = biospace.bots.get(sid)
+        return entry[0] if entry else None
+
+    @api.get("/v1/services/{sid}")
+    async def service(sid: str, request: Request):
+        if local_bot(sid) is not None:
+            return biospace.services("local") and next(
+                s for s in biospace.services("local") if s["id"] == sid
+            )
+        for s in biospace.services("all"):
+            if s["id"] == sid:
+                return s
+        return not_found(f"service {sid!r}")
+
+    @api.get("/v1/services/{sid}/things/{thing}/observations")
+    async def observations(
+        sid: str,
+        thing: str,
+        request: Request,
+        since: float | None = None,
+        until: float | None = None,
+        after_id: int | None = None,
+        limit: int = Query(500, ge=1, le=5000),
+    ):
+        bot = local_bot(sid)
+        if bot is None:
+            return await forward(request, sid, f"/things/{quote(thing, safe='')}/observations")
+        if not bot.knows(thing):
+            return not_found(f"platform {thing!r} of service {sid!r}")
+        body = await bot.observations(thing, since=since, until=until, after_id=after_id, limit=limit)
+        return {"service": sid, "thing": thing, **body}
+
+    @api.get("/v1/services/{sid}/things/{thing}/latest")
+    async def latest(sid: str, thing: str, request: Request):
+        bot = local_bot(sid)
+        if bot is None:
+            return await forward(request, sid, f"/things/{quote(thing, safe='')}/latest")
+        obs = await bot.latest(thing) if bot.knows(thing) else None
+        return obs if obs is not None else not_found(f"platform {thing!r} of service {sid!r}")
+
+    @api.get("/v1/services/{sid}/stream")
+    async def stream(sid: str, request: Request, thing: str | None = None, after_id: int | None = None):
+        bot = local_bot(sid)
+        if bot is None:
+            return await forward(request, sid, "/stream")
+        last = request.headers.get("last-event-id")
+        if after_id is None and last:
+            try:
+                after_id = int(last)
+            except ValueError:
+                return bad(f"Last-Event-ID: {last!r} is not an observation id")
+
+        async def events():
+            async for kind, data in bot.stream(thing, after_id):
+                if kind == "keepalive":
+                    yield sse.COMMENT
+                else:
+                    yield sse.encode(kind, data, data.get("id") if kind == "observation" else None)
+
+        return StreamingResponse(
+            events(),
+            media_type="text/event-stream",
+            headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},
+        )
+
+    app.include_router(api)
+
+    @app.get("/", include_in_schema=False)
+    async def index():
+        return FileResponse(WEB_DIR / "index.html", headers={"Cache-Control": "no-store"})
+
+    app.mount("/static", StaticFiles(directory=WEB_DIR), name="static")
+    return app
