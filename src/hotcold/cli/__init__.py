@@ -7,6 +7,8 @@ from typing import Annotated
 import typer
 
 from hotcold.cli.analyze import app as analyze_app
+from hotcold.cli.biospace import biospace
+from hotcold.cli.client import app as client_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -47,6 +49,8 @@ app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
 app.add_typer(analyze_app, name="analyze")
+app.command("biospace")(biospace)
+app.add_typer(client_app, name="client")
 
 
 def main(argv: list[str] | None = None) -> None:

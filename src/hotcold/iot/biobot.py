@@ -190,7 +190,12 @@ class Biobot:
         """Observations of one platform, from the node (live) or the cache (``stale``)."""
         params = {
             k: v
-            for k, v in {"since": since, "until": until, "after_id": after_id, "limit": limit}.items()
+            for k, v in {
+                "since": since,
+                "until": until,
+                "after_id": after_id,
+                "limit": limit,
+            }.items()
             if v is not None
         }
         if not self.stale:

@@ -35,12 +35,13 @@ from pathlib import Path
 from urllib.parse import quote
 
 import httpx
-from fastapi import APIRouter, Depends, FastAPI, HTTPException, Query, Request
+from fastapi import APIRouter, Depends, FastAPI, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from hotcold.errors import ConfigError
 from hotcold.iot import sse
+from hotcold.iot.auth import TokenStore, require
 from hotcold.iot.biobot import Biobot
 from hotcold.iot.discovery import (
     BIOSPACE_SERVICE,
@@ -53,7 +54,7 @@ from hotcold.iot.discovery import (
 )
 from hotcold.iot.services import ServiceRegistry, UnknownService
 
-__all__ = ["Biospace", "BiospaceConfig", "create_app", "service_id"]
+__all__ = ["Biospace", "BiospaceConfig", "create_app", "serve", "service_id"]
 
 WEB_DIR = Path(__file__).with_name("web")
 _NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
@@ -68,11 +69,15 @@ def service_id(node_id: str, biospace: str) -> str:
 class BiospaceConfig:
     """What a Biospace is and whom it knows.
 
-    ``nodes`` and ``peers`` are static URLs (the fallback where multicast is unavailable);
-    ``discovery`` turns on DNS-SD on ``interfaces`` (loopback only by default) within ``realm``.
+    ``tokens`` is the token database (``hotcold.iot.auth.TokenStore``) that admits clients;
+    ``token`` is the bearer token this Biospace presents to its nodes and peers (a ``read``
+    token of theirs). ``nodes`` and ``peers`` are static URLs (the fallback where multicast is
+    unavailable); ``discovery`` turns on DNS-SD on ``interfaces`` (loopback only by default)
+    within ``realm``.
     """
 
     name: str
+    tokens: Path
     token: str
     nodes: tuple[str, ...] = ()
     peers: tuple[str, ...] = ()
@@ -84,16 +89,19 @@ class BiospaceConfig:
     health_s: float = 0.5  # period of a Biobot's reachability check [s]
     retire_after_s: float = 600.0  # a node unreachable this long loses its Biobot [s]
     cache_size: int = 2000  # observations a Biobot keeps per platform
-    advertised_url: str | None = None  # the URL peers and clients use (set when serving)
-    extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_name("name", self.name)
         check_name("realm", self.realm)
+        object.__setattr__(self, "tokens", Path(self.tokens))
         if not self.token:
             raise ConfigError("token: an empty token is not accepted")
-        object.__setattr__(self, "nodes", tuple(parse_peer_url(u, what="--node") for u in self.nodes))
-        object.__setattr__(self, "peers", tuple(parse_peer_url(u, what="--peer") for u in self.peers))
+        object.__setattr__(
+            self, "nodes", tuple(parse_peer_url(u, what="--node") for u in self.nodes)
+        )
+        object.__setattr__(
+            self, "peers", tuple(parse_peer_url(u, what="--peer") for u in self.peers)
+        )
         for what in ("federation_s", "health_s", "retire_after_s"):
             if not getattr(self, what) > 0:
                 raise ConfigError(f"{what}: must be > 0, got {getattr(self, what)}")
@@ -116,8 +124,10 @@ class Biospace:
     def __init__(self, config: BiospaceConfig) -> None:
         self.config = config
         self.name = config.name
-        self.url = config.advertised_url
+        self.url: str | None = None  # the URL peers and clients use (see serve_at)
+        self.port: int | None = None
         self.registry = ServiceRegistry()
+        self.tokens = TokenStore(config.tokens)
         self.bots: dict[str, tuple[Biobot, asyncio.Task]] = {}
         self.peers: dict[str, _PeerState] = {u: _PeerState(u) for u in config.peers}
         self._node_urls: dict[str, str] = {}  # node url -> service id
@@ -130,7 +140,12 @@ class Biospace:
         self.closing = asyncio.Event()
 
     # --- life ----------------------------------------------------------------------------
-    async def start(self, port: int | None = None) -> None:
+    def serve_at(self, url: str, port: int) -> None:
+        """Say where this Biospace is served (before it starts): announced and advertised."""
+        self.url, self.port = url, port
+
+    async def start(self) -> None:
+        port = self.port
         self._loop = asyncio.get_running_loop()
         self.closing = asyncio.Event()
         self._http = httpx.AsyncClient(
@@ -189,6 +204,7 @@ class Biospace:
         await asyncio.gather(*tasks, return_exceptions=True)
         if self._http is not None:
             await self._http.aclose()
+        self.tokens.close()
 
     def _threadsafe(self, fn):
         def call(peer: Peer) -> None:
@@ -340,31 +356,22 @@ class Biospace:
         return None
 
 
-def _check_token(biospace: Biospace, header: str | None) -> bool:
-    import hmac
-
-    if not header or not header.startswith("Bearer "):
-        return False
-    return hmac.compare_digest(header[7:].encode(), biospace.config.token.encode())
-
-
-def create_app(biospace: Biospace, *, port: int | None = None):
+def create_app(biospace: Biospace):
     """The Biospace's FastAPI app; its lifespan starts and stops the Biospace."""
+
     @contextlib.asynccontextmanager
     async def lifespan(app):
-        await biospace.start(port=port)
+        await biospace.start()
         try:
             yield
         finally:
             await biospace.stop()
 
-    app = FastAPI(title=f"Biospace {biospace.name}", lifespan=lifespan, docs_url=None, redoc_url=None)
+    app = FastAPI(
+        title=f"Biospace {biospace.name}", lifespan=lifespan, docs_url=None, redoc_url=None
+    )
 
-    async def require_token(request: Request) -> None:
-        if not _check_token(biospace, request.headers.get("authorization")):
-            raise HTTPException(401, "unauthorized", headers={"WWW-Authenticate": "Bearer"})
-
-    api = APIRouter(dependencies=[Depends(require_token)])
+    api = APIRouter(dependencies=[Depends(require(biospace.tokens, "read"))])
 
     def not_found(what: str):
         return JSONResponse({"detail": f"{what} not found"}, 404)
@@ -390,8 +397,14 @@ def create_app(biospace: Biospace, *, port: int | None = None):
     @api.get("/v1/peers")
     async def peers():
         return [
-            {"url": p.url, "name": p.name, "ok": p.ok, "last_ok": p.last_ok,
-             "services": len(p.services), "error": p.error}
+            {
+                "url": p.url,
+                "name": p.name,
+                "ok": p.ok,
+                "last_ok": p.last_ok,
+                "services": len(p.services),
+                "error": p.error,
+            }
             for p in biospace.peers.values()
         ]
 
@@ -413,7 +426,9 @@ def create_app(biospace: Biospace, *, port: int | None = None):
                 )
             except _NET_ERRORS:
                 await client.aclose()
-                return JSONResponse({"detail": f"service {sid!r}: its Biospace is unreachable"}, 502)
+                return JSONResponse(
+                    {"detail": f"service {sid!r}: its Biospace is unreachable"}, 502
+                )
 
             async def relay():
                 try:
@@ -464,7 +479,9 @@ def create_app(biospace: Biospace, *, port: int | None = None):
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/observations")
         if not bot.knows(thing):
             return not_found(f"platform {thing!r} of service {sid!r}")
-        body = await bot.observations(thing, since=since, until=until, after_id=after_id, limit=limit)
+        body = await bot.observations(
+            thing, since=since, until=until, after_id=after_id, limit=limit
+        )
         return {"service": sid, "thing": thing, **body}
 
     @api.get("/v1/services/{sid}/things/{thing}/latest")
@@ -476,7 +493,9 @@ def create_app(biospace: Biospace, *, port: int | None = None):
         return obs if obs is not None else not_found(f"platform {thing!r} of service {sid!r}")
 
     @api.get("/v1/services/{sid}/stream")
-    async def stream(sid: str, request: Request, thing: str | None = None, after_id: int | None = None):
+    async def stream(
+        sid: str, request: Request, thing: str | None = None, after_id: int | None = None
+    ):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, "/stream")
@@ -508,3 +527,15 @@ def create_app(biospace: Biospace, *, port: int | None = None):
 
     app.mount("/static", StaticFiles(directory=WEB_DIR), name="static")
     return app
+
+
+def serve(config: BiospaceConfig, host: str = "127.0.0.1", port: int = 0):
+    """Start a Biospace on ``host:port`` in a background thread; returns ``(biospace, server)``
+    (``server.stop()`` ends it)."""
+    from hotcold.iot.serving import ServerThread
+
+    space = Biospace(config)
+    server = ServerThread(create_app(space), host, port, on_stop=space.close_streams)
+    space.serve_at(server.url, server.port)
+    server.start()
+    return space, server

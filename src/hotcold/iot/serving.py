@@ -50,6 +50,10 @@ class ServerThread:
     def url(self) -> str:
         return f"http://{self.host}:{self.port}"
 
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
     def start(self, timeout_s: float = 10.0) -> ServerThread:
         self._thread.start()
         deadline = time.monotonic() + timeout_s
