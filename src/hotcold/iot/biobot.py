@@ -16,6 +16,7 @@ import contextlib
 import time
 from collections import deque
 from collections.abc import AsyncIterator
+from urllib.parse import quote
 
 import httpx
 
@@ -142,18 +143,37 @@ class Biobot:
     async def _follow_stream(self) -> None:
         backoff = 0.1
         while True:
-            headers = {"Last-Event-ID": self.last_event_id} if self.last_event_id else {}
             try:
+                if self.last_event_id is None:
+                    await self._seed()
+                headers = {"Last-Event-ID": self.last_event_id}
                 async with self._client.stream("GET", "/v1/stream", headers=headers) as r:
                     r.raise_for_status()
                     backoff = 0.1
                     async for ev in aparse_lines(r.aiter_lines()):
                         if ev.event == "observation":
                             self._ingest(ev.json(), ev.id)
-            except _NET_ERRORS:
+            except (*_NET_ERRORS, KeyError):
                 self._set_stale(True)
             await asyncio.sleep(backoff)
             backoff = min(backoff * 2, 1.0)
+
+    async def _seed(self) -> None:
+        """Meet the node: its platforms' newest observations fill the cache, and the stream
+        resumes after the newest of them (the node replays what came in between)."""
+        await self._refresh_things()
+        newest = 0
+        for thing in list(self.things):
+            r = await self._client.get(
+                f"/v1/things/{quote(thing, safe='')}/latest", timeout=self._timeout_s
+            )
+            if r.status_code == 404:
+                continue
+            r.raise_for_status()
+            obs = r.json()
+            self._ingest(obs, str(obs["id"]))
+            newest = max(newest, int(obs["id"]))
+        self.last_event_id = str(newest)  # 0: the whole (empty) store
 
     def _ingest(self, obs: dict, event_id: str | None) -> None:
         thing = obs.get("thing")
@@ -175,9 +195,6 @@ class Biobot:
             _offer(q, ("observation", obs))
 
     # --- serving -------------------------------------------------------------------------
-    def knows(self, thing: str) -> bool:
-        return thing in self.things or thing in self._cache
-
     async def observations(
         self,
         thing: str,
@@ -186,8 +203,9 @@ class Biobot:
         until: float | None = None,
         after_id: int | None = None,
         limit: int = 500,
-    ) -> dict:
-        """Observations of one platform, from the node (live) or the cache (``stale``)."""
+    ) -> dict | None:
+        """Observations of one platform, from the node (live) or the cache (``stale``); None
+        for a platform that neither the node nor the cache knows."""
         params = {
             k: v
             for k, v in {
@@ -201,8 +219,12 @@ class Biobot:
         if not self.stale:
             try:
                 r = await self._client.get(
-                    f"/v1/things/{thing}/observations", params=params, timeout=self._timeout_s
+                    f"/v1/things/{quote(thing, safe='')}/observations",
+                    params=params,
+                    timeout=self._timeout_s,
                 )
+                if r.status_code == 404:
+                    return None
                 r.raise_for_status()
                 body = r.json()
                 return {
@@ -212,6 +234,8 @@ class Biobot:
                 }
             except _NET_ERRORS:
                 self._set_stale(True)
+        if thing not in self._cache:
+            return None
         items = [
             o
             for o in self._cache.get(thing, ())
@@ -227,7 +251,9 @@ class Biobot:
         cache = self._cache.get(thing)
         if not self.stale:
             try:
-                r = await self._client.get(f"/v1/things/{thing}/latest", timeout=self._timeout_s)
+                r = await self._client.get(
+                    f"/v1/things/{quote(thing, safe='')}/latest", timeout=self._timeout_s
+                )
                 if r.status_code == 404:
                     return None
                 r.raise_for_status()

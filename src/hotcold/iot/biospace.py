@@ -477,11 +477,11 @@ def create_app(biospace: Biospace):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/observations")
-        if not bot.knows(thing):
-            return not_found(f"platform {thing!r} of service {sid!r}")
         body = await bot.observations(
             thing, since=since, until=until, after_id=after_id, limit=limit
         )
+        if body is None:
+            return not_found(f"platform {thing!r} of service {sid!r}")
         return {"service": sid, "thing": thing, **body}
 
     @api.get("/v1/services/{sid}/things/{thing}/latest")
@@ -489,7 +489,7 @@ def create_app(biospace: Biospace):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/latest")
-        obs = await bot.latest(thing) if bot.knows(thing) else None
+        obs = await bot.latest(thing)
         return obs if obs is not None else not_found(f"platform {thing!r} of service {sid!r}")
 
     @api.get("/v1/services/{sid}/stream")
