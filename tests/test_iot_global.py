@@ -23,11 +23,12 @@ import pytest
 pytest.importorskip("zeroconf")
 pytest.importorskip("fastapi")
 
+from hotcold.iot.node import NodeConfig, start_node  # noqa: E402
+
 from hotcold.iot.auth import TokenStore  # noqa: E402
 from hotcold.iot.biospace import BiospaceConfig, serve  # noqa: E402
 from hotcold.iot.client import AccessDenied, BiospaceClient, NotFound  # noqa: E402
 from hotcold.iot.keys import add_platform  # noqa: E402
-from hotcold.iot.node import NodeConfig, start_node  # noqa: E402
 from hotcold.iot.packet import Packet, Readings, encode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
