@@ -9,6 +9,7 @@ import typer
 from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.biospace import biospace
 from hotcold.cli.client import app as client_app
+from hotcold.cli.iot import keys_app, node, platform, tokens_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -49,6 +50,10 @@ app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
 app.add_typer(analyze_app, name="analyze")
+app.command("platform")(platform)
+app.command("node")(node)
+app.add_typer(keys_app, name="keys")
+app.add_typer(tokens_app, name="tokens")
 app.command("biospace")(biospace)
 app.add_typer(client_app, name="client")
 
