@@ -9,6 +9,7 @@ import typer
 from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.biospace import biospace
 from hotcold.cli.client import app as client_app
+from hotcold.cli.follow import follow
 from hotcold.cli.iot import keys_app, node, platform, tokens_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
@@ -49,6 +50,7 @@ def _root(
 app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
+app.command("follow")(follow)
 app.add_typer(analyze_app, name="analyze")
 app.command("platform")(platform)
 app.command("node")(node)
