@@ -9,6 +9,7 @@ import typer
 from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.biospace import biospace
 from hotcold.cli.client import app as client_app
+from hotcold.cli.demo import demo
 from hotcold.cli.follow import follow
 from hotcold.cli.iot import keys_app, node, platform, tokens_app
 from hotcold.cli.reproduce import reproduce
@@ -58,6 +59,7 @@ app.add_typer(keys_app, name="keys")
 app.add_typer(tokens_app, name="tokens")
 app.command("biospace")(biospace)
 app.add_typer(client_app, name="client")
+app.command("demo")(demo)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -336,7 +336,12 @@ class Biospace:
 
     # --- what clients see ----------------------------------------------------------------
     def services(self, scope: str = "all") -> list[dict]:
-        local = [{**s, "local": True} for s in self.registry.services()]
+        # the registry says which services there are; their state is read fresh
+        local = [
+            {**self._describe(self.bots[s["id"]][0]), "local": True}
+            for s in self.registry.services()
+            if s["id"] in self.bots
+        ]
         if scope == "local":
             return local
         seen = {s["id"] for s in local}
@@ -454,11 +459,7 @@ def create_app(biospace: Biospace):
         return entry[0] if entry else None
 
     @api.get("/v1/services/{sid}")
-    async def service(sid: str, request: Request):
-        if local_bot(sid) is not None:
-            return biospace.services("local") and next(
-                s for s in biospace.services("local") if s["id"] == sid
-            )
+    async def service(sid: str):
         for s in biospace.services("all"):
             if s["id"] == sid:
                 return s
