@@ -6,7 +6,7 @@
 const TOKEN_KEY = "hotcold.token";
 const WINDOW_S = 120;          // plotted history [s]
 const TRAIL_S = 60;            // floor-plan trails [s]
-const HALL = { w: 40, h: 35 }; // floor plan drawn at least this size [m]
+const HALL = { w: 35, h: 40 }; // the testbed hall, x by y [m]; the plan grows to fit
 
 // What a vital sign is, its unit and its ranges: [lo, hi] normal, outside alarm range -> alarm.
 const VITALS = [
@@ -23,7 +23,7 @@ const VITALS = [
 const state = {
   token: sessionStorage.getItem(TOKEN_KEY),
   services: [], selected: null, abort: null, lastId: null,
-  series: {}, rssi: [], ecg: [], trail: { robot: [], target: [] },
+  series: {}, rssi: [], dist: [], ecg: [], trail: { robot: [], target: [] },
   count: 0, lost: 0, lastSeq: null, times: [], alerts: [], alertState: {}, last: null, stale: false,
 };
 
@@ -105,7 +105,7 @@ async function refreshServices() {
 
 function select(service, thing) {
   if (state.abort) state.abort.abort();
-  Object.assign(state, { selected: { sid: service.id, thing: thing.id }, series: {}, rssi: [], ecg: [],
+  Object.assign(state, { selected: { sid: service.id, thing: thing.id }, series: {}, rssi: [], dist: [], ecg: [],
     trail: { robot: [], target: [] }, count: 0, lost: 0, lastSeq: null, times: [], lastId: null, last: null });
   $("subject").textContent = thing.name || thing.id;
   $("subject-meta").textContent = "service " + service.id + " \u00b7 node " + service.node_id;
@@ -193,7 +193,7 @@ function ingest(o, live) {
   if (state.lastSeq !== null && o.seq > state.lastSeq + 1) state.lost += o.seq - state.lastSeq - 1;
   state.lastSeq = o.seq;
   const t = o.time;
-  state.times.push(Date.now() / 1000);
+  if (live) state.times.push(Date.now() / 1000);
   const r = o.readings || {};
   for (const v of VITALS) {
     if (v.text || typeof r[v.key] !== "number") continue;
@@ -202,11 +202,13 @@ function ingest(o, live) {
   }
   if (typeof o.rssi_dbm === "number") state.rssi.push([t, o.rssi_dbm]);
   if (Array.isArray(r.ecg_mv)) { state.ecg.push(...r.ecg_mv); state.ecg = state.ecg.slice(-600); }
+  if (o.robot && o.target) state.dist.push([t, Math.hypot(o.robot.x - o.target.x, o.robot.y - o.target.y)]);
   if (o.robot) state.trail.robot.push([t, o.robot.x, o.robot.y]);
   if (o.target) state.trail.target.push([t, o.target.x, o.target.y]);
   const cut = t - WINDOW_S;
   for (const k in state.series) state.series[k] = state.series[k].filter((p) => p[0] >= cut);
   state.rssi = state.rssi.filter((p) => p[0] >= cut);
+  state.dist = state.dist.filter((p) => p[0] >= cut);
   for (const k of ["robot", "target"]) state.trail[k] = state.trail[k].filter((p) => p[0] >= t - TRAIL_S);
   state.times = state.times.filter((x) => x >= Date.now() / 1000 - 10);
 }
@@ -271,6 +273,7 @@ function render() {
   $("f-lat").textContent = o.received && o.time ? Math.max(0, (o.received - o.time) * 1000).toFixed(0) + " ms" : "\u2014";
   $("f-pos").textContent = r.body_position || "\u2014";
   spark($("rssi"), state.rssi, { digits: 0, unit: "dBm", axis: true });
+  spark($("dist"), state.dist, { digits: 0, unit: "m", axis: true, color: "#ff7b72" });
   drawEcg();
   drawFloor();
   setStale(state.stale);
@@ -299,13 +302,13 @@ function spark(canvas, pts, v) {
     const a = Y(Math.min(v.ok[1], hi)), b = Y(Math.max(v.ok[0], lo));
     g.fillRect(0, a, w, b - a);
   }
-  g.strokeStyle = "#4cc2ff"; g.lineWidth = 1.5; g.beginPath();
+  g.strokeStyle = v.color || "#4cc2ff"; g.lineWidth = 1.5; g.beginPath();
   pts.forEach((p, i) => (i ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))));
   g.stroke();
   if (v.axis) {
     g.fillStyle = "#8b98a5"; g.font = "10px sans-serif";
-    g.fillText(hi.toFixed(0) + " " + v.unit, 2, 10); g.fillText(lo.toFixed(0), 2, h - 2);
-    g.fillText("\u2212" + WINDOW_S + " s", w - 40, h - 2);
+    g.fillText(hi.toFixed(0) + " " + v.unit, 2, 10); g.fillText(lo.toFixed(0) + " " + v.unit, 2, h - 2);
+    g.textAlign = "right"; g.fillText("now", w - 2, h - 2); g.textAlign = "left";
   }
 }
 
