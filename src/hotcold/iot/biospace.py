@@ -436,12 +436,24 @@ def create_app(biospace: Biospace):
                 )
 
             async def relay():
+                chunks = upstream.aiter_raw().__aiter__()
+                closing = asyncio.ensure_future(biospace.closing.wait())
                 try:
-                    async for chunk in upstream.aiter_raw():
+                    while True:  # until the peer ends the stream or this Biospace stops
+                        nxt = asyncio.ensure_future(chunks.__anext__())
+                        await asyncio.wait({nxt, closing}, return_when=asyncio.FIRST_COMPLETED)
+                        if not nxt.done():
+                            nxt.cancel()
+                            with contextlib.suppress(BaseException):
+                                await nxt
+                            return
+                        try:
+                            chunk = nxt.result()
+                        except (StopAsyncIteration, *_NET_ERRORS):
+                            return
                         yield chunk
-                except _NET_ERRORS:
-                    return
                 finally:
+                    closing.cancel()
                     await upstream.aclose()
                     await client.aclose()
 
