@@ -66,7 +66,8 @@ SCENARIOS = {
 def demo_config(number: int):
     """The ``SimConfig`` of testbed scenario ``number``: the simulator's testbed configuration
     where the project has it (``hotcold.testbed``), else the paper's settings given here (the
-    hall as the arena, robot 10 km/h with 2.5 s direction changes, SWS 4, φ 137°)."""
+    hall and its walls kept off by the ultrasonic avoidance, robot 10 km/h with 2.5 s
+    direction changes, SWS 4, φ 137°)."""
     if number not in SCENARIOS:
         raise ConfigError(f"--scenario: must be 1, 2 or 3, got {number!r}")
     try:
@@ -82,6 +83,8 @@ def demo_config(number: int):
         "paper",
         cycle_s=0.5,
         arena={"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M},
+        # the hall's four walls, kept off by the ultrasonic avoidance (section 5.2.1)
+        world={"hall": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M}},
         radio={"sigma_db": 3.0},
         mobility={
             "model": "scripted",
@@ -93,6 +96,7 @@ def demo_config(number: int):
             "turn_cycles": 5,  # 2.5 s per stop-rotate-start at 0.5 s per cycle
             "start": sc.robot_start,
             "start_heading_deg": sc.robot_heading_deg,
+            "safety": "ultrasonic",
         },
         policy={"name": "hotcold", "sws": 4, "phi_deg": 137.0, "halt_distance_m": 3.0},
     )
@@ -115,6 +119,17 @@ class _LockedDrive:
                 return attr(*args, **kwargs)
 
         return locked
+
+
+class _LockedRangers:
+    """The range sensors read the drive's pose: under the same lock."""
+
+    def __init__(self, rangers, lock: threading.Lock) -> None:
+        self._rangers, self._lock = rangers, lock
+
+    def ranges(self) -> tuple[float, float]:
+        with self._lock:
+            return self._rangers.ranges()
 
 
 class Demo:
@@ -169,7 +184,7 @@ class Demo:
         from hotcold.iot.rssi_source import NodeRssiSource
         from hotcold.iot.vitals import parse_events
         from hotcold.policies import Controller
-        from hotcold.runtime.adapters.sim import SimRangers, SimWorld
+        from hotcold.runtime.adapters.sim import SimWorld
         from hotcold.runtime.clock import MonotonicClock
         from hotcold.runtime.loop import Follower, LoopConfig
         from hotcold.safety import pack_safety
@@ -183,12 +198,10 @@ class Demo:
         clock = MonotonicClock()
         self.clock = clock
 
-        # the world: the person's walk and the robot's drive, on the real clock
-        world = SimWorld(cfg, self.seed, clock)
-        self.world = world
-        drive = _LockedDrive(world.drive, self._lock)
-
         def positions(thing: str, t: float):
+            world = self.world  # made last, so that the walk starts with the robot's loop
+            if world is None:
+                return None, None
             with self._lock:
                 pose = world.drive.pose()
                 target = world.target(clock.now())
@@ -225,6 +238,11 @@ class Demo:
         if self.discovery:  # the static list is the fallback where multicast does not work
             threading.Timer(3.0, self._fallback_to_static).start()
 
+        # the world: the person's walk and the robot's drive, on the real clock
+        world = SimWorld(cfg, self.seed, clock)
+        drive = _LockedDrive(world.drive, self._lock)
+        self.world = world
+
         # the person's sensor platform broadcasting to the node
         platform = SensorPlatform("P1", key, seed=self.seed, events=events)
         sender = threading.Thread(
@@ -255,7 +273,7 @@ class Demo:
             drive,
             clock=clock,
             safety=pack_safety(cfg.robot.safety),
-            rangers=SimRangers(drive, None),
+            rangers=_LockedRangers(world.rangers(), self._lock),
             odometry=drive,
             config=LoopConfig(
                 period_s=cfg.cycle_s, speed_mps=cfg.robot.speed_kmh / 3.6, stale_periods=40
