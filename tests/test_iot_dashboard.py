@@ -89,7 +89,7 @@ def test_signed_in_the_dashboard_shows_live_vitals_and_the_floor_plan(system, pa
         "document.querySelector('#v-body_position .vital-value').textContent.startsWith('prone')",
         timeout=15_000,
     )
-    page.wait_for_timeout(8_000)  # let the plots fill before the picture
+    page.wait_for_timeout(5_000)  # let the plots fill before the picture
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dashboard.png"), full_page=True)
     assert (ARTIFACTS / "dashboard.png").stat().st_size > 10_000

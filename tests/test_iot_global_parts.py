@@ -162,3 +162,52 @@ def test_times_for_export():
     assert parse_time("2026-12-14T20:00:00+00:00", "--since", now) == 1797278400.0
     with pytest.raises(typer.BadParameter):
         parse_time("nan", "--since", now)
+
+
+def test_hotcold_demo_serves_the_system_and_stops_cleanly_on_ctrl_c():
+    """The whole system from the command line: the printed URL and token work, a live
+    observation with both positions comes through the Biobot, and SIGINT (Ctrl-C) ends
+    everything with status 130 and frees the port."""
+    import re
+    import signal
+    import time
+
+    from hotcold.iot.client import BiospaceClient
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hotcold", "demo", "--http", "127.0.0.1:0", "--scenario", "2"],
+        env={**os.environ, "PYTHONPATH": str(ROOT / "src")},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        lines = []
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not any(x.startswith("token") for x in lines):
+            lines.append(proc.stdout.readline())
+        text = "".join(lines)
+        url = re.search(r"dashboard: (http://127\.0\.0\.1:\d+)/", text).group(1)
+        token = re.search(r"token \(read-only, for this run\): (hct_\S+)", text).group(1)
+        client = BiospaceClient(url, token)
+        sid = None
+        deadline = time.monotonic() + 20
+        while sid is None and time.monotonic() < deadline:
+            sid = next((s["id"] for s in client.services() if s["things"]), None)
+            time.sleep(0.2)
+        assert sid == "robot-node@biospace"
+        ev = next(e for e in client.stream(sid, "P1", reconnect=False) if e.event == "observation")
+        obs = ev.json()
+        assert obs["robot"] is not None and obs["target"] is not None
+        assert -150 < obs["rssi_dbm"] < 20
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=15)
+        assert proc.returncode == 130, rest
+        assert "interrupted" in rest and "Traceback" not in rest
+        port = int(url.rsplit(":", 1)[1])
+        with socket.socket() as s:  # nothing listens there any more
+            assert s.connect_ex(("127.0.0.1", port)) != 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)

@@ -92,9 +92,9 @@ def biospace(
     space = Biospace(config)
     server = ServerThread(create_app(space), host, port, on_stop=space.close_streams)
     space.serve_at(server.url, server.port)
-    server.start()
-    typer.echo(f"Biospace {name} serving on {server.url} (dashboard: {server.url}/)", err=True)
     try:
+        server.start()
+        typer.echo(f"Biospace {name} serving on {server.url} (dashboard: {server.url}/)", err=True)
         while server.alive:
             time.sleep(0.2)
     finally:

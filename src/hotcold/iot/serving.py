@@ -68,7 +68,8 @@ class ServerThread:
             self._on_stop()
             time.sleep(0.05)
         self.server.should_exit = True
-        self._thread.join(timeout_s)
+        if self._thread.ident is not None:  # started
+            self._thread.join(timeout_s)
         self._sock.close()
 
     def __enter__(self) -> ServerThread:
