@@ -251,6 +251,21 @@ def test_federation_an_end_user_at_one_biospace_reads_a_service_hosted_by_anothe
     assert ev[-1].event == "observation" and ev[-1].json()["seq"] == seq2
 
 
+def test_biospaces_find_each_other_by_dns_sd_and_federate(deployment):
+    d = deployment
+    _, a = d.biospace("spaceA", nodes=(d.first.url,), discovery=True, announce=True)
+    space_b, b = d.biospace("spaceB", discovery=True, announce=True)
+    d.platform.send(d.first)
+    client = BiospaceClient(b.url, d.token)
+    service = wait_for(lambda: next((s for s in client.services() if s["things"]), None), 15)
+    assert (service["id"], service["local"], service["biospace_url"]) == (
+        "node1@spaceA",
+        False,
+        a.url,
+    )
+    assert [p.url for p in space_b.peers.values()] == [a.url]  # itself is not its own peer
+
+
 def test_without_a_valid_token_the_answer_is_401_and_reveals_nothing(deployment):
     d = deployment
     _, server = d.biospace("space1", nodes=(d.first.url,))
