@@ -357,3 +357,38 @@ def test_a_biobot_serves_last_known_data_as_stale_while_its_node_is_down_and_res
     seq2, _ = d.platform.send(again, heart_rate=67.0)
     latest = wait_for(lambda: (x := client.latest("node1@space1", "P1"))["seq"] == seq2 and x)
     assert latest["stale"] is False
+
+
+def test_the_client_exports_what_the_node_stored_as_csv_and_parquet(
+    deployment, monkeypatch, capsys
+):
+    import csv
+
+    import pandas as pd
+
+    from hotcold.cli import run
+
+    d = deployment
+    _, server = d.biospace("space1", nodes=(d.first.url,))
+    sent = [d.platform.send(d.first, heart_rate=60.0 + i) for i in range(5)]
+    client = BiospaceClient(server.url, d.token)
+    wait_for(lambda: len(read_since(client, "node1@space1", "P1", sent[0][1] - 1)) == 5)
+    monkeypatch.setenv("HOTCOLD_TOKEN", d.token)
+    out = d.tmp / "p1.csv"
+    base = ["client", "export", "P1", "--biospace", server.url, "--since", "10m"]
+    assert run([*base, "--out", str(out)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    assert [int(r["seq"]) for r in rows] == [s for s, _ in sent]
+    assert [float(r["heart_rate_bpm"]) for r in rows] == [60.0, 61.0, 62.0, 63.0, 64.0]
+    assert rows[0]["ecg_mv"] == "0.1 0.9 -0.2" and rows[0]["body_position"] == "upright"
+    pq = d.tmp / "p1.parquet"
+    assert run([*base, "--format", "parquet", "--out", str(pq)]) == 0
+    table = pd.read_parquet(pq)
+    assert table["seq"].tolist() == [s for s, _ in sent]
+    assert table["time"].tolist() == pytest.approx([t for _, t in sent], abs=1e-3)
+    # nothing before --since, and a platform that no service offers is one clear line
+    assert run([*base[:-1], str(sent[-1][1] + 1), "--out", str(out)]) == 0
+    assert len(list(csv.DictReader(out.open()))) == 0
+    capsys.readouterr()
+    assert run(["client", "export", "P7", "--biospace", server.url]) == 2
+    assert "no service in the federation offers platform 'P7'" in capsys.readouterr().err
