@@ -282,3 +282,47 @@ def test_bad_command_lines_exit_2_with_one_line(argv, message, tmp_path, capsys)
     assert run(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_ingest_is_served_while_packets_stream_in(node, token) -> None:
+    import threading
+
+    s = Sender("P2", KEYS["P2"], node.udp_address, seq=2 * 10**13)
+    stop = threading.Event()
+
+    def flood() -> None:  # ~500 packets/s, bounded to 5 s
+        deadline = time.monotonic() + 5
+        while not stop.is_set() and time.monotonic() < deadline:
+            s.send(5)
+            time.sleep(0.01)
+
+    t = threading.Thread(target=flood, daemon=True)
+    t.start()
+    try:
+        ob = get(node, "/v1/things/P1/latest", token).json()
+        for i in range(5):
+            batch = [dict(ob, thing="R7", seq=10 * i + k) for k in range(10)]
+            r = httpx.post(node.url + "/v1/ingest", json={"observations": batch},
+                           headers=auth(token), timeout=3)  # fmt: skip
+            assert r.json() == {"accepted": 10, "duplicates": 0}
+    finally:
+        stop.set()
+        t.join(5)
+    assert [o.seq for o in node.node.store.query("R7", limit=100)] == list(range(50))
+
+
+def test_a_subscriber_that_falls_behind_is_caught_up_from_the_store(tmp_path, monkeypatch) -> None:
+    from hotcold.iot.hub import Hub
+
+    monkeypatch.setattr(Hub, "QUEUE_FRAMES", 2)  # any burst of 3 overflows a subscriber
+    with start_node(NodeConfig(db=tmp_path / "n.db", keys=KEYS)) as n:
+        reader = SSEReader(n.url, n.admin_token)
+        s = Sender("P1", KEY1, n.udp_address, seq=1)
+        for _ in range(10):
+            s.send(10)  # bursts of 10 datagrams: batches above the queue's size
+        wait_until(lambda: len(reader.events) >= 100, 10, "all 100 events")
+        time.sleep(0.2)
+        reader.close()
+        assert reader.ids == [o.id for o in n.node.store.after(0, limit=1000)]
+        assert [e[2]["seq"] for e in reader.events] == list(range(1, 101))
+        assert n.node.hub.overflows > 0  # the catch-up path did run
