@@ -267,6 +267,10 @@ async def serve(
     from hotcold.iot.relay import Relay
 
     keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
+    if config.announce:
+        from hotcold.iot.discovery import check_name
+
+        check_name("realm", config.realm)
     store = SqliteStore(config.db, synchronous=config.synchronous)
     tokens = TokenStore(config.db)
     admin = tokens.ensure_admin()
@@ -294,10 +298,10 @@ async def serve(
             if serving.done():
                 serving.result()
             await asyncio.sleep(0.01)
-        if config.announce:
-            announcement = await _announce(config, tcp.getsockname()[1])
         if started is not None and not started.done():
             started.set_result(_Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin))
+        if config.announce:  # serving already; DNS-SD probing takes about 2 s
+            announcement = await _announce(config, tcp.getsockname()[1])
         if stop is None:
             await asyncio.Event().wait()
         else:
@@ -319,14 +323,18 @@ async def serve(
 
 
 async def _announce(config: NodeConfig, port: int):
-    """Announce the node's REST API as ``_hotcold-node._tcp`` (loopback DNS-SD by default)."""
-    from hotcold.iot.discovery import NODE_SERVICE, Announcement, check_name
+    """Announce the node's REST API as ``_hotcold-node._tcp`` (loopback DNS-SD by default);
+    None, with a warning, where that fails (e.g. the name is taken in the realm)."""
+    from hotcold.iot.discovery import NODE_SERVICE, Announcement
 
-    check_name("realm", config.realm)
     host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
-    return await asyncio.to_thread(
-        Announcement, NODE_SERVICE, config.node_id, port, host=host, realm=config.realm
-    )
+    try:
+        return await asyncio.to_thread(
+            Announcement, NODE_SERVICE, config.node_id, port, host=host, realm=config.realm
+        )
+    except Exception as exc:  # noqa: BLE001 - the node serves on without being announced
+        log.warning("DNS-SD announcement of node %s failed: %s", config.node_id, exc)
+        return None
 
 
 class RunningNode:
