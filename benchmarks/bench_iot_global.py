@@ -144,7 +144,7 @@ def main(n: int = 200) -> None:
     wait_for(lambda: "n2@D" not in d_space.bots)
     t_gone = time.perf_counter()
     print("discovery (DNS-SD on loopback), times from the call that starts or stops the node:")
-    print(f"  start_node returns (announced)           {1000 * (t_up - t0):7.1f} ms")
+    print(f"  start_node returns (serving)             {1000 * (t_up - t0):7.1f} ms")
     print(f"  Biobot registered                        {1000 * (t_found - t0):7.1f} ms")
     print(f"  its service live (the node read)         {1000 * (t_live - t0):7.1f} ms")
     print(f"  node.stop returns (goodbye sent)         {1000 * (t_down - t1):7.1f} ms")
