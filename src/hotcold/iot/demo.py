@@ -64,18 +64,18 @@ SCENARIOS = {
 
 
 def demo_config(number: int):
-    """The ``SimConfig`` of testbed scenario ``number``: the simulator's testbed configuration
-    where the project has it (``hotcold.testbed``), else the paper's settings given here (the
-    hall and its walls kept off by the ultrasonic avoidance, robot 10 km/h with 2.5 s
-    direction changes, SWS 4, φ 137°)."""
+    """The ``SimConfig`` of testbed scenario ``number``: the simulator's testbed
+    configuration where the project has it (``hotcold.testbed.scenarios.scenario_config``),
+    else the paper's settings given here (the hall and its walls kept off by the ultrasonic
+    avoidance, robot 10 km/h with 2.5 s direction changes, SWS 4, φ 137°)."""
     if number not in SCENARIOS:
         raise ConfigError(f"--scenario: must be 1, 2 or 3, got {number!r}")
-    try:
-        from hotcold.testbed.scenarios import testbed_config
+    try:  # the simulator's testbed (hotcold.testbed), where this installation has it
+        from hotcold.testbed.scenarios import scenario_config
     except ImportError:
-        testbed_config = None
-    if testbed_config is not None:
-        return testbed_config(number, "normal")
+        scenario_config = None
+    if scenario_config is not None:
+        return scenario_config(number, "normal")
     from hotcold.sim.config import SimConfig
 
     sc = SCENARIOS[number]
