@@ -101,6 +101,10 @@ def node(
     synchronous: Annotated[
         str, typer.Option(help="SQLite synchronous: FULL (power-cut safe) or NORMAL.")
     ] = "FULL",
+    announce: Annotated[
+        bool, typer.Option(help="Announce the REST API by DNS-SD on loopback (for Biospaces).")
+    ] = True,
+    realm: Annotated[str, typer.Option(help="DNS-SD realm of the announcement.")] = "hotcold",
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
@@ -128,6 +132,7 @@ def node(
     config = NodeConfig(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
+        announce=announce, realm=realm,
     )  # fmt: skip
 
     async def main() -> None:

@@ -63,6 +63,8 @@ class NodeConfig:
     heartbeat_s: float = 15.0  # SSE comment heartbeat period [s]
     synchronous: str = "FULL"  # SQLite: FULL survives a power cut, NORMAL a process crash
     relays: list = field(default_factory=list)  # relay.RelayConfig: upstream nodes
+    announce: bool = False  # announce the REST API by DNS-SD (hotcold.iot.discovery), loopback
+    realm: str = "hotcold"  # the DNS-SD realm of the announcement
 
 
 class SensorNode:
@@ -265,6 +267,10 @@ async def serve(
     from hotcold.iot.relay import Relay
 
     keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
+    if config.announce:
+        from hotcold.iot.discovery import check_name
+
+        check_name("realm", config.realm)
     store = SqliteStore(config.db, synchronous=config.synchronous)
     tokens = TokenStore(config.db)
     admin = tokens.ensure_admin()
@@ -285,6 +291,7 @@ async def serve(
     relays = [Relay(node, rc) for rc in config.relays]
     relay_tasks = [loop.create_task(r.run()) for r in relays]
     relay_tasks.append(loop.create_task(node.hub.run_heartbeat(config.heartbeat_s)))
+    announcement = None
     node.relays = relays
     try:
         while not server.started:
@@ -293,11 +300,15 @@ async def serve(
             await asyncio.sleep(0.01)
         if started is not None and not started.done():
             started.set_result(_Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin))
+        if config.announce:  # serving already; DNS-SD probing takes about 2 s
+            announcement = await _announce(config, tcp.getsockname()[1])
         if stop is None:
             await asyncio.Event().wait()
         else:
             await stop.wait()
     finally:
+        if announcement is not None:
+            await asyncio.to_thread(announcement.close)  # the goodbye, before the API goes
         transport.close()
         for t in relay_tasks:
             t.cancel()
@@ -309,6 +320,21 @@ async def serve(
         node.close()
         store.close()
         tokens.close()
+
+
+async def _announce(config: NodeConfig, port: int):
+    """Announce the node's REST API as ``_hotcold-node._tcp`` (loopback DNS-SD by default);
+    None, with a warning, where that fails (e.g. the name is taken in the realm)."""
+    from hotcold.iot.discovery import NODE_SERVICE, Announcement
+
+    host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
+    try:
+        return await asyncio.to_thread(
+            Announcement, NODE_SERVICE, config.node_id, port, host=host, realm=config.realm
+        )
+    except Exception as exc:  # noqa: BLE001 - the node serves on without being announced
+        log.warning("DNS-SD announcement of node %s failed: %s", config.node_id, exc)
+        return None
 
 
 class RunningNode:
