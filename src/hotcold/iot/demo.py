@@ -26,80 +26,22 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from hotcold.errors import ConfigError
+from hotcold.testbed.scenarios import SCENARIOS, scenario_config
+from hotcold.testbed.scenarios import scenario as scenario_of
 
-__all__ = ["SCENARIOS", "Demo", "DemoScenario", "demo_config"]
-
-HALL_WIDTH_M = 35.0  # x, the hall's 35 m side (origin at the top-left corner)
-HALL_HEIGHT_M = 40.0  # y, its 40 m side
-
-
-@dataclass(frozen=True)
-class DemoScenario:
-    """A testbed scenario: the person's timed waypoints and the robot's start."""
-
-    number: int
-    name: str
-    waypoints: tuple[tuple[float, float, float], ...]  # (t [s], x [m], y [m])
-    robot_start: tuple[float, float]
-    robot_heading_deg: float
-
-
-#: The paper's scenarios (section 5.2.2). Scenario 2's printed destination (50, 35) lies
-#: outside the hall; it is read as (30, 35), which the person reaches at 28 s at 5.02 km/h.
-SCENARIOS = {
-    1: DemoScenario(1, "static person", ((0.0, 5.0, 5.0),), (30.0, 35.0), 50.0),
-    2: DemoScenario(2, "straight line", ((0.0, 5.0, 5.0), (28.0, 30.0, 35.0)), (30.0, 5.0), 0.0),
-    3: DemoScenario(
-        3,
-        "zigzag",
-        ((0.0, 5.0, 5.0), (10.0, 5.0, 11.5), (30.0, 30.0, 25.0), (50.5, 5.0, 35.0)),
-        (30.0, 5.0),
-        0.0,
-    ),
-}
+__all__ = ["Demo", "demo_config"]
 
 
 def demo_config(number: int):
-    """The ``SimConfig`` of testbed scenario ``number``: the simulator's testbed
-    configuration where the project has it (``hotcold.testbed.scenarios.scenario_config``),
-    else the paper's settings given here (the hall and its walls kept off by the ultrasonic
-    avoidance, robot 10 km/h with 2.5 s direction changes, SWS 4, φ 137°)."""
+    """The ``SimConfig`` of testbed scenario ``number`` under normal noise: the simulator's
+    testbed configuration (``hotcold.testbed.scenarios``: the hall and its walls kept off by
+    the ultrasonic avoidance, robot 10 km/h with 2.5 s direction changes, SWS 4, φ 137°)."""
     if number not in SCENARIOS:
         raise ConfigError(f"--scenario: must be 1, 2 or 3, got {number!r}")
-    try:  # the simulator's testbed (hotcold.testbed), where this installation has it
-        from hotcold.testbed.scenarios import scenario_config
-    except ImportError:
-        scenario_config = None
-    if scenario_config is not None:
-        return scenario_config(number, "normal")
-    from hotcold.sim.config import SimConfig
-
-    sc = SCENARIOS[number]
-    return SimConfig.preset(
-        "paper",
-        cycle_s=0.5,
-        arena={"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M},
-        # the hall's four walls, kept off by the ultrasonic avoidance (section 5.2.1)
-        world={"hall": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M}},
-        radio={"sigma_db": 3.0},
-        mobility={
-            "model": "scripted",
-            "speed_kmh": 5.0,
-            "script": [{"t_s": t, "x": x, "y": y} for t, x, y in sc.waypoints],
-        },
-        robot={
-            "speed_kmh": 10.0,
-            "turn_cycles": 5,  # 2.5 s per stop-rotate-start at 0.5 s per cycle
-            "start": sc.robot_start,
-            "start_heading_deg": sc.robot_heading_deg,
-            "safety": "ultrasonic",
-        },
-        policy={"name": "hotcold", "sws": 4, "phi_deg": 137.0, "halt_distance_m": 3.0},
-    )
+    return scenario_config(number, "normal")
 
 
 class _LockedDrive:
@@ -147,7 +89,7 @@ class Demo:
         say: Callable[[str], None] = print,
     ) -> None:
         self.config = demo_config(scenario)
-        self.scenario = SCENARIOS[scenario]
+        self.scenario = scenario_of(scenario)
         self.seed = seed
         self.http = http
         self.events = events
