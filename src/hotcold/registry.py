@@ -29,7 +29,9 @@ __all__ = [
 ]
 
 #: tracker policies
-POLICIES = MappingProxyType({"hotcold": 0, "trilateration": 1, "static": 2})
+POLICIES = MappingProxyType(
+    {"hotcold": 0, "trilateration": 1, "static": 2, "particle_filter": 3, "gradient": 4}
+)
 #: trilateration designs (``hotcold.policies.trilateration``): one antenna fitting the
 #: target's position and velocity, one antenna with eq. 1 over the last anchors, or three
 #: antennas giving three readings per broadcast

@@ -24,8 +24,11 @@ layer, the tail beyond R = 3.4426) is sampled exactly by rejection from the furt
 ``w_t = mix64(w₀ + t·GOLDEN)``. The method is exact: the draws are N(0, 1) up to the 53-bit
 resolution of the uniforms, and each costs about one mix and one table look-up.
 
-Streams used by the simulator (``STREAM_*``): the target's mobility, and the fading of each
-receive antenna. The compiled functions are plain numba functions, usable from any kernel.
+Streams used by the simulator (``STREAM_*``): the target's mobility, the fading of each
+receive antenna, and the policy's own draws (the particle filter's), apart from the others
+so that a policy that draws leaves every other stream, and so the common random numbers of
+the other policies, unchanged. The compiled functions are plain numba functions, usable from
+any kernel.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from numba import njit
 __all__ = [
     "STREAM_FADING",
     "STREAM_MOBILITY",
+    "STREAM_POLICY",
     "normal",
     "stream_key",
     "stream_keys",
@@ -46,6 +50,7 @@ __all__ = [
 
 STREAM_MOBILITY = 0
 STREAM_FADING = 1  # antenna a uses stream STREAM_FADING + a
+STREAM_POLICY = 16  # the policy's own random numbers (past every antenna's stream)
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

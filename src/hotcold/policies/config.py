@@ -6,7 +6,7 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hotcold.radio import LinkBudget
 from hotcold.registry import (
@@ -20,7 +20,7 @@ from hotcold.registry import (
 __all__ = ["POLICIES_NEEDING_POSE", "PolicyConfig", "pack_policy"]
 
 #: policies whose decision uses the robot's own position (odometry)
-POLICIES_NEEDING_POSE = frozenset({"trilateration"})
+POLICIES_NEEDING_POSE = frozenset({"trilateration", "particle_filter", "gradient"})
 
 PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
 VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
@@ -110,17 +110,18 @@ class PolicyConfig(BaseModel):
         None,
         ge=1,
         le=1000,
-        description="trilateration: cycles per zig-zag leg; None = the design's own "
-        "(moving_lsq 6, static_lls 2)",
+        description="trilateration and particle_filter: cycles per zig-zag leg; None = the "
+        "design's own (moving_lsq and particle_filter 6, static_lls 2)",
     )
     probe_deg: float | None = Field(
         None,
         ge=0,
         le=45,
         allow_inf_nan=False,
-        description="trilateration: zig-zag offset ψ from the estimate's bearing [°]; the "
-        "flip (2ψ) stays within the 90° the default robot steers while driving; None = the "
-        "design's own (moving_lsq 30°, static_lls 40°)",
+        description="trilateration and particle_filter: zig-zag offset ψ from the "
+        "estimate's bearing [°]; the flip (2ψ) stays within the 90° the default robot steers "
+        "while driving; None = the design's own (moving_lsq and particle_filter 30°, "
+        "static_lls 40°)",
     )
     on_signal_loss: SignalLossName = Field(
         "stop",
@@ -135,6 +136,92 @@ class PolicyConfig(BaseModel):
         description="static_lls and three_probe: place the fix on the newest measured "
         "range, along the least-squares bearing",
     )
+    # the particle filter (hotcold.policies.particle)
+    pf_particles: int = Field(1000, ge=10, le=100_000, description="particle_filter: N")
+    pf_accel: float = Field(
+        0.1,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="particle_filter: velocity noise per cycle q_v [m/cycle²]",
+    )
+    pf_jitter: float = Field(
+        0.05,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="particle_filter: position noise per cycle q_p [m]",
+    )
+    pf_sigma_db: float = Field(
+        4.0,
+        gt=0,
+        le=50,
+        allow_inf_nan=False,
+        description="particle_filter: shadowing σ the likelihood assumes [dB]",
+    )
+    pf_max_speed: float = Field(
+        0.75,
+        gt=0,
+        le=1000,
+        allow_inf_nan=False,
+        description="particle_filter: largest target speed [m/cycle]",
+    )
+    pf_resample: float = Field(
+        0.5,
+        gt=0,
+        le=1,
+        allow_inf_nan=False,
+        description="particle_filter: resample when N_eff < this fraction of N",
+    )
+    pf_roughen: float = Field(
+        0.2,
+        ge=0,
+        le=10,
+        allow_inf_nan=False,
+        description="particle_filter: roughening constant K (0: none)",
+    )
+    pf_collapse: float = Field(
+        4.0,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="particle_filter: a reading further than this many σ from every "
+        "particle is a collapse (two in a row re-initialise)",
+    )
+    pf_probe_std_m: float = Field(
+        2.0,
+        ge=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="particle_filter: zig-zag while the posterior's std across the bearing "
+        "exceeds this [m]",
+    )
+    # the RSS-gradient follower (hotcold.policies.gradient)
+    gr_window: int = Field(16, ge=3, le=4096, description="gradient: readings per plane fit")
+    gr_probe_deg: float = Field(
+        30.0,
+        gt=0,
+        le=90,
+        allow_inf_nan=False,
+        description="gradient: dither ψ about the gradient's bearing [°]",
+    )
+    gr_leg: int = Field(4, ge=1, le=1000, description="gradient: cycles per dither leg")
+    gr_min_spread_m: float = Field(
+        0.3,
+        gt=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="gradient: smallest accepted std of the positions across the track [m]",
+    )
+
+    @model_validator(mode="after")
+    def _gradient_window_spans_a_period(self) -> PolicyConfig:
+        if self.gr_window < 2 * self.gr_leg:
+            raise ValueError(
+                f"gr_window ({self.gr_window}) must be at least 2·gr_leg ({2 * self.gr_leg}): "
+                "a fit window must span a whole dither period"
+            )
+        return self
 
     def halt_threshold_dbm(self, link: LinkBudget) -> float:
         """The halt threshold in dBm: given directly, or the RSS at the halt distance."""
@@ -142,8 +229,19 @@ class PolicyConfig(BaseModel):
             return float(self.halt_dbm)
         return link.halt_threshold_dbm(self.halt_distance_m)
 
+    def halt_distance(self, link: LinkBudget) -> float:
+        """The halt distance in metres: ``halt_distance_m``, or where the mean RSS equals
+        ``halt_dbm`` when that is given."""
+        if self.halt_dbm is not None:
+            return float(link.distance_m(self.halt_dbm))
+        return float(self.halt_distance_m)
+
     def buffer_size(self) -> int:
-        """Scratch buffer length needed per robot."""
+        """Scratch buffer length needed per robot (floats)."""
+        if self.name == "particle_filter":
+            return 10 * self.pf_particles  # hotcold.policies.particle.buffer_floats
+        if self.name == "gradient":
+            return 3 * self.gr_window
         return max(self.sws, 3 * self.anchors, 4 * self.window)
 
     @property
@@ -202,4 +300,22 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
     p["probe_std_m"] = cfg.probe_std_m
     p["lead_cycles"] = cfg.lead_cycles
     p["max_speed"] = cfg.max_speed
+    p["pf_particles"] = cfg.pf_particles
+    p["pf_accel"] = cfg.pf_accel
+    p["pf_jitter"] = cfg.pf_jitter
+    p["pf_sigma_db"] = cfg.pf_sigma_db
+    p["pf_max_speed"] = cfg.pf_max_speed
+    p["pf_resample"] = cfg.pf_resample
+    p["pf_roughen"] = cfg.pf_roughen
+    p["pf_collapse"] = cfg.pf_collapse
+    p["pf_halt_m"] = cfg.halt_distance(link)
+    p["pf_probe_std_m"] = cfg.pf_probe_std_m
+    p["pf_intercept_dbm"] = link.intercept_dbm
+    p["pf_slope_db"] = link.slope_db
+    p["pf_probe"] = math.radians(30.0 if cfg.probe_deg is None else cfg.probe_deg)
+    p["pf_leg"] = 6 if cfg.probe_leg is None else cfg.probe_leg
+    p["gr_window"] = cfg.gr_window
+    p["gr_probe"] = math.radians(cfg.gr_probe_deg)
+    p["gr_leg"] = cfg.gr_leg
+    p["gr_min_spread_m"] = cfg.gr_min_spread_m
     return p

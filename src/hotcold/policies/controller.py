@@ -32,6 +32,7 @@ from hotcold.policies.config import PolicyConfig, pack_policy
 from hotcold.policies.core import STATE_DTYPE, policy_step_batch
 from hotcold.policies.decision import COLD, HOT
 from hotcold.radio import LinkBudget
+from hotcold.rng import STREAM_POLICY, stream_keys
 
 __all__ = ["BatchDecision", "Controller", "ControllerBatch", "Decision", "Pose"]
 
@@ -88,14 +89,20 @@ class ControllerBatch:
     ) -> None:
         """Forget all readings; set the robots' headings [rad].
 
-        ``seed`` is recorded as the key of the policy's random stream; the policies of this
-        release draw no random numbers, so it does not change their decisions.
+        ``seed`` keys the policy's own random stream (``hotcold.rng.STREAM_POLICY``): robot
+        ``i`` of the batch draws as the simulator's run of seed ``seed + i`` does (``None``:
+        seed 0). Only the particle filter draws random numbers; the other policies' decisions
+        do not depend on it.
         """
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise ReadingError(f"seed: expected a non-negative integer or None, got {seed!r}")
         h = self._vector("headings", headings, broadcast=True)
         self.seed = seed
         self._state = np.zeros(self.n, dtype=STATE_DTYPE)
+        base = 0 if seed is None else seed
+        stream_keys(
+            np.arange(base, base + self.n, dtype=np.int64), STREAM_POLICY, self._state["rng_key"]
+        )
         self._buf = np.zeros((self.n, self._buf_size))
         self.heading = np.mod(h, _TWO_PI)
         self.x = np.full(self.n, np.nan)

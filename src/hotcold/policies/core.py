@@ -5,7 +5,9 @@ Records: a robot's policy parameters and state are one record each (``PARAMS_DTY
 ``STATE_DTYPE``), the union of the fields that each part declares (``PARAM_FIELDS`` and
 ``STATE_FIELDS`` of this module, the estimators and each policy), so every value is named by
 field and owned by the module that uses it. A scratch row ``buf`` holds what varies in
-length (the samples window of Hot-Cold, the anchors of trilateration).
+length (the samples window of Hot-Cold, the anchors of trilateration, the particles of the
+particle filter, the readings of the gradient fit). A policy that draws random numbers
+(the particle filter) takes them from the stream whose key is the state's ``rng_key``.
 
 The signal-loss rule: after ``loss_cycles`` consecutive missing readings the signal counts
 as lost, and the robot either carries on as the policy says (``continue``), stands until a
@@ -27,10 +29,14 @@ import numpy as np
 from numba import njit
 
 from hotcold import estimators
+from hotcold.policies import gradient as _gradient
 from hotcold.policies import hotcold as _hotcold
+from hotcold.policies import particle as _particle
 from hotcold.policies import trilateration as _trilateration
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
+from hotcold.policies.gradient import gradient_step
 from hotcold.policies.hotcold import hotcold_step
+from hotcold.policies.particle import particle_step
 from hotcold.policies.static import static_step
 from hotcold.policies.trilateration import trilateration_step
 from hotcold.registry import POLICIES, SIGNAL_LOSS_RULES
@@ -40,6 +46,8 @@ __all__ = ["PARAMS_DTYPE", "STATE_DTYPE", "policy_step", "policy_step_batch"]
 POLICY_HOTCOLD = POLICIES["hotcold"]
 POLICY_TRILATERATION = POLICIES["trilateration"]
 POLICY_STATIC = POLICIES["static"]
+POLICY_PARTICLE = POLICIES["particle_filter"]
+POLICY_GRADIENT = POLICIES["gradient"]
 LOSS_STOP = SIGNAL_LOSS_RULES["stop"]
 LOSS_REVERSE = SIGNAL_LOSS_RULES["reverse"]
 
@@ -54,13 +62,27 @@ STATE_FIELDS = [
     ("started", np.int64),  # 1 once a reading has been seen
     ("halted", np.int64),  # halted at the last reading
     ("missing", np.int64),  # consecutive missing readings up to now
+    # the policy's own random stream (hotcold.rng.STREAM_POLICY of the run's seed; set by
+    # the engine and by Controller.reset) and the draws taken from it so far
+    ("rng_key", np.uint64),
+    ("rng_counter", np.int64),
 ]
 
 PARAMS_DTYPE = np.dtype(
-    PARAM_FIELDS + estimators.PARAM_FIELDS + _hotcold.PARAM_FIELDS + _trilateration.PARAM_FIELDS
+    PARAM_FIELDS
+    + estimators.PARAM_FIELDS
+    + _hotcold.PARAM_FIELDS
+    + _trilateration.PARAM_FIELDS
+    + _particle.PARAM_FIELDS
+    + _gradient.PARAM_FIELDS
 )
 STATE_DTYPE = np.dtype(
-    STATE_FIELDS + estimators.STATE_FIELDS + _hotcold.STATE_FIELDS + _trilateration.STATE_FIELDS
+    STATE_FIELDS
+    + estimators.STATE_FIELDS
+    + _hotcold.STATE_FIELDS
+    + _trilateration.STATE_FIELDS
+    + _particle.STATE_FIELDS
+    + _gradient.STATE_FIELDS
 )
 
 
@@ -85,6 +107,10 @@ def policy_step(
         )
     elif code == POLICY_STATIC:
         move, heading, halted, win, ind = static_step(p, s, reading, valid, h)
+    elif code == POLICY_PARTICLE:
+        move, heading, halted, win, ind = particle_step(p, s, buf, reading, valid, x, y, h)
+    elif code == POLICY_GRADIENT:
+        move, heading, halted, win, ind = gradient_step(p, s, buf, reading, valid, x, y, h)
     else:
         move, heading, halted, win, ind = False, h, False, WINDOW_UNUSED, NO_INDICATION
     # the signal-loss rule (module docstring)

@@ -15,7 +15,9 @@ Memory is bounded whatever the batch: seeds are processed in blocks of at most
 ``block_runs`` runs (4096), and each thread prepares a seed's target path and fading draws
 ``chunk_cycles`` at a time (12 kB), so the working set is about ``block_runs · 1 kB`` of run
 state (about 4 MB) plus the result columns (56 B a run), unless trajectories are requested
-(64 B per cycle of each requested run).
+(64 B per cycle of each requested run). A block also holds at most ``BLOCK_BUFFER_BYTES``
+(64 MB) of policy scratch buffers, so a block of particle filters (80 B a particle) holds
+fewer runs.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from hotcold.policies.config import pack_policy
 from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
 from hotcold.radio import RADIO_DTYPE, pack_radio
 from hotcold.registry import CYCLE_ORDERS
-from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, stream_keys
+from hotcold.rng import STREAM_FADING, STREAM_MOBILITY, STREAM_POLICY, stream_keys
 from hotcold.safety import SAFETY_DTYPE, pack_safety
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
@@ -56,11 +58,21 @@ SEGMENT_WORK = 8_000_000
 #: static_lls 0.17 µs, three_probe 0.32 µs on 2 threads), so that a segment of a costly
 #: policy is shorter
 TRILATERATION_COST = {"moving_lsq": 200, "static_lls": 7, "three_probe": 13}
+#: the particle filter's cost per particle, and the gradient follower's, on the same scale
+PARTICLE_COST_PER_PARTICLE = 2.0
+GRADIENT_COST = 4
+#: scratch-buffer bytes of one block at most (the particle filter's buffers are 80 B a
+#: particle): a block of costly-buffer runs holds fewer runs
+BLOCK_BUFFER_BYTES = 64 * 2**20
 
 
 def _relative_cost(cfg: SimConfig) -> int:
     if cfg.policy.name == "trilateration":
         return TRILATERATION_COST[cfg.policy.trilateration]
+    if cfg.policy.name == "particle_filter":
+        return max(1, round(PARTICLE_COST_PER_PARTICLE * cfg.policy.pf_particles))
+    if cfg.policy.name == "gradient":
+        return GRADIENT_COST
     return 1
 
 
@@ -161,7 +173,9 @@ def simulate(
     trajs: dict[tuple[int, int], Any] = {}
     for members in groups.values():
         world = _World([configs[i] for i in members], members)
-        nb = max(1, block_runs // len(members))
+        buf_bytes = 8 * max(configs[i].policy.buffer_size() for i in members)
+        runs_cap = max(1, min(block_runs, BLOCK_BUFFER_BYTES // buf_bytes))
+        nb = max(1, runs_cap // len(members))
         for b0 in range(0, seed_arr.shape[0], nb):
             part, tr = world.run(seed_arr[b0 : b0 + nb], wanted, chunk_cycles)
             parts.append(part)
@@ -258,6 +272,9 @@ class _World:
         robot["cos_h"] = np.cos(h)
         robot["sin_h"] = np.sin(h)
         state = np.zeros(n, dtype=STATE_DTYPE)
+        policy_keys = np.empty(ns, dtype=np.uint64)
+        stream_keys(seeds, STREAM_POLICY, policy_keys)
+        state["rng_key"] = np.tile(policy_keys, nc)
         buf = np.zeros((n, self.buf_size))
         metrics = np.zeros(n, dtype=METRICS_DTYPE)
         radio = np.repeat(self.radio, ns)
