@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from hotcold.cli.analyze import app as analyze_app
+from hotcold.cli.compare import compare
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -46,6 +47,7 @@ def _root(
 app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
+app.command("compare")(compare)
 app.add_typer(analyze_app, name="analyze")
 
 

@@ -242,7 +242,13 @@ class PolicyConfig(BaseModel):
             return 10 * self.pf_particles  # hotcold.policies.particle.buffer_floats
         if self.name == "gradient":
             return 3 * self.gr_window
-        return max(self.sws, 3 * self.anchors, 4 * self.window)
+        if self.name == "hotcold":
+            return self.sws
+        if self.name == "trilateration":
+            return {"static_lls": 3 * self.anchors, "moving_lsq": 4 * self.window}.get(
+                self.trilateration, 1
+            )
+        return 1
 
     @property
     def probe_leg_cycles(self) -> int:

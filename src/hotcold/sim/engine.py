@@ -59,7 +59,8 @@ SEGMENT_WORK = 8_000_000
 #: policy is shorter
 TRILATERATION_COST = {"moving_lsq": 200, "static_lls": 7, "three_probe": 13}
 #: the particle filter's cost per particle, and the gradient follower's, on the same scale
-PARTICLE_COST_PER_PARTICLE = 2.0
+#: (measured on one thread: about 100 ns per particle and cycle, gradient 3x Hot-Cold)
+PARTICLE_COST_PER_PARTICLE = 4.0
 GRADIENT_COST = 4
 #: scratch-buffer bytes of one block at most (the particle filter's buffers are 80 B a
 #: particle): a block of costly-buffer runs holds fewer runs

@@ -1,0 +1,723 @@
+"""Every follower side by side: Hot-Cold, trilateration, the particle filter, the RSS-gradient
+follower and the static control, under identical conditions, with what each decision costs.
+
+:func:`compare` runs one resumable sweep (``hotcold.experiments.sweep``) into
+``DIR/compare.parquet``: in both radio models (the presets ``reference`` and ``paper``), every
+follower over the fading σ = 0..6 dB at the default robot speed (7.2 km/h) and over the robot
+speeds 3.6..18 km/h at σ = 2 dB, each over the same seeds. Runs of the same seed share the
+target's path and the fading (common random numbers; the particle filter draws from a stream
+of its own), so every follower is compared with Hot-Cold on the *paired* per-seed differences
+of its KPI, with a Student-t 95 % interval over the seeds (``claims.paired_interval``; one
+interval per cell, not simultaneous over the table).
+
+Hot-Cold enters at its *best fixed SWS*: SWS 1..7 are all run, and per radio model the one
+with the smallest average distance over the σ sweep is kept for every condition. It is
+chosen on the same runs it is then scored on, which favours Hot-Cold slightly (a selection
+effect the report states).
+
+Costs, measured in this process through the compiled engine: per follower, the wall time of
+``simulate`` per robot-cycle on one thread (target mobility, radio and metrics included; the
+static control's value is that floor, and *net* is the follower's time above it), and the
+memory per robot: the policy records (one union record for every policy) and the follower's
+scratch buffer.
+
+Outputs in ``DIR``: ``compare.md`` and ``compare.html`` (the report), ``figures/`` (PNG + PDF
+of every figure, and the CSV of exactly its plotted series), ``compare-summary.csv`` (mean and
+interval per follower and condition), ``compare-paired.csv`` (the paired differences),
+``compare-costs.csv``, and the per-run table ``compare.parquet``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hotcold.experiments.claims import paired_interval
+from hotcold.experiments.grid import Grid, expand
+from hotcold.experiments.sweep import run_sweep
+from hotcold.provenance import provenance
+
+__all__ = [
+    "FOLLOWERS",
+    "MODELS",
+    "QUICK_SEEDS",
+    "SIGMAS",
+    "SPEEDS",
+    "CompareResult",
+    "compare",
+    "compare_grids",
+    "follower_costs",
+    "paired_table",
+    "summary_table",
+]
+
+SIGMAS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+SPEEDS = (3.6, 7.2, 10.8, 14.4, 18.0)
+DEFAULT_SPEED = 7.2
+SPEED_SIGMA = 2.0
+HOTCOLD_SWS = tuple(range(1, 8))
+MODELS = ("reference", "paper")
+MODEL_NAMES = {"reference": "reference model", "paper": "paper's equation"}
+QUICK_SEEDS = 5
+DEFAULT_SEEDS = 30
+LEVEL = 0.95
+LOG = "provenance.jsonl"
+
+HOTCOLD_BEST = "Hot-Cold (best fixed SWS)"
+#: the followers besides Hot-Cold: label -> policy overrides (their defaults otherwise)
+FOLLOWERS = {
+    "trilateration": {"name": "trilateration"},
+    "particle filter": {"name": "particle_filter"},
+    "gradient": {"name": "gradient"},
+    "static": {"name": "static"},
+}
+_LABEL = {v["name"]: k for k, v in FOLLOWERS.items()}
+#: report and figure order
+ORDER = (HOTCOLD_BEST, *FOLLOWERS)
+STYLES = {
+    HOTCOLD_BEST: {"color": "tab:blue", "marker": "o"},
+    "trilateration": {"color": "tab:red", "marker": "s"},
+    "particle filter": {"color": "tab:green", "marker": "^"},
+    "gradient": {"color": "tab:purple", "marker": "v"},
+    "static": {"color": "black", "marker": "D", "ls": ":"},
+}
+KPIS = {"avg_distance_m": ("average distance", "m"), "in_range_pct": ("cycles in range", "%")}
+
+
+@dataclass
+class CompareResult:
+    """What :func:`compare` produced."""
+
+    out_dir: Path
+    report_md: Path
+    report_html: Path
+    pngs: list[Path]
+    summary: pd.DataFrame
+    paired: pd.DataFrame
+    costs: pd.DataFrame
+    best_sws: dict[str, int]
+    rows: int
+    seconds: float
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def compare_grids(
+    seeds: Sequence[int], cycles: int | None = None, particles: int | None = None
+) -> list[Grid]:
+    """Every setting of the comparison (both radio models)."""
+    common = {"preset": list(MODELS), "seeds": list(seeds), "cycles": cycles}
+    others = [v["name"] for v in FOLLOWERS.values()]
+    over = {"policy": {"pf_particles": particles}} if particles else {}
+    sig, spd = list(SIGMAS), list(SPEEDS)
+    return [
+        Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), sigma_db=sig, **common),
+        Grid(
+            policy=["hotcold"],
+            sws=list(HOTCOLD_SWS),
+            sigma_db=[SPEED_SIGMA],
+            robot_speed_kmh=spd,
+            **common,
+        ),
+        Grid(policy=others, sigma_db=sig, overrides=over, **common),
+        Grid(policy=others, sigma_db=[SPEED_SIGMA], robot_speed_kmh=spd, overrides=over, **common),
+    ]
+
+
+def _prepare(table: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, int]]:
+    """Label every run with its follower; keep Hot-Cold at its best fixed SWS per model."""
+    t = table.copy()
+    t["in_range_pct"] = 100.0 * t["cycles_in_range"] / t["cycles"]
+    best: dict[str, int] = {}
+    keep = []
+    for preset, g in t.groupby("preset", sort=False):
+        hc = g[g["policy"] == "hotcold"]
+        sweep = hc[np.isclose(hc["robot_speed_kmh"], DEFAULT_SPEED)]
+        means = sweep.groupby("sws")["avg_distance_m"].mean()
+        k = int(means.idxmin())
+        best[str(preset)] = k
+        keep.append(hc[hc["sws"] == k].assign(follower=HOTCOLD_BEST))
+        rest = g[g["policy"] != "hotcold"]
+        keep.append(rest.assign(follower=rest["policy"].map(_LABEL)))
+    return pd.concat(keep, ignore_index=True), best
+
+
+def _conditions(t: pd.DataFrame) -> pd.DataFrame:
+    """The runs of each axis: ``axis`` σ (at the default speed) or speed (at σ = 2)."""
+    on_sigma = t[np.isclose(t["robot_speed_kmh"], DEFAULT_SPEED)].assign(
+        axis="sigma_db", x=lambda d: d["sigma_db"]
+    )
+    on_speed = t[np.isclose(t["sigma_db"], SPEED_SIGMA)].assign(
+        axis="robot_speed_kmh", x=lambda d: d["robot_speed_kmh"]
+    )
+    return pd.concat([on_sigma, on_speed], ignore_index=True)
+
+
+def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Mean and 95 % interval over the seeds per model, axis, condition and follower."""
+    rows = []
+    for (preset, axis, x, fol), g in runs.groupby(["preset", "axis", "x", "follower"]):
+        row = {"preset": preset, "axis": axis, "x": x, "follower": fol, "seeds": len(g)}
+        for kpi in KPIS:
+            mean, lo, hi, _ = paired_interval(g[kpi].to_numpy(), LEVEL)
+            row |= {kpi: mean, f"{kpi}_lo": lo, f"{kpi}_hi": hi}
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def paired_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per-seed differences follower − Hot-Cold (best fixed SWS), same model and condition."""
+    rows = []
+    for (preset, axis, x), g in runs.groupby(["preset", "axis", "x"]):
+        base = g[g["follower"] == HOTCOLD_BEST].set_index("seed")
+        for fol, h in g[g["follower"] != HOTCOLD_BEST].groupby("follower"):
+            h = h.set_index("seed")
+            common = base.index.intersection(h.index)
+            row = {"preset": preset, "axis": axis, "x": x, "follower": fol}
+            for kpi in KPIS:
+                d = h.loc[common, kpi].to_numpy() - base.loc[common, kpi].to_numpy()
+                mean, lo, hi, n = paired_interval(d, LEVEL)
+                row |= {f"{kpi}_diff": mean, f"{kpi}_lo": lo, f"{kpi}_hi": hi, "seeds": n}
+            lo, hi = row["avg_distance_m_lo"], row["avg_distance_m_hi"]
+            row["verdict"] = "closer" if hi < 0 else "farther" if lo > 0 else "not resolved"
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def follower_costs(
+    particles: int | None = None, cycles: int = 2000, repeats: int = 3
+) -> pd.DataFrame:
+    """Compute per reading through the engine (one thread) and memory per robot, per follower
+    (Hot-Cold at SWS 4; the paper's preset, σ = 2 dB)."""
+    import numba
+
+    from hotcold.policies import gradient as gr
+    from hotcold.policies import hotcold as hc
+    from hotcold.policies import particle as pf
+    from hotcold.policies import trilateration as tri
+    from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
+    from hotcold.sim import SimConfig, simulate
+
+    own = {
+        "hotcold": hc.PARAM_FIELDS + hc.STATE_FIELDS,
+        "trilateration": tri.PARAM_FIELDS + tri.STATE_FIELDS,
+        "particle_filter": pf.PARAM_FIELDS + pf.STATE_FIELDS,
+        "gradient": gr.PARAM_FIELDS + gr.STATE_FIELDS,
+        "static": [],
+    }
+    policies = {"Hot-Cold (SWS 4)": {"name": "hotcold", "sws": 4}} | {
+        k: dict(v) for k, v in FOLLOWERS.items()
+    }
+    if particles:
+        policies["particle filter"]["pf_particles"] = particles
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        rows = []
+        for label, pol in policies.items():
+            cfg = SimConfig.paper(cycles=cycles, radio={"sigma_db": SPEED_SIGMA}, policy=pol)
+            simulate(cfg.with_(cycles=10), [1])  # compile or load
+            best = math.inf
+            for rep in range(repeats):
+                t0 = time.perf_counter()
+                simulate(cfg, [1 + 2 * rep, 2 + 2 * rep])
+                best = min(best, (time.perf_counter() - t0) / (2 * cycles))
+            fields = own[pol["name"]]
+            rows.append(
+                {
+                    "follower": label,
+                    "us_per_reading": best * 1e6,
+                    "record_bytes": PARAMS_DTYPE.itemsize + STATE_DTYPE.itemsize,
+                    "own_field_bytes": int(sum(np.dtype(t).itemsize for _, t in fields)),
+                    "buffer_bytes": 8 * cfg.policy.buffer_size(),
+                }
+            )
+    finally:
+        numba.set_num_threads(threads)
+    df = pd.DataFrame(rows)
+    floor = float(df.loc[df["follower"] == "static", "us_per_reading"].iloc[0])
+    df["net_us_per_reading"] = (df["us_per_reading"] - floor).clip(lower=0.0)
+    ref = float(df.loc[df["follower"] == "Hot-Cold (SWS 4)", "us_per_reading"].iloc[0])
+    df["vs_hotcold"] = df["us_per_reading"] / ref
+    df["bytes_per_robot"] = df["record_bytes"] + df["buffer_bytes"]
+    return df
+
+
+# --- figures -------------------------------------------------------------------------------
+
+
+def _plot(summary: pd.DataFrame, axis: str, kpi: str, fig_dir: Path, stem: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from hotcold.experiments.figures import save_figure
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    data = summary[summary["axis"] == axis]
+    label, unit = KPIS[kpi]
+    xlabel = "fading σ [dB]" if axis == "sigma_db" else "robot speed [km/h]"
+    fixed = f"robot {DEFAULT_SPEED:g} km/h" if axis == "sigma_db" else f"σ = {SPEED_SIGMA:g} dB"
+    f, axes = plt.subplots(1, len(MODELS), figsize=(12, 4.6), sharey=True)
+    xs = np.sort(data["x"].unique())
+    step = float(np.min(np.diff(xs))) if xs.size > 1 else 1.0
+    csv_rows = []
+    for ax, preset in zip(np.atleast_1d(axes), MODELS, strict=False):
+        d = data[data["preset"] == preset]
+        present = [o for o in ORDER if o in set(d["follower"])]
+        for i, fol in enumerate(present):
+            s = d[d["follower"] == fol].sort_values("x")
+            shift = 0.5 * step * (i - (len(present) - 1) / 2) / len(present)
+            err = np.vstack([s[kpi] - s[f"{kpi}_lo"], s[f"{kpi}_hi"] - s[kpi]])
+            err = np.where(np.isfinite(err), err, 0.0)
+            style = {"ls": "-", "lw": 1.4, "markersize": 4} | STYLES.get(fol, {})
+            ax.errorbar(
+                s["x"] + shift, s[kpi], yerr=err, capsize=2, elinewidth=0.7, label=fol, **style
+            )
+            for _, r in s.iterrows():
+                csv_rows.append(
+                    {
+                        "model": preset,
+                        "series": fol,
+                        "x": r["x"],
+                        "y": r[kpi],
+                        "ylo": r[f"{kpi}_lo"],
+                        "yhi": r[f"{kpi}_hi"],
+                    }
+                )
+        ax.set_title(f"{MODEL_NAMES[preset]}, {fixed}", fontsize=10)
+        ax.set_xlabel(xlabel)
+        ax.set_xticks(xs)
+        ax.set_xticklabels([f"{x:g}" for x in xs])
+        ax.grid(True, alpha=0.3)
+        if kpi == "avg_distance_m":
+            ax.set_yscale("log")
+    np.atleast_1d(axes)[0].set_ylabel(f"{label} [{unit}]")
+    handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
+    f.legend(
+        handles, labels, loc="upper center", ncol=len(labels), fontsize=8, bbox_to_anchor=(0.5, 1.0)
+    )
+    f.suptitle(
+        f"{label.capitalize()} per follower (mean over seeds, 95 % t-interval)",
+        fontsize=11,
+        y=0.93,
+    )
+    f.tight_layout(rect=(0, 0, 1, 0.9))
+    png = fig_dir / f"{stem}.png"
+    save_figure(f, png)
+    plt.close(f)
+    pd.DataFrame(csv_rows).to_csv(png.with_suffix(".csv"), index=False)
+    return png
+
+
+def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from hotcold.experiments.figures import save_figure
+
+    data = paired[paired["axis"] == "sigma_db"]
+    f, axes = plt.subplots(1, len(MODELS), figsize=(12, 4.6), sharey=True)
+    csv_rows = []
+    xs = np.sort(data["x"].unique())
+    for ax, preset in zip(np.atleast_1d(axes), MODELS, strict=False):
+        d = data[data["preset"] == preset]
+        present = [o for o in ORDER if o in set(d["follower"])]
+        for i, fol in enumerate(present):
+            s = d[d["follower"] == fol].sort_values("x")
+            shift = 0.5 * (i - (len(present) - 1) / 2) / len(present)
+            y = s["avg_distance_m_diff"]
+            err = np.vstack([y - s["avg_distance_m_lo"], s["avg_distance_m_hi"] - y])
+            err = np.where(np.isfinite(err), err, 0.0)
+            style = {"ls": "-", "lw": 1.4, "markersize": 4} | STYLES.get(fol, {})
+            ax.errorbar(s["x"] + shift, y, yerr=err, capsize=2, elinewidth=0.7, label=fol, **style)
+            for _, r in s.iterrows():
+                csv_rows.append(
+                    {
+                        "model": preset,
+                        "series": fol,
+                        "x": r["x"],
+                        "y": r["avg_distance_m_diff"],
+                        "ylo": r["avg_distance_m_lo"],
+                        "yhi": r["avg_distance_m_hi"],
+                    }
+                )
+        ax.axhline(0.0, color="tab:blue", lw=1.2)
+        ax.set_yscale("symlog", linthresh=5.0)
+        ax.set_title(f"{MODEL_NAMES[preset]}, robot {DEFAULT_SPEED:g} km/h", fontsize=10)
+        ax.set_xlabel("fading σ [dB]")
+        ax.set_xticks(xs)
+        ax.set_xticklabels([f"{x:g}" for x in xs])
+        ax.grid(True, alpha=0.3)
+    np.atleast_1d(axes)[0].set_ylabel("follower − Hot-Cold, average distance [m]")
+    handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
+    f.legend(
+        handles, labels, loc="upper center", ncol=len(labels), fontsize=8, bbox_to_anchor=(0.5, 1.0)
+    )
+    f.suptitle(
+        "Paired difference from Hot-Cold at its best fixed SWS (same seeds; below 0: closer)",
+        fontsize=11,
+        y=0.93,
+    )
+    f.tight_layout(rect=(0, 0, 1, 0.9))
+    png = fig_dir / "compare-paired-sigma.png"
+    save_figure(f, png)
+    plt.close(f)
+    pd.DataFrame(csv_rows).to_csv(png.with_suffix(".csv"), index=False)
+    return png
+
+
+# --- report --------------------------------------------------------------------------------
+
+
+def _num(v: float) -> str:
+    if not math.isfinite(v):
+        return "–"
+    a = abs(v)
+    s = f"{v:.0f}" if a >= 100 else f"{v:.1f}" if a >= 10 else f"{v:.2f}"
+    return s.replace("-", "−")
+
+
+def _cell(mean: float, lo: float, hi: float) -> str:
+    if not math.isfinite(lo):
+        return _num(mean)
+    return f"{_num(mean)} [{_num(lo)}, {_num(hi)}]"
+
+
+def _summary_md(summary: pd.DataFrame, paired: pd.DataFrame, axis: str, kpi: str) -> list[str]:
+    lines = []
+    unit = KPIS[kpi][1]
+    for preset in MODELS:
+        d = summary[(summary["preset"] == preset) & (summary["axis"] == axis)]
+        if d.empty:
+            continue
+        p = paired[(paired["preset"] == preset) & (paired["axis"] == axis)]
+        xs = sorted(d["x"].unique())
+        head = "σ [dB]" if axis == "sigma_db" else "speed [km/h]"
+        lines += [
+            f"**{MODEL_NAMES[preset]}** — {KPIS[kpi][0]} [{unit}], mean [95 % interval]; "
+            "for each follower the paired difference from Hot-Cold is marked ▼ (significantly "
+            "closer), ▲ (significantly farther) or · (not resolved).",
+            "",
+            f"| follower \\ {head} | " + " | ".join(f"{x:g}" for x in xs) + " |",
+            "|---|" + "---|" * len(xs),
+        ]
+        for fol in ORDER:
+            r = d[d["follower"] == fol].set_index("x")
+            if r.empty:
+                continue
+            cells = []
+            for x in xs:
+                if x not in r.index:
+                    cells.append("–")
+                    continue
+                c = _cell(r.at[x, kpi], r.at[x, f"{kpi}_lo"], r.at[x, f"{kpi}_hi"])
+                if fol != HOTCOLD_BEST and kpi == "avg_distance_m":
+                    v = p[(p["follower"] == fol) & np.isclose(p["x"], x)]["verdict"]
+                    mark = {"closer": " ▼", "farther": " ▲"}.get(v.iloc[0] if len(v) else "", " ·")
+                    c += mark
+                cells.append(c)
+            lines.append(f"| {fol} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def _headline(summary: pd.DataFrame, paired: pd.DataFrame, best: dict[str, int]) -> list[str]:
+    lines = [
+        "| model | follower | mean average distance over σ 0–6 [m] | σ where closer than "
+        "Hot-Cold | farther | not resolved | speeds where closer | farther | not resolved |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for preset in MODELS:
+        s = summary[(summary["preset"] == preset) & (summary["axis"] == "sigma_db")]
+        if s.empty:
+            continue
+        for fol in ORDER:
+            m = s[s["follower"] == fol]["avg_distance_m"].mean()
+            if fol == HOTCOLD_BEST:
+                lines.append(
+                    f"| {MODEL_NAMES[preset]} | Hot-Cold, SWS {best[preset]} | {_num(m)} | "
+                    "– | – | – | – | – | – |"
+                )
+                continue
+            counts = []
+            for axis in ("sigma_db", "robot_speed_kmh"):
+                v = paired[
+                    (paired["preset"] == preset)
+                    & (paired["axis"] == axis)
+                    & (paired["follower"] == fol)
+                ]["verdict"]
+                counts += [
+                    int((v == "closer").sum()),
+                    int((v == "farther").sum()),
+                    int((v == "not resolved").sum()),
+                ]
+            lines.append(
+                f"| {MODEL_NAMES[preset]} | {fol} | {_num(m)} | "
+                + " | ".join(str(c) for c in counts)
+                + " |"
+            )
+    return lines + [""]
+
+
+def _costs_md(costs: pd.DataFrame) -> list[str]:
+    lines = [
+        "| follower | engine time per reading [µs] | above the static floor [µs] | × Hot-Cold "
+        "| policy records [B] | own fields [B] | scratch buffer [B] | per robot [B] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for _, r in costs.iterrows():
+        lines.append(
+            f"| {r['follower']} | {r['us_per_reading']:.3f} | {r['net_us_per_reading']:.3f} | "
+            f"{r['vs_hotcold']:.1f} | {r['record_bytes']} | {r['own_field_bytes']} | "
+            f"{r['buffer_bytes']:,} | {r['bytes_per_robot']:,} |"
+        )
+    return lines + [""]
+
+
+def _followers_md(particles: int | None) -> list[str]:
+    from hotcold.policies import PolicyConfig
+
+    pf = PolicyConfig(name="particle_filter")
+    gr = PolicyConfig(name="gradient")
+    tri = PolicyConfig(name="trilateration")
+    n = particles or pf.pf_particles
+    return [
+        f"- **{HOTCOLD_BEST}**: φ = 137°, window mean, Algorithm 1 in the paper's-equation "
+        "preset and the published simulator's per-cycle logic in the reference preset; SWS "
+        f"{HOTCOLD_SWS[0]}–{HOTCOLD_SWS[-1]} run, the best per model kept.",
+        f"- **trilateration**: the one-antenna moving-target fit `{tri.trilateration}` "
+        f"(W = {tri.window}, assumed σ {tri.fit_sigma_db:g} dB), the project's default.",
+        f"- **particle filter**: {n} particles, velocity noise {pf.pf_accel:g} m/cycle², "
+        f"position noise {pf.pf_jitter:g} m, assumed σ {pf.pf_sigma_db:g} dB, top speed "
+        f"{pf.pf_max_speed:g} m/cycle, resampling below N_eff = {pf.pf_resample:g}·N, "
+        f"roughening K = {pf.pf_roughen:g}, collapse at {pf.pf_collapse:g} σ "
+        "(`hotcold.policies.particle`).",
+        f"- **gradient**: plane fit over the last {gr.gr_window} readings, dither "
+        f"±{gr.gr_probe_deg:g}° in legs of {gr.gr_leg} cycles, fits accepted from "
+        f"{gr.gr_min_spread_m:g} m of cross-track spread (`hotcold.policies.gradient`).",
+        "- **static**: the control robot that never moves.",
+        "",
+        "Every follower halts by its own rule at the same halt distance (3 m): a reading at "
+        "or above the threshold for Hot-Cold, trilateration and gradient; the posterior mean "
+        "within 3 m (and a posterior spread under 3 m) for the particle filter. The assumed "
+        "σ of trilateration and the particle filter is fixed, not told the true σ.",
+        "",
+    ]
+
+
+def report_markdown(
+    runs: pd.DataFrame,
+    summary: pd.DataFrame,
+    paired: pd.DataFrame,
+    costs: pd.DataFrame,
+    best: dict[str, int],
+    *,
+    seeds: Sequence[int],
+    cycles: int,
+    particles: int | None,
+    prov: dict,
+    timings: dict[str, float],
+    rows_computed: int,
+    rows_reused: int,
+    notes: Sequence[str] = (),
+) -> str:
+    """The comparison report as Markdown."""
+    lines = [
+        "# Followers compared: Hot-Cold, trilateration, particle filter, RSS gradient, static",
+        "",
+        f"{len(runs['point_key'].unique())} settings × seeds {seeds[0]}..{seeds[-1]} "
+        f"({len(seeds)} runs per setting, {cycles} cycles of 0.5 s each) in both radio "
+        f"models; {rows_computed} runs computed by this invocation, {rows_reused} reused. "
+        "Runs of one seed share the target's path and the fading (common random numbers), so "
+        "each follower is compared with Hot-Cold on the per-seed differences, with a "
+        "Student-t 95 % interval over the seeds (one per cell, not simultaneous).",
+        "",
+        "## The followers",
+        "",
+        *_followers_md(particles),
+        "Hot-Cold's best fixed SWS (smallest average distance over the σ sweep): "
+        + ", ".join(f"{MODEL_NAMES[p]} SWS {k}" for p, k in best.items())
+        + ". It is picked on the same runs it is scored on, which favours Hot-Cold slightly.",
+        "",
+        *notes,
+        "## Headline",
+        "",
+        *_headline(summary, paired, best),
+        "## Average distance over the fading σ",
+        "",
+        "![average distance vs σ](figures/compare-distance-vs-sigma.png)",
+        "",
+        "![paired differences vs σ](figures/compare-paired-sigma.png)",
+        "",
+        *_summary_md(summary, paired, "sigma_db", "avg_distance_m"),
+        "## Average distance over the robot's speed (σ = 2 dB)",
+        "",
+        "![average distance vs speed](figures/compare-distance-vs-speed.png)",
+        "",
+        *_summary_md(summary, paired, "robot_speed_kmh", "avg_distance_m"),
+        "## Cycles in range over the fading σ",
+        "",
+        "![cycles in range vs σ](figures/compare-in-range-vs-sigma.png)",
+        "",
+        *_summary_md(summary, paired, "sigma_db", "in_range_pct"),
+        "## What a decision costs",
+        "",
+        "Measured in this process through the compiled engine on one thread: the wall time of "
+        "`simulate` per robot-cycle (two 2,000-cycle runs, paper's preset, σ = 2 dB, best of "
+        "three), which includes the target's mobility, the radio and the metrics; the static "
+        "control's time is that floor. Memory per robot: the policy parameter and state "
+        "records (one union record for every policy; the follower's own fields in it "
+        "separately) and its scratch buffer. Hot-Cold is shown at SWS 4.",
+        "",
+        *_costs_md(costs),
+        "## Files",
+        "",
+        "`compare.parquet` (one row per run), `compare-summary.csv`, `compare-paired.csv`, "
+        "`compare-costs.csv`; `figures/` holds every figure as PNG and PDF with the CSV of "
+        "its plotted series.",
+        "",
+        "## Provenance",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| hotcold | {prov.get('hotcold')} |",
+        f"| git commit | {prov.get('git_commit') or 'not a git checkout'} |",
+        f"| Python, numpy, numba | {prov.get('python')}, {prov.get('numpy')}, "
+        f"{prov.get('numba')} |",
+        f"| command | `{prov.get('command')}` |",
+        "| compute time | " + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + " |",
+        "",
+    ]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _command(command: str | Sequence[str] | None) -> list[str] | None:
+    if command is None or sys.argv[1:2] == ["compare"]:
+        return None
+    return shlex.split(command) if isinstance(command, str) else list(command)
+
+
+def compare(
+    out_dir: str | Path,
+    *,
+    seeds: int = DEFAULT_SEEDS,
+    quick: bool = False,
+    cycles: int | None = None,
+    particles: int | None = None,
+    scheduler: str | None = None,
+    workers: int = 2,
+    progress: bool = True,
+    measure_costs: bool = True,
+    command: str | Sequence[str] | None = "hotcold compare",
+) -> CompareResult:
+    """Run the comparison (resumable) and write its report, figures and tables.
+
+    ``quick``: :data:`QUICK_SEEDS` seeds; ``particles``: the particle filter's N (default
+    its configuration's); ``measure_costs``: time each follower through the engine.
+    """
+    from hotcold.experiments.report import html_page
+
+    t0 = time.perf_counter()
+    timings: dict[str, float] = {}
+    out_dir = Path(out_dir)
+    n = QUICK_SEEDS if quick else seeds
+    seed_list = list(range(1, n + 1))
+    points = expand(compare_grids(seed_list, cycles, particles))
+    table = run_sweep(
+        points,
+        out_dir / "compare.parquet",
+        scheduler=scheduler,
+        workers=workers,
+        seed_block=max(1, -(-n // 4)),
+        max_configs=16,
+        progress=progress,
+        description="compare",
+    )
+    timings["sweep"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    labelled, best = _prepare(table)
+    runs = _conditions(labelled)
+    summary = summary_table(runs)
+    paired = paired_table(runs)
+    summary.to_csv(out_dir / "compare-summary.csv", index=False)
+    paired.to_csv(out_dir / "compare-paired.csv", index=False)
+    fig_dir = out_dir / "figures"
+    pngs = [
+        _plot(summary, "sigma_db", "avg_distance_m", fig_dir, "compare-distance-vs-sigma"),
+        _plot_paired(paired, fig_dir),
+        _plot(summary, "robot_speed_kmh", "avg_distance_m", fig_dir, "compare-distance-vs-speed"),
+        _plot(summary, "sigma_db", "in_range_pct", fig_dir, "compare-in-range-vs-sigma"),
+    ]
+    timings["tables and figures"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    if measure_costs:
+        costs = follower_costs(particles)
+    else:
+        costs = pd.DataFrame(
+            columns=[
+                "follower",
+                "us_per_reading",
+                "net_us_per_reading",
+                "vs_hotcold",
+                "record_bytes",
+                "own_field_bytes",
+                "buffer_bytes",
+                "bytes_per_robot",
+            ]
+        )
+    costs.to_csv(out_dir / "compare-costs.csv", index=False)
+    timings["costs"] = time.perf_counter() - t1
+    seconds = time.perf_counter() - t0
+    prov = provenance(seconds=seconds, command=_command(command))
+    md = report_markdown(
+        table,
+        summary,
+        paired,
+        costs,
+        best,
+        seeds=seed_list,
+        cycles=int(table["cycles"].iloc[0]),
+        particles=particles,
+        prov=prov,
+        timings=timings,
+        rows_computed=table.attrs["runs_computed"],
+        rows_reused=table.attrs["runs_reused"],
+    )
+    md_path, html_path = out_dir / "compare.md", out_dir / "compare.html"
+    md_path.write_text(md, encoding="utf-8")
+    html_path.write_text(html_page(md, "Followers compared"), encoding="utf-8")
+    entry = {
+        "time": datetime.now(UTC).isoformat(timespec="seconds"),
+        **prov,
+        "rows_computed": table.attrs["runs_computed"],
+        "rows_reused": table.attrs["runs_reused"],
+        "report": "compare",
+    }
+    with open(out_dir / LOG, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(entry, ensure_ascii=False) + "\n")
+    return CompareResult(
+        out_dir,
+        md_path,
+        html_path,
+        pngs,
+        summary,
+        paired,
+        costs,
+        best,
+        len(table),
+        seconds,
+        timings,
+    )
