@@ -300,8 +300,7 @@ def _plot(summary: pd.DataFrame, axis: str, kpi: str, fig_dir: Path, stem: str) 
         ax.set_xticks(xs)
         ax.set_xticklabels([f"{x:g}" for x in xs])
         ax.grid(True, alpha=0.3)
-        if kpi == "avg_distance_m":
-            ax.set_yscale("log")
+        ax.set_ylim(bottom=0.0, top=100.0 if kpi == "in_range_pct" else None)
     np.atleast_1d(axes)[0].set_ylabel(f"{label} [{unit}]")
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     f.legend(
@@ -310,9 +309,9 @@ def _plot(summary: pd.DataFrame, axis: str, kpi: str, fig_dir: Path, stem: str) 
     f.suptitle(
         f"{label.capitalize()} per follower (mean over seeds, 95 % t-interval)",
         fontsize=11,
-        y=0.93,
+        y=0.95,
     )
-    f.tight_layout(rect=(0, 0, 1, 0.9))
+    f.tight_layout(rect=(0, 0, 1, 0.92))
     png = fig_dir / f"{stem}.png"
     save_figure(f, png)
     plt.close(f)
@@ -369,9 +368,9 @@ def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
     f.suptitle(
         "Paired difference from Hot-Cold at its best fixed SWS (same seeds; below 0: closer)",
         fontsize=11,
-        y=0.93,
+        y=0.95,
     )
-    f.tight_layout(rect=(0, 0, 1, 0.9))
+    f.tight_layout(rect=(0, 0, 1, 0.92))
     png = fig_dir / "compare-paired-sigma.png"
     save_figure(f, png)
     plt.close(f)
