@@ -29,8 +29,17 @@ __all__ = [
 ]
 
 #: tracker policies
+#: (``adaptive``: Hot-Cold choosing SWS and φ from a tuned table by the fading it measures;
+#: ``particle_filter`` and ``gradient``: followers from the literature, see docs/followers.md)
 POLICIES = MappingProxyType(
-    {"hotcold": 0, "trilateration": 1, "static": 2, "particle_filter": 3, "gradient": 4}
+    {
+        "hotcold": 0,
+        "trilateration": 1,
+        "static": 2,
+        "adaptive": 3,
+        "particle_filter": 4,
+        "gradient": 5,
+    }
 )
 #: trilateration designs (``hotcold.policies.trilateration``): one antenna fitting the
 #: target's position and velocity, one antenna with eq. 1 over the last anchors, or three

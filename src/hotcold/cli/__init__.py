@@ -11,6 +11,7 @@ from hotcold.cli.compare import compare
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
+from hotcold.cli.tune import tune
 from hotcold.errors import Interrupted
 
 app = typer.Typer(
@@ -48,6 +49,7 @@ app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
 app.command("compare")(compare)
+app.command("tune")(tune)
 app.add_typer(analyze_app, name="analyze")
 
 

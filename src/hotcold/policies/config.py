@@ -6,8 +6,9 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from hotcold.policies.adaptive_table import AdaptiveEntry, check_table, default_table, pack_table
 from hotcold.radio import LinkBudget
 from hotcold.registry import (
     ESTIMATORS,
@@ -20,7 +21,7 @@ from hotcold.registry import (
 __all__ = ["POLICIES_NEEDING_POSE", "PolicyConfig", "pack_policy"]
 
 #: policies whose decision uses the robot's own position (odometry)
-POLICIES_NEEDING_POSE = frozenset({"trilateration", "particle_filter", "gradient"})
+POLICIES_NEEDING_POSE = frozenset({"trilateration", "adaptive", "particle_filter", "gradient"})
 
 PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
 VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
@@ -223,6 +224,71 @@ class PolicyConfig(BaseModel):
             )
         return self
 
+    adaptive_table: tuple[AdaptiveEntry, ...] | None = Field(
+        None,
+        description="adaptive: the (robot step, sigma) -> (SWS, phi) table; None = the "
+        "package's (hotcold.policies.adaptive_table.default_table); load a hotcold tune file "
+        "with hotcold.policies.adaptive_table.load_table",
+    )
+    adaptive_hysteresis_db: float = Field(
+        0.3,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="adaptive: the sigma estimate must pass a midpoint between two table "
+        "columns by this much before the column changes [dB]",
+    )
+    adaptive_tau: float = Field(
+        50.0,
+        ge=1,
+        le=1e6,
+        allow_inf_nan=False,
+        description="adaptive: blocks of 6 readings the sigma estimate averages over",
+    )
+    adaptive_min_blocks: int = Field(
+        10, ge=0, le=1_000_000, description="adaptive: blocks before the first change"
+    )
+    adaptive_initial_sigma_db: float = Field(
+        2.0,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="adaptive: the table column used until the estimate is ready [dB]",
+    )
+    adaptive_target_step_m: float = Field(
+        0.0,
+        ge=0,
+        le=1000,
+        allow_inf_nan=False,
+        description="adaptive: the target's step assumed by the sigma estimator [m/cycle]",
+    )
+    adaptive_max_ratio: float = Field(
+        0.4,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="adaptive: blocks where (robot step + target step) / distance exceeds "
+        "this are not used by the sigma estimator",
+    )
+
+    adaptive_margin: float = Field(
+        2.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="adaptive: blocks whose mean RSS is within this many sigma of the "
+        "receiver sensitivity are not used by the sigma estimator",
+    )
+
+    @field_validator("adaptive_table")
+    @classmethod
+    def _table_ok(cls, v: tuple[AdaptiveEntry, ...] | None) -> tuple[AdaptiveEntry, ...] | None:
+        return None if v is None else check_table(v)
+
+    def table(self) -> tuple[AdaptiveEntry, ...]:
+        """Adaptive Hot-Cold's table: ``adaptive_table`` or the package's."""
+        return default_table() if self.adaptive_table is None else self.adaptive_table
+
     def halt_threshold_dbm(self, link: LinkBudget) -> float:
         """The halt threshold in dBm: given directly, or the RSS at the halt distance."""
         if self.halt_dbm is not None:
@@ -244,6 +310,8 @@ class PolicyConfig(BaseModel):
             return 3 * self.gr_window
         if self.name == "hotcold":
             return self.sws
+        if self.name == "adaptive":
+            return max(self.sws, max(e.sws for e in self.table()))
         if self.name == "trilateration":
             return {"static_lls": 3 * self.anchors, "moving_lsq": 4 * self.window}.get(
                 self.trilateration, 1
@@ -324,4 +392,13 @@ def pack_policy(cfg: PolicyConfig, link: LinkBudget) -> np.ndarray:
     p["gr_probe"] = math.radians(cfg.gr_probe_deg)
     p["gr_leg"] = cfg.gr_leg
     p["gr_min_spread_m"] = cfg.gr_min_spread_m
+    if cfg.name == "adaptive":
+        pack_table(cfg.table(), p, sign, cfg.adaptive_initial_sigma_db)
+    p["ad_hyst_db"] = cfg.adaptive_hysteresis_db
+    p["ad_tau"] = cfg.adaptive_tau
+    p["ad_min_blocks"] = cfg.adaptive_min_blocks
+    p["ad_target_step_m"] = cfg.adaptive_target_step_m
+    p["ad_max_ratio"] = cfg.adaptive_max_ratio
+    p["ad_floor_dbm"] = link.sensitivity_dbm
+    p["ad_margin"] = cfg.adaptive_margin
     return p

@@ -29,10 +29,12 @@ import numpy as np
 from numba import njit
 
 from hotcold import estimators
+from hotcold.policies import adaptive as _adaptive
 from hotcold.policies import gradient as _gradient
 from hotcold.policies import hotcold as _hotcold
 from hotcold.policies import particle as _particle
 from hotcold.policies import trilateration as _trilateration
+from hotcold.policies.adaptive import adaptive_step
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
 from hotcold.policies.gradient import gradient_step
 from hotcold.policies.hotcold import hotcold_step
@@ -48,6 +50,7 @@ POLICY_TRILATERATION = POLICIES["trilateration"]
 POLICY_STATIC = POLICIES["static"]
 POLICY_PARTICLE = POLICIES["particle_filter"]
 POLICY_GRADIENT = POLICIES["gradient"]
+POLICY_ADAPTIVE = POLICIES["adaptive"]
 LOSS_STOP = SIGNAL_LOSS_RULES["stop"]
 LOSS_REVERSE = SIGNAL_LOSS_RULES["reverse"]
 
@@ -75,6 +78,7 @@ PARAMS_DTYPE = np.dtype(
     + _trilateration.PARAM_FIELDS
     + _particle.PARAM_FIELDS
     + _gradient.PARAM_FIELDS
+    + _adaptive.PARAM_FIELDS
 )
 STATE_DTYPE = np.dtype(
     STATE_FIELDS
@@ -83,6 +87,7 @@ STATE_DTYPE = np.dtype(
     + _trilateration.STATE_FIELDS
     + _particle.STATE_FIELDS
     + _gradient.STATE_FIELDS
+    + _adaptive.STATE_FIELDS
 )
 
 
@@ -105,6 +110,8 @@ def policy_step(
         move, heading, halted, win, ind = trilateration_step(
             p, s, buf, reading, valid, x, y, h, aux
         )
+    elif code == POLICY_ADAPTIVE:
+        move, heading, halted, win, ind = adaptive_step(p, s, buf, reading, valid, x, y, h)
     elif code == POLICY_STATIC:
         move, heading, halted, win, ind = static_step(p, s, reading, valid, h)
     elif code == POLICY_PARTICLE:
