@@ -15,11 +15,15 @@ from scipy import stats
 from hotcold.cli import run as cli_run
 from hotcold.experiments.compare import (
     FOLLOWERS,
+    HOTCOLD_ADAPTIVE,
     HOTCOLD_BEST,
+    HOTCOLD_TUNED,
     MODELS,
+    NONSTATIONARY,
     SIGMAS,
     SPEEDS,
     compare,
+    tuned_entries,
 )
 
 
@@ -44,17 +48,23 @@ def test_writes_the_report_figures_and_tables(small) -> None:
     assert len(res.pngs) == 4 and all(
         p.exists() and p.with_suffix(".pdf").exists() for p in res.pngs
     )
-    followers = {HOTCOLD_BEST, *FOLLOWERS}
+    stationary = {HOTCOLD_BEST, HOTCOLD_TUNED, HOTCOLD_ADAPTIVE, *FOLLOWERS}
     for (_preset, axis), g in res.summary.groupby(["preset", "axis"]):
-        xs = SIGMAS if axis == "sigma_db" else SPEEDS
-        assert set(g["follower"]) == followers
-        assert sorted(g["x"].unique()) == sorted(xs)
+        if axis == "fading":  # no tuned entry for a σ that changes
+            assert set(g["follower"]) == stationary - {HOTCOLD_TUNED}
+            assert len(g["x"].unique()) == len(NONSTATIONARY)
+        else:
+            assert set(g["follower"]) == stationary
+            assert sorted(g["x"].unique()) == sorted(SIGMAS if axis == "sigma_db" else SPEEDS)
         assert (g["seeds"] == 3).all()
     assert set(res.summary["preset"]) == set(MODELS)
-    assert len(res.paired) == len(MODELS) * (len(SIGMAS) + len(SPEEDS)) * len(FOLLOWERS)
+    cells = len(SIGMAS) + len(SPEEDS)
+    assert len(res.paired) == len(MODELS) * (
+        cells * (len(FOLLOWERS) + 2) + len(NONSTATIONARY) * (len(FOLLOWERS) + 1)
+    )
     md = (out / "compare.md").read_text()
     assert "Hot-Cold's best fixed SWS" in md and "What a decision costs" in md
-    assert set(res.costs["follower"]) == {"Hot-Cold (SWS 4)", *FOLLOWERS}
+    assert set(res.costs["follower"]) == {"Hot-Cold (SWS 4)", HOTCOLD_ADAPTIVE, *FOLLOWERS}
     pf = res.costs.set_index("follower").loc["particle filter"]
     assert pf["buffer_bytes"] == 8 * 10 * 50  # 10 floats a particle
 
@@ -92,10 +102,32 @@ def test_best_sws_and_paired_intervals_match_a_plain_computation(small) -> None:
     assert row["avg_distance_m_hi"].item() == pytest.approx(d.mean() + half)
 
 
+def test_tuned_hotcold_runs_the_table_entry_of_each_condition(small) -> None:
+    out, _ = small
+    table = pd.read_parquet(out / "compare.parquet")
+    entries = tuned_entries()
+    assert table["seed"].min() == 1001  # apart from the seeds the table was tuned on
+    for (s, v), (k, phi) in entries.items():
+        if not (np.isclose(v, 7.2) or np.isclose(s, 2.0)):
+            continue
+        rows = table[
+            (table["policy"] == "hotcold")
+            & np.isclose(table["sigma_db"], s)
+            & np.isclose(table["robot_speed_kmh"], v)
+            & (table["sws"] == k)
+            & np.isclose(table["phi_deg"], phi)
+        ]
+        assert len(rows) == 2 * 3, (s, v)  # both models, every seed
+
+
 def test_common_random_numbers_the_static_control_does_not_depend_on_fading(small) -> None:
     out, _ = small
     table = pd.read_parquet(out / "compare.parquet")
-    static = table[(table["policy"] == "static") & np.isclose(table["robot_speed_kmh"], 7.2)]
+    static = table[
+        (table["policy"] == "static")
+        & np.isclose(table["robot_speed_kmh"], 7.2)
+        & (table["radio_sigma_schedule"] == "[]")
+    ]
     for _, g in static.groupby(["preset", "seed"]):
         assert g["avg_distance_m"].nunique() == 1  # the same target path at every σ
 

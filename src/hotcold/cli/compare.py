@@ -20,7 +20,13 @@ def compare(
         typer.Option("--out", parser=nonempty_path, help="Output directory (created if needed)."),
     ] = Path("out/compare"),
     seeds: Annotated[
-        int, typer.Option("--seeds", min=2, max=100_000, help="Runs per setting: seeds 1..N.")
+        int,
+        typer.Option(
+            "--seeds",
+            min=2,
+            max=100_000,
+            help="Runs per setting: seeds 1001..1000+N (apart from the tuning seeds).",
+        ),
     ] = 30,
     quick: Annotated[
         bool, typer.Option("--quick", help="Small run: 5 seeds (not with --seeds).")

@@ -74,6 +74,13 @@ LEVEL = 0.95
 LOG = "provenance.jsonl"
 
 HOTCOLD_BEST = "Hot-Cold (best fixed SWS)"
+HOTCOLD_TUNED = "Hot-Cold tuned (per condition)"
+HOTCOLD_ADAPTIVE = "adaptive Hot-Cold"
+PHI_DEG = 137.0
+#: the seeds start here: apart from the seeds adaptive Hot-Cold's table was tuned on
+FIRST_SEED = 1001
+#: non-stationary fading scenarios (``hotcold.experiments.adaptive_eval``), by short name
+NONSTATIONARY = ("schedule", "zone")
 #: the followers besides Hot-Cold: label -> policy overrides (their defaults otherwise)
 FOLLOWERS = {
     "trilateration": {"name": "trilateration"},
@@ -81,11 +88,13 @@ FOLLOWERS = {
     "gradient": {"name": "gradient"},
     "static": {"name": "static"},
 }
-_LABEL = {v["name"]: k for k, v in FOLLOWERS.items()}
+_LABEL = {v["name"]: k for k, v in FOLLOWERS.items()} | {"adaptive": HOTCOLD_ADAPTIVE}
 #: report and figure order
-ORDER = (HOTCOLD_BEST, *FOLLOWERS)
+ORDER = (HOTCOLD_BEST, HOTCOLD_TUNED, HOTCOLD_ADAPTIVE, *FOLLOWERS)
 STYLES = {
     HOTCOLD_BEST: {"color": "tab:blue", "marker": "o"},
+    HOTCOLD_TUNED: {"color": "tab:cyan", "marker": "P", "ls": "--"},
+    HOTCOLD_ADAPTIVE: {"color": "tab:orange", "marker": "X"},
     "trilateration": {"color": "tab:red", "marker": "s"},
     "particle filter": {"color": "tab:green", "marker": "^"},
     "gradient": {"color": "tab:purple", "marker": "v"},
@@ -111,6 +120,35 @@ class CompareResult:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+def has_adaptive() -> bool:
+    """Whether this build has adaptive Hot-Cold (and with it the tuned table)."""
+    from hotcold.registry import POLICIES
+
+    return "adaptive" in POLICIES
+
+
+def tuned_entries() -> dict[tuple[float, float], tuple[int, float]]:
+    """Adaptive Hot-Cold's table as ``(σ, robot speed [km/h]) -> (SWS, φ)`` (0.5 s cycles)."""
+    from hotcold.policies.adaptive_table import default_table
+
+    return {
+        (e.sigma_db, round(e.robot_step_m / 0.5 * 3.6, 6)): (e.sws, e.phi_deg)
+        for e in default_table()
+    }
+
+
+def nonstationary_radio(cycles: int) -> dict[str, dict]:
+    """The radio overrides of the non-stationary scenarios, by short name."""
+    from hotcold.experiments.adaptive_eval import nonstationary_scenarios
+
+    cfgs = list(nonstationary_scenarios(cycles).values())
+    keep = ("sigma_db", "sigma_schedule", "shadow_zones")
+    return {
+        name: {k: v for k, v in c.radio.model_dump(mode="json").items() if k in keep}
+        for name, c in zip(NONSTATIONARY, cfgs, strict=True)
+    }
+
+
 def compare_grids(
     seeds: Sequence[int], cycles: int | None = None, particles: int | None = None
 ) -> list[Grid]:
@@ -119,7 +157,10 @@ def compare_grids(
     others = [v["name"] for v in FOLLOWERS.values()]
     over = {"policy": {"pf_particles": particles}} if particles else {}
     sig, spd = list(SIGMAS), list(SPEEDS)
-    return [
+    adaptive = has_adaptive()
+    if adaptive:
+        others = ["adaptive", *others]
+    grids = [
         Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), sigma_db=sig, **common),
         Grid(
             policy=["hotcold"],
@@ -131,35 +172,93 @@ def compare_grids(
         Grid(policy=others, sigma_db=sig, overrides=over, **common),
         Grid(policy=others, sigma_db=[SPEED_SIGMA], robot_speed_kmh=spd, overrides=over, **common),
     ]
+    if not adaptive:
+        return grids
+    conditions = [(s, DEFAULT_SPEED) for s in SIGMAS] + [(SPEED_SIGMA, v) for v in SPEEDS]
+    table = tuned_entries()
+    for s, v in dict.fromkeys(conditions):
+        k, phi = table[(s, v)]
+        grids.append(
+            Grid(
+                policy=["hotcold"],
+                sws=[k],
+                sigma_db=[s],
+                robot_speed_kmh=[v],
+                overrides={"policy": {"phi_deg": phi}},
+                **common,
+            )
+        )
+    for radio in nonstationary_radio(cycles or 2000).values():
+        grids.append(
+            Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), overrides={"radio": radio}, **common)
+        )
+        grids.append(Grid(policy=others, overrides={"radio": radio, **over}, **common))
+    return grids
+
+
+def _scenario(t: pd.DataFrame) -> pd.Series:
+    """``stationary``, or the non-stationary scenario of each run."""
+    out = pd.Series("stationary", index=t.index)
+    if "radio_sigma_schedule" in t:
+        out[t["radio_sigma_schedule"] != "[]"] = "schedule"
+        out[t["radio_shadow_zones"] != "[]"] = "zone"
+    return out
 
 
 def _prepare(table: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, int]]:
-    """Label every run with its follower; keep Hot-Cold at its best fixed SWS per model."""
+    """Label every run with its follower: Hot-Cold at its best fixed SWS per model (φ = 137°,
+    chosen on the stationary σ sweep), tuned Hot-Cold (the table's SWS and φ of the run's
+    condition), and the others by policy. A run may serve two labels (a tuned setting that
+    is also a fixed one)."""
     t = table.copy()
     t["in_range_pct"] = 100.0 * t["cycles_in_range"] / t["cycles"]
+    t["scenario"] = _scenario(t)
+    table_entries = tuned_entries() if has_adaptive() else {}
     best: dict[str, int] = {}
     keep = []
     for preset, g in t.groupby("preset", sort=False):
         hc = g[g["policy"] == "hotcold"]
-        sweep = hc[np.isclose(hc["robot_speed_kmh"], DEFAULT_SPEED)]
+        fixed = hc[np.isclose(hc["phi_deg"], PHI_DEG)]
+        sweep = fixed[
+            np.isclose(fixed["robot_speed_kmh"], DEFAULT_SPEED)
+            & (fixed["scenario"] == "stationary")
+        ]
         means = sweep.groupby("sws")["avg_distance_m"].mean()
         k = int(means.idxmin())
         best[str(preset)] = k
-        keep.append(hc[hc["sws"] == k].assign(follower=HOTCOLD_BEST))
+        keep.append(fixed[fixed["sws"] == k].assign(follower=HOTCOLD_BEST))
+        if table_entries:
+            stat = hc[hc["scenario"] == "stationary"]
+            want = [
+                table_entries.get((float(r.sigma_db), round(float(r.robot_speed_kmh), 6)))
+                for r in stat.itertuples()
+            ]
+            hit = [
+                w is not None and w[0] == r.sws and math.isclose(w[1], r.phi_deg)
+                for w, r in zip(want, stat.itertuples(), strict=True)
+            ]
+            keep.append(stat[hit].assign(follower=HOTCOLD_TUNED))
         rest = g[g["policy"] != "hotcold"]
         keep.append(rest.assign(follower=rest["policy"].map(_LABEL)))
     return pd.concat(keep, ignore_index=True), best
 
 
 def _conditions(t: pd.DataFrame) -> pd.DataFrame:
-    """The runs of each axis: ``axis`` σ (at the default speed) or speed (at σ = 2)."""
-    on_sigma = t[np.isclose(t["robot_speed_kmh"], DEFAULT_SPEED)].assign(
+    """The runs of each axis: ``sigma_db`` (at the default speed), ``robot_speed_kmh`` (at
+    σ = 2 dB), both with stationary fading, and ``fading`` (the non-stationary scenarios,
+    ``x`` their index in ``NONSTATIONARY``)."""
+    stat = t[t["scenario"] == "stationary"]
+    on_sigma = stat[np.isclose(stat["robot_speed_kmh"], DEFAULT_SPEED)].assign(
         axis="sigma_db", x=lambda d: d["sigma_db"]
     )
-    on_speed = t[np.isclose(t["sigma_db"], SPEED_SIGMA)].assign(
+    on_speed = stat[np.isclose(stat["sigma_db"], SPEED_SIGMA)].assign(
         axis="robot_speed_kmh", x=lambda d: d["robot_speed_kmh"]
     )
-    return pd.concat([on_sigma, on_speed], ignore_index=True)
+    moving = t[t["scenario"] != "stationary"]
+    on_fading = moving.assign(
+        axis="fading", x=moving["scenario"].map({n: float(i) for i, n in enumerate(NONSTATIONARY)})
+    )
+    return pd.concat([on_sigma, on_speed, on_fading], ignore_index=True)
 
 
 def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
@@ -214,9 +313,14 @@ def follower_costs(
         "gradient": gr.PARAM_FIELDS + gr.STATE_FIELDS,
         "static": [],
     }
-    policies = {"Hot-Cold (SWS 4)": {"name": "hotcold", "sws": 4}} | {
-        k: dict(v) for k, v in FOLLOWERS.items()
-    }
+    if has_adaptive():
+        from hotcold.policies import adaptive as ad
+
+        own["adaptive"] = hc.PARAM_FIELDS + hc.STATE_FIELDS + ad.PARAM_FIELDS + ad.STATE_FIELDS
+    policies = {"Hot-Cold (SWS 4)": {"name": "hotcold", "sws": 4}}
+    if has_adaptive():
+        policies[HOTCOLD_ADAPTIVE] = {"name": "adaptive"}
+    policies |= {k: dict(v) for k, v in FOLLOWERS.items()}
     if particles:
         policies["particle filter"]["pf_particles"] = particles
     threads = numba.get_num_threads()
@@ -237,7 +341,7 @@ def follower_costs(
                     "follower": label,
                     "us_per_reading": best * 1e6,
                     "record_bytes": PARAMS_DTYPE.itemsize + STATE_DTYPE.itemsize,
-                    "own_field_bytes": int(sum(np.dtype(t).itemsize for _, t in fields)),
+                    "own_field_bytes": np.dtype(fields).itemsize if fields else 0,
                     "buffer_bytes": 8 * cfg.policy.buffer_size(),
                 }
             )
@@ -404,13 +508,17 @@ def _summary_md(summary: pd.DataFrame, paired: pd.DataFrame, axis: str, kpi: str
             continue
         p = paired[(paired["preset"] == preset) & (paired["axis"] == axis)]
         xs = sorted(d["x"].unique())
-        head = "σ [dB]" if axis == "sigma_db" else "speed [km/h]"
+        head = {"sigma_db": "σ [dB]", "robot_speed_kmh": "speed [km/h]"}.get(axis, "fading")
         lines += [
-            f"**{MODEL_NAMES[preset]}** — {KPIS[kpi][0]} [{unit}], mean [95 % interval]; "
-            "for each follower the paired difference from Hot-Cold is marked ▼ (significantly "
-            "closer), ▲ (significantly farther) or · (not resolved).",
+            f"**{MODEL_NAMES[preset]}** — {KPIS[kpi][0]} [{unit}], mean [95 % interval]"
+            + (
+                "; each follower's paired difference from Hot-Cold at its best fixed SWS is "
+                "marked ▼ (significantly closer), ▲ (significantly farther) or · (not resolved)."
+                if kpi == "avg_distance_m"
+                else "."
+            ),
             "",
-            f"| follower \\ {head} | " + " | ".join(f"{x:g}" for x in xs) + " |",
+            f"| follower \\ {head} | " + " | ".join(_xlabel(axis, x) for x in xs) + " |",
             "|---|" + "---|" * len(xs),
         ]
         for fol in ORDER:
@@ -431,6 +539,22 @@ def _summary_md(summary: pd.DataFrame, paired: pd.DataFrame, axis: str, kpi: str
             lines.append(f"| {fol} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines
+
+
+def _nonstationary_md(summary: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
+    if not (summary["axis"] == "fading").any():
+        return []
+    return [
+        "## Non-stationary fading (robot 7.2 km/h)",
+        "",
+        "Hot-Cold's fixed SWS is the one chosen on the stationary σ sweep.",
+        "",
+        *_summary_md(summary, paired, "fading", "avg_distance_m"),
+    ]
+
+
+def _xlabel(axis: str, x: float) -> str:
+    return NONSTATIONARY[int(x)] if axis == "fading" else f"{x:g}"
 
 
 def _headline(summary: pd.DataFrame, paired: pd.DataFrame, best: dict[str, int]) -> list[str]:
@@ -486,17 +610,29 @@ def _costs_md(costs: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
-def _followers_md(particles: int | None) -> list[str]:
+def _followers_md(particles: int | None, cycles: int) -> list[str]:
     from hotcold.policies import PolicyConfig
 
     pf = PolicyConfig(name="particle_filter")
     gr = PolicyConfig(name="gradient")
     tri = PolicyConfig(name="trilateration")
     n = particles or pf.pf_particles
-    return [
+    lines = [
         f"- **{HOTCOLD_BEST}**: φ = 137°, window mean, Algorithm 1 in the paper's-equation "
         "preset and the published simulator's per-cycle logic in the reference preset; SWS "
         f"{HOTCOLD_SWS[0]}–{HOTCOLD_SWS[-1]} run, the best per model kept.",
+    ]
+    if has_adaptive():
+        lines += [
+            f"- **{HOTCOLD_TUNED}**: Hot-Cold with the SWS and φ that `hotcold tune` found "
+            "best for the run's own σ and robot speed (the package's adaptive table, tuned on "
+            "the paper's equation with 100 seeds of their own): an oracle that knows the "
+            "true σ; in the reference model the same table is used, tuned for the other "
+            "model. It has no entry for non-stationary fading.",
+            f"- **{HOTCOLD_ADAPTIVE}**: Hot-Cold choosing SWS and φ from that table by the σ "
+            "it estimates online (`hotcold.policies.adaptive`, its defaults).",
+        ]
+    lines += [
         f"- **trilateration**: the one-antenna moving-target fit `{tri.trilateration}` "
         f"(W = {tri.window}, assumed σ {tri.fit_sigma_db:g} dB), the project's default.",
         f"- **particle filter**: {n} particles, velocity noise {pf.pf_accel:g} m/cycle², "
@@ -515,6 +651,26 @@ def _followers_md(particles: int | None) -> list[str]:
         "σ of trilateration and the particle filter is fixed, not told the true σ.",
         "",
     ]
+    if has_adaptive():
+        radio = nonstationary_radio(cycles)
+        sched = ", ".join(
+            f"{seg['sigma_db']:g} dB for {seg['cycles']} cycles"
+            for seg in radio["schedule"]["sigma_schedule"]
+        )
+        z = radio["zone"]["shadow_zones"][0]
+        lines += [
+            "Non-stationary fading (robot 7.2 km/h): **schedule**, σ over time: "
+            f"{sched}; **zone**, σ {radio['zone']['sigma_db']:g} dB except "
+            f"{z['sigma_db']:g} dB where the robot is west of x = {z['x1']:g} m.",
+            "",
+        ]
+    else:
+        lines += [
+            "**Not included**: tuned and adaptive Hot-Cold and the non-stationary fading "
+            "scenarios; this build has no adaptive Hot-Cold.",
+            "",
+        ]
+    return lines
 
 
 def report_markdown(
@@ -546,7 +702,7 @@ def report_markdown(
         "",
         "## The followers",
         "",
-        *_followers_md(particles),
+        *_followers_md(particles, cycles),
         "Hot-Cold's best fixed SWS (smallest average distance over the σ sweep): "
         + ", ".join(f"{MODEL_NAMES[p]} SWS {k}" for p, k in best.items())
         + ". It is picked on the same runs it is scored on, which favours Hot-Cold slightly.",
@@ -572,6 +728,7 @@ def report_markdown(
         "![cycles in range vs σ](figures/compare-in-range-vs-sigma.png)",
         "",
         *_summary_md(summary, paired, "sigma_db", "in_range_pct"),
+        *_nonstationary_md(summary, paired),
         "## What a decision costs",
         "",
         "Measured in this process through the compiled engine on one thread: the wall time of "
@@ -633,7 +790,7 @@ def compare(
     timings: dict[str, float] = {}
     out_dir = Path(out_dir)
     n = QUICK_SEEDS if quick else seeds
-    seed_list = list(range(1, n + 1))
+    seed_list = list(range(FIRST_SEED, FIRST_SEED + n))
     points = expand(compare_grids(seed_list, cycles, particles))
     table = run_sweep(
         points,
