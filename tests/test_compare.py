@@ -152,7 +152,9 @@ def test_command_line_rejects_quick_with_seeds_and_help_stays_light(tmp_path, ca
     assert cli_run(["compare", "--quick", "--seeds", "3", "--out", str(tmp_path)]) == 2
     assert "--seeds" in capsys.readouterr().err
     code = (
-        "import sys; from hotcold.cli import app; "
+        "import sys; from hotcold.cli import app; from typer.testing import CliRunner; "
+        "r = CliRunner().invoke(app, ['compare', '--help']); assert r.exit_code == 0; "
+        "assert 'particle filter' in r.output; "
         "assert not {'numba', 'pandas', 'dask', 'matplotlib'} & set(sys.modules)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
