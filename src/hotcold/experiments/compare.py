@@ -293,7 +293,7 @@ def paired_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def follower_costs(
-    particles: int | None = None, cycles: int = 2000, repeats: int = 3
+    particles: int | None = None, cycles: int = 2000, repeats: int = 5
 ) -> pd.DataFrame:
     """Compute per reading through the engine (one thread) and memory per robot, per follower
     (Hot-Cold at SWS 4; the paper's preset, σ = 2 dB)."""
@@ -326,20 +326,25 @@ def follower_costs(
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        rows = []
-        for label, pol in policies.items():
-            cfg = SimConfig.paper(cycles=cycles, radio={"sigma_db": SPEED_SIGMA}, policy=pol)
+        cfgs = {
+            label: SimConfig.paper(cycles=cycles, radio={"sigma_db": SPEED_SIGMA}, policy=pol)
+            for label, pol in policies.items()
+        }
+        for cfg in cfgs.values():
             simulate(cfg.with_(cycles=10), [1])  # compile or load
-            best = math.inf
-            for rep in range(repeats):
+        best = dict.fromkeys(cfgs, math.inf)
+        for rep in range(repeats):  # the followers interleaved: they share the machine's load
+            for label, cfg in cfgs.items():
                 t0 = time.perf_counter()
                 simulate(cfg, [1 + 2 * rep, 2 + 2 * rep])
-                best = min(best, (time.perf_counter() - t0) / (2 * cycles))
-            fields = own[pol["name"]]
+                best[label] = min(best[label], (time.perf_counter() - t0) / (2 * cycles))
+        rows = []
+        for label, cfg in cfgs.items():
+            fields = own[policies[label]["name"]]
             rows.append(
                 {
                     "follower": label,
-                    "us_per_reading": best * 1e6,
+                    "us_per_reading": best[label] * 1e6,
                     "record_bytes": PARAMS_DTYPE.itemsize + STATE_DTYPE.itemsize,
                     "own_field_bytes": np.dtype(fields).itemsize if fields else 0,
                     "buffer_bytes": 8 * cfg.policy.buffer_size(),
@@ -404,18 +409,24 @@ def _plot(summary: pd.DataFrame, axis: str, kpi: str, fig_dir: Path, stem: str) 
         ax.set_xticks(xs)
         ax.set_xticklabels([f"{x:g}" for x in xs])
         ax.grid(True, alpha=0.3)
-        ax.set_ylim(bottom=0.0, top=100.0 if kpi == "in_range_pct" else None)
+    # after every panel is drawn: the panels share the y axis
+    np.atleast_1d(axes)[0].set_ylim(bottom=0.0, top=101.0 if kpi == "in_range_pct" else None)
     np.atleast_1d(axes)[0].set_ylabel(f"{label} [{unit}]")
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     f.legend(
-        handles, labels, loc="upper center", ncol=len(labels), fontsize=8, bbox_to_anchor=(0.5, 1.0)
+        handles,
+        labels,
+        loc="upper center",
+        ncol=len(labels),
+        fontsize=8,
+        bbox_to_anchor=(0.5, 0.95),
     )
     f.suptitle(
         f"{label.capitalize()} per follower (mean over seeds, 95 % t-interval)",
         fontsize=11,
-        y=0.95,
+        y=0.995,
     )
-    f.tight_layout(rect=(0, 0, 1, 0.92))
+    f.tight_layout(rect=(0, 0, 1, 0.9))
     png = fig_dir / f"{stem}.png"
     save_figure(f, png)
     plt.close(f)
@@ -458,7 +469,6 @@ def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
                     }
                 )
         ax.axhline(0.0, color="tab:blue", lw=1.2)
-        ax.set_yscale("symlog", linthresh=5.0)
         ax.set_title(f"{MODEL_NAMES[preset]}, robot {DEFAULT_SPEED:g} km/h", fontsize=10)
         ax.set_xlabel("fading σ [dB]")
         ax.set_xticks(xs)
@@ -467,14 +477,19 @@ def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
     np.atleast_1d(axes)[0].set_ylabel("follower − Hot-Cold, average distance [m]")
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     f.legend(
-        handles, labels, loc="upper center", ncol=len(labels), fontsize=8, bbox_to_anchor=(0.5, 1.0)
+        handles,
+        labels,
+        loc="upper center",
+        ncol=len(labels),
+        fontsize=8,
+        bbox_to_anchor=(0.5, 0.95),
     )
     f.suptitle(
         "Paired difference from Hot-Cold at its best fixed SWS (same seeds; below 0: closer)",
         fontsize=11,
-        y=0.95,
+        y=0.995,
     )
-    f.tight_layout(rect=(0, 0, 1, 0.92))
+    f.tight_layout(rect=(0, 0, 1, 0.9))
     png = fig_dir / "compare-paired-sigma.png"
     save_figure(f, png)
     plt.close(f)
@@ -732,8 +747,9 @@ def report_markdown(
         "## What a decision costs",
         "",
         "Measured in this process through the compiled engine on one thread: the wall time of "
-        "`simulate` per robot-cycle (two 2,000-cycle runs, paper's preset, σ = 2 dB, best of "
-        "three), which includes the target's mobility, the radio and the metrics; the static "
+        "`simulate` per robot-cycle (two 2,000-cycle runs, paper's preset, σ = 2 dB, the "
+        "followers interleaved, best of five), which includes the target's mobility, the "
+        "radio and the metrics; the static "
         "control's time is that floor. Memory per robot: the policy parameter and state "
         "records (one union record for every policy; the follower's own fields in it "
         "separately) and its scratch buffer. Hot-Cold is shown at SWS 4.",

@@ -254,8 +254,13 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
                 closing.close(timeout=0.5)
         _forget_clusters(everything=True)
         raise
-    client.close(timeout=5)
-    cluster.close(timeout=5)
+    # every result is stored by now: a worker slow to shut down on a loaded machine must not
+    # fail the command (the workers end with this process anyway)
+    try:
+        client.close(timeout=5)
+        cluster.close(timeout=5)
+    except TimeoutError:
+        _forget_clusters(everything=True)
 
 
 def run_sweep(
