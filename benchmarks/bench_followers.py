@@ -87,7 +87,7 @@ def time_step(cfg: PolicyConfig, rep: int) -> float:
     state = np.zeros(1, dtype=STATE_DTYPE)
     state["rng_key"] = stream_key(rep, STREAM_POLICY)
     buf = np.zeros((1, cfg.buffer_size()))
-    key = stream_key(rep, STREAM_FADING)
+    key = np.uint64(stream_key(rep, STREAM_FADING))
     t0 = time.perf_counter()
     _closed_loop(params, state, buf, STEP_CYCLES, SIGMA, key)
     return (time.perf_counter() - t0) / STEP_CYCLES
