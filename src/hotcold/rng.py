@@ -25,8 +25,11 @@ layer, the tail beyond R = 3.4426) is sampled exactly by rejection from the furt
 resolution of the uniforms, and each costs about one mix and one table look-up.
 
 Streams used by the simulator (``STREAM_*``): the target's mobility, the fading of each
-receive antenna, and the Wi-Fi interference of the radio stage (``hotcold.interference``).
-The compiled functions are plain numba functions, usable from any kernel.
+receive antenna, the Wi-Fi interference of the radio stage (``hotcold.interference``), and
+the policy's own draws (the particle filter's), each apart from the others so that a stage
+or a policy that draws leaves every other stream, and so the common random numbers of the
+other policies, unchanged. The compiled functions are plain numba functions, usable from
+any kernel.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ __all__ = [
     "STREAM_FADING",
     "STREAM_INTERFERENCE",
     "STREAM_MOBILITY",
+    "STREAM_POLICY",
     "normal",
     "stream_key",
     "stream_keys",
@@ -53,6 +57,7 @@ defer_blas_probe()  # every compiled stage imports this module first
 STREAM_MOBILITY = 0
 STREAM_FADING = 1  # antenna a uses stream STREAM_FADING + a
 STREAM_INTERFERENCE = 16  # after the antennas' streams, with room for more antennas
+STREAM_POLICY = 17  # the policy's own random numbers
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -12,6 +12,7 @@ from hotcold.cli.client import app as client_app
 from hotcold.cli.demo import demo
 from hotcold.cli.follow import follow
 from hotcold.cli.iot import keys_app, node, platform, tokens_app
+from hotcold.cli.compare import compare
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -55,6 +56,7 @@ app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
 app.command("testbed")(testbed)
 app.command("follow")(follow)
+app.command("compare")(compare)
 app.command("tune")(tune)
 app.add_typer(analyze_app, name="analyze")
 app.command("platform")(platform)
