@@ -9,10 +9,10 @@ import typer
 from hotcold.cli.analyze import app as analyze_app
 from hotcold.cli.biospace import biospace
 from hotcold.cli.client import app as client_app
+from hotcold.cli.compare import compare
 from hotcold.cli.demo import demo
 from hotcold.cli.follow import follow
 from hotcold.cli.iot import keys_app, node, platform, tokens_app
-from hotcold.cli.compare import compare
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -51,21 +51,24 @@ def _root(
     """Hot-Cold RSSI-only target following: simulator, analyses and tools."""
 
 
+# researchers: the simulator, the paper's evaluation, studies
 app.command("simulate")(simulate)
 app.command("reproduce")(reproduce)
 app.command("sweep")(sweep)
+app.command("tune")(tune)
+app.command("compare")(compare)
+app.add_typer(analyze_app, name="analyze")
+# the robot: the testbed in simulation, the runtime on a real or simulated robot
 app.command("testbed")(testbed)
 app.command("follow")(follow)
-app.command("compare")(compare)
-app.command("tune")(tune)
-app.add_typer(analyze_app, name="analyze")
+# the IoT system: the whole of it on loopback, then each service on its own
+app.command("demo")(demo)
 app.command("platform")(platform)
 app.command("node")(node)
-app.add_typer(keys_app, name="keys")
-app.add_typer(tokens_app, name="tokens")
 app.command("biospace")(biospace)
 app.add_typer(client_app, name="client")
-app.command("demo")(demo)
+app.add_typer(keys_app, name="keys")
+app.add_typer(tokens_app, name="tokens")
 
 
 def main(argv: list[str] | None = None) -> None:
