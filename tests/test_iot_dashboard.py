@@ -5,6 +5,7 @@ the floor plan update live; the screenshot is kept in tests/artifacts/dashboard.
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
 import threading
@@ -23,7 +24,12 @@ ARGS = [
 ]
 ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 
-pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="no system Chromium")
+# CI installs Debian's Chromium and sets HOTCOLD_REQUIRE_BROWSER=1: there a missing browser
+# fails the test instead of skipping it
+pytestmark = pytest.mark.skipif(
+    not Path(CHROMIUM).exists() and os.environ.get("HOTCOLD_REQUIRE_BROWSER") != "1",
+    reason="no system Chromium",
+)
 
 
 @pytest.fixture(scope="module")
