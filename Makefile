@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: reproduce simulate test bench clean clean-cache
+.PHONY: reproduce simulate demo test bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -17,6 +17,9 @@ reproduce: $(STAMP)
 
 simulate: $(STAMP)
 	$(BIN)/hotcold simulate
+
+demo: $(STAMP)
+	$(BIN)/hotcold demo
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -133,4 +133,5 @@ def test_fuzzed_queries_of_a_known_thing_get_no_server_error(
     if r.status_code == 200:
         items = r.json()["items"]
         assert all(o["thing"] == thing for o in items)
-        assert len(items) <= int(limit) if limit is not None else len(items) <= 100
+        # the API reads the limit as pydantic's lax int does ("1.0" is 1)
+        assert len(items) <= (int(float(limit)) if limit is not None else 100)

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 import re
 from enum import StrEnum
 from pathlib import Path
@@ -162,9 +161,13 @@ def follow(
         typer.Option(min=1, max=1_000_000, help="Stop after this many periods without a reading."),
     ] = 10,
     baud: Annotated[int, typer.Option(min=1, help="xbee: serial baud rate.")] = 9600,
-    token: Annotated[
-        str | None,
-        typer.Option(help="node: access token (default: $HOTCOLD_NODE_TOKEN)."),
+    token_file: Annotated[
+        Path | None,
+        typer.Option(
+            help="node: a file holding the access token (default: the file named by "
+            "$HOTCOLD_NODE_TOKEN_FILE, or the token in $HOTCOLD_NODE_TOKEN; never on the "
+            "command line, where other users can read it).",
+        ),
     ] = None,
     config: Annotated[
         Path | None,
@@ -215,7 +218,7 @@ def follow(
             str(exc), param_hint="--config" if config is not None else None
         ) from exc
     summary, log_path, final = _run(
-        cfg, kind, arg, drive, duration, log, seed, realtime, stale_periods, baud, token, quiet
+        cfg, kind, arg, drive, duration, log, seed, realtime, stale_periods, baud, token_file, quiet
     )
     _report(summary, log_path, final)
     if summary.stop_reason == "interrupted":
@@ -237,7 +240,7 @@ def _run(
     realtime,
     stale_periods,
     baud,
-    token,
+    token_file,
     quiet,
 ):
     from hotcold.policies import Controller
@@ -264,7 +267,7 @@ def _run(
             drv = Ev3Drive()
             parts.append(drv)
             rangers = Ev3Rangers()
-        source = _source(kind, arg, clock, world, cfg, baud, token)
+        source = _source(kind, arg, clock, world, cfg, baud, token_file)
         parts.append(source)
         ctl = Controller(cfg.policy, cfg.radio.link_budget())
         heading = drv.pose().heading if drv.pose() is not None else 0.0
@@ -310,7 +313,7 @@ def _close_quietly(part) -> None:
         part.close()
 
 
-def _source(kind, arg, clock, world, cfg, baud, token):
+def _source(kind, arg, clock, world, cfg, baud, token_file):
     from hotcold.errors import HotColdError
 
     if kind == "sim":
@@ -336,7 +339,12 @@ def _source(kind, arg, clock, world, cfg, baud, token):
             "--rssi node:URL needs the IoT layer (hotcold.iot.rssi_source), which is not "
             "installed in this hotcold: pip install 'hotcold[iot]'"
         ) from None
-    return NodeRssiSource(arg, token if token is not None else os.environ.get("HOTCOLD_NODE_TOKEN"))
+    token = None
+    if token_file is not None:
+        from hotcold.iot.relay import read_token_file
+
+        token = read_token_file(token_file)
+    return NodeRssiSource.from_spec(f"node:{arg}", token)
 
 
 class _StatusLine:
