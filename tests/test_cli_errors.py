@@ -246,7 +246,8 @@ def test_ctrl_c_stops_reproduce(tmp_path: Path) -> None:
     status, elapsed, err = interrupt(
         ["reproduce", "--out", str(tmp_path / "r"), "--workers", "0", "--phi-grid-only"],
         tmp_path,
-        ready="reproduce",
+        # runs have completed: everything is compiled or loaded and the sweep is computing
+        ready=r"reproduce: .*\| *[1-9][0-9]*/[0-9]+ \[",
         # warm both kernels: blocks of 2 seeds x 256 settings x 300 cycles run in parallel,
         # as the 50-seed run does (a first compile cannot be interrupted within 2 s)
         warm=[
