@@ -105,3 +105,16 @@ def test_the_command_line_help_loads_no_simulator() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_the_simulator_and_the_experiments_import_neither_the_runtime_nor_the_iot_layer():
+    """Dependencies point down: the batch engine, the testbed and the studies never load the
+    robot runtime (hardware adapters) or the IoT layer (web services)."""
+    code = (
+        "import sys\n"
+        "import hotcold.sim.engine, hotcold.testbed.runner, hotcold.experiments.reproduce\n"
+        "import hotcold.experiments.compare, hotcold.experiments.tune\n"
+        "print(sorted(m for m in sys.modules if m.startswith(('hotcold.runtime', 'hotcold.iot'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
