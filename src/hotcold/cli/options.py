@@ -6,6 +6,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -114,3 +115,23 @@ def announce_compile() -> None:
             "20-60 s; cached afterwards)...",
             err=True,
         )
+
+
+#: where a sweep's tasks run: an existing Dask scheduler, or a local cluster of N workers
+SchedulerOption = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        help="Address of an existing Dask scheduler, "
+        "e.g. tcp://10.0.0.5:8786 (default: a local cluster).",
+    ),
+]
+WorkersOption = Annotated[
+    int,
+    typer.Option(
+        "--workers",
+        min=0,
+        max=256,
+        help="Local cluster worker processes (0: run in this process).",
+    ),
+]

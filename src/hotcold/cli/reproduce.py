@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from hotcold.cli.options import announce_compile, nonempty_path
+from hotcold.cli.options import SchedulerOption, WorkersOption, announce_compile, nonempty_path
 
 __all__ = ["check_scheduler", "reproduce"]
 
@@ -49,23 +49,8 @@ def reproduce(
         bool,
         typer.Option("--quick", help="Small run: the paper's own 5 seeds (not with --seeds)."),
     ] = False,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler",
-            help="Address of an existing Dask scheduler, "
-            "e.g. tcp://10.0.0.5:8786 (default: a local cluster).",
-        ),
-    ] = None,
-    workers: Annotated[
-        int,
-        typer.Option(
-            "--workers",
-            min=0,
-            max=256,
-            help="Local cluster worker processes (0: run in this process).",
-        ),
-    ] = 2,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = 2,
     cycles: Annotated[
         int | None,
         typer.Option(

@@ -10,7 +10,13 @@ from typing import Annotated, Any
 
 import typer
 
-from hotcold.cli.options import announce_compile, nonempty_path, output_file
+from hotcold.cli.options import (
+    SchedulerOption,
+    WorkersOption,
+    announce_compile,
+    nonempty_path,
+    output_file,
+)
 from hotcold.cli.reproduce import check_scheduler
 
 __all__ = ["sweep"]
@@ -108,12 +114,8 @@ def sweep(
     cycles: Annotated[
         int | None, typer.Option(min=1, max=100_000_000, help="Cycles per run.")
     ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Existing Dask scheduler address (tcp://host:port).")
-    ] = None,
-    workers: Annotated[
-        int, typer.Option(min=0, max=256, help="Local worker processes (0: in process).")
-    ] = 2,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = 2,
     seed_block: Annotated[int, typer.Option(min=1, help="Seeds per task.")] = 10,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     crash_after: Annotated[
