@@ -1,7 +1,9 @@
 """The paper's experimental testbed (section 5.2.2): the hall, its three scenarios under
-normal and elevated interference, as configurations of the one engine (``hotcold.sim``)."""
+normal and elevated interference, as configurations of the one engine (``hotcold.sim``).
 
-from hotcold.testbed.runner import ScenarioRun, iteration_metrics, run_scenario, statistics
+The scenarios import nothing heavy (the command line reads them to build its help); the
+runner, which needs numpy and the engine, is imported on first use."""
+
 from hotcold.testbed.scenarios import (
     NOISE_LEVELS,
     SCENARIO2_DESTINATIONS,
@@ -23,3 +25,13 @@ __all__ = [
     "statistics",
     "scenario_config",
 ]
+
+_RUNNER = ("ScenarioRun", "iteration_metrics", "run_scenario", "statistics")
+
+
+def __getattr__(name: str):
+    if name in _RUNNER:
+        from hotcold.testbed import runner
+
+        return getattr(runner, name)
+    raise AttributeError(f"module 'hotcold.testbed' has no attribute {name!r}")
