@@ -7,7 +7,13 @@ from typing import Annotated
 
 import typer
 
-from hotcold.cli.options import SchedulerOption, WorkersOption, announce_compile, nonempty_path
+from hotcold.cli.options import (
+    CyclesOption,
+    SchedulerOption,
+    WorkersOption,
+    announce_compile,
+    nonempty_path,
+)
 from hotcold.cli.reproduce import check_scheduler
 
 __all__ = ["compare"]
@@ -42,16 +48,7 @@ def compare(
     ] = None,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = 2,
-    cycles: Annotated[
-        int | None,
-        typer.Option(
-            "--cycles",
-            min=1,
-            max=100_000_000,
-            hidden=True,
-            help="Cycles per run (default: the paper's 2000).",
-        ),
-    ] = None,
+    cycles: CyclesOption = None,
     costs: Annotated[
         bool,
         typer.Option(help="Measure each follower's compute time through the engine."),

@@ -135,3 +135,14 @@ WorkersOption = Annotated[
         help="Local cluster worker processes (0: run in this process).",
     ),
 ]
+#: testing and quick studies: shorter runs than the paper's (hidden from --help)
+CyclesOption = Annotated[
+    int | None,
+    typer.Option(
+        "--cycles",
+        min=1,
+        max=100_000_000,
+        hidden=True,
+        help="Cycles per run (default: the paper's 2000).",
+    ),
+]

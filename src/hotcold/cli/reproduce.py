@@ -7,7 +7,13 @@ from typing import Annotated
 
 import typer
 
-from hotcold.cli.options import SchedulerOption, WorkersOption, announce_compile, nonempty_path
+from hotcold.cli.options import (
+    CyclesOption,
+    SchedulerOption,
+    WorkersOption,
+    announce_compile,
+    nonempty_path,
+)
 
 __all__ = ["check_scheduler", "reproduce"]
 
@@ -51,16 +57,7 @@ def reproduce(
     ] = False,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = 2,
-    cycles: Annotated[
-        int | None,
-        typer.Option(
-            "--cycles",
-            min=1,
-            max=100_000_000,
-            hidden=True,
-            help="Cycles per run (default: the paper's 2000).",
-        ),
-    ] = None,
+    cycles: CyclesOption = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     phi_whole_range: Annotated[
         bool | None,

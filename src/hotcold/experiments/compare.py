@@ -705,6 +705,8 @@ def report_markdown(
     notes: Sequence[str] = (),
 ) -> str:
     """The comparison report as Markdown."""
+    from hotcold.experiments.report import provenance_lines
+
     lines = [
         "# Followers compared: Hot-Cold, trilateration, particle filter, RSS gradient, static",
         "",
@@ -761,17 +763,7 @@ def report_markdown(
         "`compare-costs.csv`; `figures/` holds every figure as PNG and PDF with the CSV of "
         "its plotted series.",
         "",
-        "## Provenance",
-        "",
-        "| | |",
-        "|---|---|",
-        f"| hotcold | {prov.get('hotcold')} |",
-        f"| git commit | {prov.get('git_commit') or 'not a git checkout'} |",
-        f"| Python, numpy, numba | {prov.get('python')}, {prov.get('numpy')}, "
-        f"{prov.get('numba')} |",
-        f"| command | `{prov.get('command')}` |",
-        "| compute time | " + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + " |",
-        "",
+        *provenance_lines(prov, rows_computed, rows_reused, timings, earlier=()),
     ]
     return "\n".join(lines).rstrip() + "\n"
 

@@ -141,13 +141,15 @@ def _setup_lines(
     return lines
 
 
-def _provenance_lines(
+def provenance_lines(
     prov: Mapping,
     rows_computed: int,
     rows_reused: int,
     timings: Mapping[str, float],
     earlier: Sequence[Mapping],
 ) -> list[str]:
+    """The report's provenance section: version, commit, libraries, command, compute time,
+    and the earlier invocations whose runs were reused."""
     total = float(prov.get("compute_seconds", sum(timings.values())))
     parts = ", ".join(f"{k} {_seconds(v)}" for k, v in timings.items())
     reused = (
@@ -347,7 +349,7 @@ def report_markdown(
         lines += _claims_md(claims, claims_csv)
     lines += _figures_md(_sections(figs, claims), claims)
     lines += [md.rstrip() + "\n" for md in appendix]
-    lines += _provenance_lines(provenance, rows_computed, rows_reused, timings, earlier)
+    lines += provenance_lines(provenance, rows_computed, rows_reused, timings, earlier)
     return "\n".join(lines).rstrip() + "\n"
 
 
