@@ -183,9 +183,17 @@ class LinkBudget:
 
     @classmethod
     def from_config(cls, cfg: RadioConfig) -> LinkBudget:
+        return cls.of_transmitter(cfg, cfg.tx_power_dbm, cfg.tx_gain_dbi, cfg.frequency_hz)
+
+    @classmethod
+    def of_transmitter(
+        cls, cfg: RadioConfig, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float
+    ) -> LinkBudget:
+        """The link budget of ``cfg``'s propagation model and receiver for a transmitter of
+        this power, antenna gain and frequency (the link's own, or an interferer's)."""
         n = cfg.path_loss_exponent
-        gains = cfg.tx_power_dbm + cfg.tx_gain_dbi + cfg.rx_gain_dbi
-        log_f = math.log10(cfg.frequency_hz)
+        gains = tx_power_dbm + tx_gain_dbi + cfg.rx_gain_dbi
+        log_f = math.log10(frequency_hz)
         if cfg.model == "paper":
             # eq. 2 at d = 1 m: PL(1) = 20·log10(f) + 20·log10(4π/c)
             pl_1m = 20.0 * log_f + 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
@@ -231,15 +239,7 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["wall_loss_db"] = cfg.wall_loss_db
     icfg = cfg.interference
     budgets = [
-        LinkBudget.from_config(
-            cfg.model_copy(
-                update={
-                    "tx_power_dbm": it.tx_power_dbm,
-                    "tx_gain_dbi": it.antenna_gain_dbi,
-                    "frequency_hz": icfg.wifi_center_hz,
-                }
-            )
-        )
+        LinkBudget.of_transmitter(cfg, it.tx_power_dbm, it.antenna_gain_dbi, icfg.wifi_center_hz)
         for it in icfg.interferers
     ]
     pack_interference(icfg, cfg.frequency_hz, [(b.intercept_dbm, b.slope_db) for b in budgets], rec)

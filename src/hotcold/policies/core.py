@@ -43,7 +43,7 @@ from hotcold.policies.static import static_step
 from hotcold.policies.trilateration import trilateration_step
 from hotcold.registry import POLICIES, SIGNAL_LOSS_RULES
 
-__all__ = ["PARAMS_DTYPE", "STATE_DTYPE", "policy_step", "policy_step_batch"]
+__all__ = ["PARAMS_DTYPE", "STATE_DTYPE", "policy_step", "policy_step_as", "policy_step_batch"]
 
 POLICY_HOTCOLD = POLICIES["hotcold"]
 POLICY_TRILATERATION = POLICIES["trilateration"]
@@ -114,7 +114,25 @@ def policy_step(
     manoeuvre is in progress as the reading arrives (only Hot-Cold's ``prototype`` variant
     reads it: such a reading clears its window).
     """
-    code = p.policy
+    return policy_step_as(p.policy, p, s, buf, reading, valid, x, y, h, aux, turning)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def policy_step_as(
+    code: int,
+    p,
+    s,
+    buf: np.ndarray,
+    reading: float,
+    valid: bool,
+    x: float,
+    y: float,
+    h: float,
+    aux,
+    turning: bool,
+):
+    """:func:`policy_step` for a robot whose policy is ``code`` (``p.policy``): a caller that
+    passes a constant gets code specialised to that policy (the compiler drops the others)."""
     if code == POLICY_HOTCOLD:
         move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h, turning)
     elif code == POLICY_TRILATERATION:

@@ -267,9 +267,12 @@ class _World:
             self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
         self.buf_size = max(c.policy.buffer_size() for c in cfgs)
         self.cost = max(_relative_cost(c) for c in cfgs)
-        self.antenna_count = np.array([c.policy.antennas for c in cfgs], dtype=np.int64)
-        self.antenna_spacing = np.array([c.policy.antenna_spacing_m for c in cfgs])
-        self.antennas = int(self.antenna_count.max())
+        self.settings = np.empty(n, dtype=K.SETTING_DTYPE)
+        self.settings["cycle_order"] = self.order
+        self.settings["antennas"] = [c.policy.antennas for c in cfgs]
+        self.settings["antenna_spacing_m"] = [c.policy.antenna_spacing_m for c in cfgs]
+        self.settings["world"] = self.in_world
+        self.antennas = int(self.settings["antennas"].max())
 
     def run(
         self,
@@ -290,18 +293,13 @@ class _World:
             stream_keys(seeds, STREAM_FADING + a, fading_keys[:, a])
         interference_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_INTERFERENCE, interference_keys)
-        runs = np.empty(n, dtype=K.RUN_DTYPE)
-        runs["cycle_order"] = np.repeat(self.order, ns)
-        runs["antennas"] = np.repeat(self.antenna_count, ns)
-        runs["antenna_spacing_m"] = np.repeat(self.antenna_spacing, ns)
-        runs["traj_row"] = -1
-        runs["world"] = self.in_world
+        traj_rows = np.full(n, -1, dtype=np.int64)
         traj_keys: list[tuple[int, int]] = []
         if wanted:
             for c, ci in enumerate(self.indices.tolist()):
                 for j, s in enumerate(seeds.tolist()):
                     if (ci, s) in wanted:
-                        runs["traj_row"][c * ns + j] = len(traj_keys)
+                        traj_rows[c * ns + j] = len(traj_keys)
                         traj_keys.append((ci, s))
         robot = np.zeros(n, dtype=ROBOT_DTYPE)
         robot["x"] = np.repeat(self.start[:, 0], ns)
@@ -318,11 +316,6 @@ class _World:
         state["rng_key"] = np.tile(policy_keys, nc)
         buf = np.zeros((n, self.buf_size))
         metrics = np.zeros(n, dtype=METRICS_DTYPE)
-        radio = np.repeat(self.radio, ns)
-        policy = np.repeat(self.policy, ns)
-        safety = np.repeat(self.safety, ns)
-        drive = np.repeat(self.drive, ns)
-        mparams = np.repeat(self.metrics, ns)
         if chunk_cycles is None:
             chunk_cycles = DEFAULT_CHUNK_CYCLES
         chunk = min(chunk_cycles, w.cycles)
@@ -347,15 +340,16 @@ class _World:
                 fading_keys,
                 interference_keys,
                 target_state,
-                runs,
-                radio,
-                policy,
+                self.settings,
+                self.radio,
+                self.policy,
+                self.safety,
+                self.drive,
+                self.metrics,
+                traj_rows,
                 state,
                 buf,
-                safety,
                 robot,
-                drive,
-                mparams,
                 metrics,
                 traj,
                 self.segments,

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from hotcold.mobility import advance_target
-from hotcold.policies.core import policy_step
+from hotcold.policies.core import POLICY_HOTCOLD, policy_step_as
 from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
@@ -46,7 +46,7 @@ from hotcold.sim.metrics import after_step, book_cycle
 from hotcold.sim.motion import antenna_position, drive, drive_world
 from hotcold.world.geometry import ultrasonic_ranges, walls_crossed
 
-__all__ = ["PARALLEL_MIN_WORK", "RUN_DTYPE", "TRAJ_FIELDS", "simulate_block"]
+__all__ = ["PARALLEL_MIN_WORK", "SETTING_DTYPE", "TRAJ_FIELDS", "simulate_block"]
 
 #: below this many robot-cycles a block runs on one thread: starting the worker threads
 #: would cost more than the work
@@ -54,10 +54,9 @@ PARALLEL_MIN_WORK = 65_536
 
 TARGET_MOVES_FIRST = CYCLE_ORDERS["target_moves_first"]
 
-#: what the engine needs to know of each run besides its stages' records
-RUN_DTYPE = np.dtype(
+#: what the engine needs to know of each setting (configuration) besides its stages' records
+SETTING_DTYPE = np.dtype(
     [
-        ("traj_row", np.int64),  # row in the trajectory buffer, or -1
         ("cycle_order", np.int64),  # CYCLE_ORDERS code
         ("antennas", np.int64),  # readings per broadcast: 1, or 3 (trilateration three_probe)
         ("antenna_spacing_m", np.float64),  # three antennas: distance between them
@@ -82,46 +81,139 @@ TRAJ_FIELDS = (
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _advance_run(
+    c: int,
     r: int,
     k0: int,
     nk: int,
     targets: np.ndarray,
     fading: np.ndarray,
-    runs: np.ndarray,
+    ikey: np.uint64,
+    settings: np.ndarray,
     radio: np.ndarray,
     policy: np.ndarray,
-    state: np.ndarray,
-    buf: np.ndarray,
     safety: np.ndarray,
-    robot: np.ndarray,
     drive_params: np.ndarray,
     metrics_params: np.ndarray,
+    traj_rows: np.ndarray,
+    state: np.ndarray,
+    buf: np.ndarray,
+    robot: np.ndarray,
     metrics: np.ndarray,
     traj: np.ndarray,
     segments: np.ndarray,
-    ikey: np.uint64,
+    aux: np.ndarray,
+    no_trace: np.ndarray,
 ) -> None:
-    """Advance run ``r`` by ``nk`` cycles from cycle ``k0`` (the pipeline above), its seed's
-    target positions in ``targets[nk+1, 2]``, its fading draws in ``fading[antenna, nk]`` and
-    its interference stream's key ``ikey``."""
-    run = runs[r]
-    row = run.traj_row
-    target_first = run.cycle_order == TARGET_MOVES_FIRST
-    rad = radio[r]
-    pol = policy[r]
+    """Advance run ``r`` (of setting ``c``) by ``nk`` cycles from cycle ``k0``
+    (:func:`_run_cycles`). The loop is compiled apart for the bulk of every sweep, Hot-Cold
+    in the open field with no trajectory recorded, so that it holds none of the other
+    policies' and stages' code."""
+    if policy[c].policy == POLICY_HOTCOLD and settings[c].world == 0 and traj_rows[r] < 0:
+        _run_cycles(
+            POLICY_HOTCOLD,
+            True,
+            c,
+            r,
+            k0,
+            nk,
+            targets,
+            fading,
+            ikey,
+            settings,
+            radio,
+            policy,
+            safety,
+            drive_params,
+            metrics_params,
+            traj_rows,
+            state,
+            buf,
+            robot,
+            metrics,
+            traj,
+            segments,
+            aux,
+            no_trace,
+        )
+    else:
+        _run_cycles(
+            policy[c].policy,
+            False,
+            c,
+            r,
+            k0,
+            nk,
+            targets,
+            fading,
+            ikey,
+            settings,
+            radio,
+            policy,
+            safety,
+            drive_params,
+            metrics_params,
+            traj_rows,
+            state,
+            buf,
+            robot,
+            metrics,
+            traj,
+            segments,
+            aux,
+            no_trace,
+        )
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _run_cycles(
+    kind: int,
+    open_field: bool,
+    c: int,
+    r: int,
+    k0: int,
+    nk: int,
+    targets: np.ndarray,
+    fading: np.ndarray,
+    ikey: np.uint64,
+    settings: np.ndarray,
+    radio: np.ndarray,
+    policy: np.ndarray,
+    safety: np.ndarray,
+    drive_params: np.ndarray,
+    metrics_params: np.ndarray,
+    traj_rows: np.ndarray,
+    state: np.ndarray,
+    buf: np.ndarray,
+    robot: np.ndarray,
+    metrics: np.ndarray,
+    traj: np.ndarray,
+    segments: np.ndarray,
+    aux: np.ndarray,
+    no_trace: np.ndarray,
+) -> None:
+    """Advance run ``r`` of setting ``c`` by ``nk`` cycles from cycle ``k0`` (the pipeline
+    above), its seed's target positions in ``targets[nk+1, 2]``, its fading draws in
+    ``fading[antenna, nk]`` and its interference stream's key ``ikey``; ``kind`` is the
+    policy's code, and ``open_field`` says that the run has no world and no trajectory (both
+    constants where the caller specialises the loop); ``aux`` (6 values) and ``no_trace``
+    (0 × 2) are scratch arrays."""
+    setting = settings[c]
+    row = -1 if open_field else traj_rows[r]
+    target_first = setting.cycle_order == TARGET_MOVES_FIRST
+    rad = radio[c]
+    pol = policy[c]
+    saf = safety[c]
+    drv = drive_params[c]
+    mp = metrics_params[c]
     st = state[r]
     bufr = buf[r]
-    saf = safety[r]
     rob = robot[r]
-    drv = drive_params[r]
-    mp = metrics_params[r]
     m = metrics[r]
-    three = run.antennas == 3
-    spacing = run.antenna_spacing_m
-    aux = np.full(6, np.nan)  # antennas 1 and 2: x, y, reading (NaN: none or lost)
-    world = run.world == 1
+    three = not open_field and setting.antennas == 3
+    spacing = setting.antenna_spacing_m
+    aux[:] = np.nan  # antennas 1 and 2: x, y, reading (NaN: none or lost)
+    world = not open_field and setting.world == 1
     walls = world and rad.wall_loss_db > 0.0 and segments.shape[0] > 0
-    no_trace = np.empty((0, 2))
     for j in range(nk):
         tx = targets[j, 0]
         ty = targets[j, 1]
@@ -153,8 +245,8 @@ def _advance_run(
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
         rh = rob.heading
-        move, heading, halted, win, ind = policy_step(
-            pol, st, bufr, reading, valid, rx, ry, rh, aux, rob.turn_left > 0
+        move, heading, halted, win, ind = policy_step_as(
+            kind, pol, st, bufr, reading, valid, rx, ry, rh, aux, rob.turn_left > 0
         )
         move, heading = safety_filter(saf, move, heading)
         if row >= 0 and world:
@@ -195,8 +287,6 @@ def _advance_run(
 @njit(cache=True, nogil=True, error_model="numpy")
 def _simulate_seed(
     s,
-    ns,
-    nc,
     k_start,
     k_end,
     chunk,
@@ -206,26 +296,33 @@ def _simulate_seed(
     fading_keys,
     interference_keys,
     target_state,
-    runs,
+    settings,
     radio,
     policy,
-    state,
-    buf,
     safety,
-    robot,
     drive_params,
     metrics_params,
+    traj_rows,
+    state,
+    buf,
+    robot,
     metrics,
     traj,
     segments,
 ):
-    """All the runs of seed row ``s`` (rows ``c·ns + s``), chunk by chunk: the seed's target
-    path and fading draws are prepared once per chunk and read by each of its runs."""
+    """All the runs of seed row ``s`` (run ``c·ns + s`` of setting ``c``), chunk by chunk:
+    the seed's target path and fading draws are prepared once per chunk and read by each of
+    its runs."""
+    ns = mobility_keys.shape[0]
+    nc = settings.shape[0]
     targets = np.empty((chunk + 1, 2))
+    aux = np.empty(6)
+    no_trace = np.empty((0, 2))
     antennas = fading_keys.shape[1]
     fading = np.zeros((3, chunk))
     mob = mobility[0]
     mkey = mobility_keys[s]
+    ikey = interference_keys[s]
     k0 = k_start
     while k0 < k_end:
         nk = min(chunk, k_end - k0)
@@ -236,24 +333,28 @@ def _simulate_seed(
                 fading[a, j] = normal(fkey, k0 + j)
         for c in range(nc):
             _advance_run(
+                c,
                 c * ns + s,
                 k0,
                 nk,
                 targets,
                 fading,
-                runs,
+                ikey,
+                settings,
                 radio,
                 policy,
-                state,
-                buf,
                 safety,
-                robot,
                 drive_params,
                 metrics_params,
+                traj_rows,
+                state,
+                buf,
+                robot,
                 metrics,
                 traj,
                 segments,
-                interference_keys[s],
+                aux,
+                no_trace,
             )
         k0 += nk
 
@@ -269,15 +370,16 @@ def simulate_block(
     fading_keys,
     interference_keys,
     target_state,
-    runs,
+    settings,
     radio,
     policy,
-    state,
-    buf,
     safety,
-    robot,
     drive_params,
     metrics_params,
+    traj_rows,
+    state,
+    buf,
+    robot,
     metrics,
     traj,
     segments,
@@ -289,17 +391,16 @@ def simulate_block(
     ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
     its scripted waypoints, ``mobility_keys[ns]``, ``fading_keys[ns, antennas]`` and
     ``interference_keys[ns]`` the seeds' stream keys (one fading stream per antenna that any
-    run of the block has: 1 or 3), ``target_state[ns, 8]``
-    the targets' state; ``segments[n, 4]`` the world's walls (shared by the block; empty in
-    an open field); every other array is a record array per run; ``traj[row, k, field]``.
+    run of the block has: 1 or 3), ``target_state[ns, 8]`` the targets' state. Per setting
+    (read only): ``settings`` (``SETTING_DTYPE``) and the stages' parameter records
+    ``radio``, ``policy``, ``safety``, ``drive_params``, ``metrics_params``. Per run:
+    ``traj_rows`` (its row in ``traj[row, k, field]``, or -1) and the records it advances,
+    ``state``, ``buf``, ``robot``, ``metrics``. ``segments[n, 4]``: the world's walls
+    (shared by the block; empty in an open field).
     """
-    ns = mobility_keys.shape[0]
-    nc = runs.shape[0] // ns
-    for s in prange(ns):
+    for s in prange(mobility_keys.shape[0]):
         _simulate_seed(
             s,
-            ns,
-            nc,
             k_start,
             k_end,
             chunk,
@@ -309,15 +410,16 @@ def simulate_block(
             fading_keys,
             interference_keys,
             target_state,
-            runs,
+            settings,
             radio,
             policy,
-            state,
-            buf,
             safety,
-            robot,
             drive_params,
             metrics_params,
+            traj_rows,
+            state,
+            buf,
+            robot,
             metrics,
             traj,
             segments,
@@ -335,27 +437,24 @@ def simulate_block_serial(
     fading_keys,
     interference_keys,
     target_state,
-    runs,
+    settings,
     radio,
     policy,
-    state,
-    buf,
     safety,
-    robot,
     drive_params,
     metrics_params,
+    traj_rows,
+    state,
+    buf,
+    robot,
     metrics,
     traj,
     segments,
 ):
     """:func:`simulate_block` on one thread (small blocks: no thread start-up)."""
-    ns = mobility_keys.shape[0]
-    nc = runs.shape[0] // ns
-    for s in range(ns):
+    for s in range(mobility_keys.shape[0]):
         _simulate_seed(
             s,
-            ns,
-            nc,
             k_start,
             k_end,
             chunk,
@@ -365,15 +464,16 @@ def simulate_block_serial(
             fading_keys,
             interference_keys,
             target_state,
-            runs,
+            settings,
             radio,
             policy,
-            state,
-            buf,
             safety,
-            robot,
             drive_params,
             metrics_params,
+            traj_rows,
+            state,
+            buf,
+            robot,
             metrics,
             traj,
             segments,
