@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import hotcold
-from hotcold._jit_cache import compiled_sources, sources_digest
+from hotcold._jit_cache import compiled_sources, memo_digest, sources_digest
 
 PACKAGE = Path(hotcold.__file__).parent
 
@@ -31,6 +31,26 @@ def test_the_key_covers_compiled_modules_and_what_they_import(tmp_path: Path) ->
     cli = root / "cli" / "simulate.py"
     cli.write_text(cli.read_text() + "\n# edited\n")
     assert sources_digest(root) == edited
+
+
+def test_the_remembered_key_follows_every_edit(tmp_path: Path) -> None:
+    root = tmp_path / "hotcold"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    base = tmp_path / "cache"
+    base.mkdir()
+    first = memo_digest(base, root)
+    assert first == sources_digest(root)
+    assert len(list(base.glob("sources-*.json"))) == 1
+    assert memo_digest(base, root) == first  # remembered: the same key
+    reg = root / "registry.py"
+    reg.write_text(reg.read_text() + "\n# edited\n")  # a new size and time
+    assert memo_digest(base, root) == sources_digest(root) != first
+    # a damaged memo is recomputed, never trusted
+    memo = next(base.glob("sources-*.json"))
+    memo.write_text("{not json")
+    assert memo_digest(base, root) == sources_digest(root)
+    memo.write_text('{"stats": [], "digest": "stale"}')
+    assert memo_digest(base, root) == sources_digest(root)
 
 
 def test_numba_is_pointed_at_the_keyed_folder(tmp_path: Path) -> None:

@@ -69,3 +69,21 @@ def test_the_engine_stands_turn_cycles_after_each_rotation() -> None:
             idle = ~tr.moved.to_numpy()[a + 1 : b] & ~tr.halted.to_numpy()[a + 1 : b]
             assert idle.sum() >= 3  # a direction change above 90° costs three cycles
     assert turns > 5
+
+
+def test_the_heading_wraps_exactly_as_the_modulo_does() -> None:
+    # set_heading skips the division for headings within one turn of [0, 2π): the result
+    # must be the modulo's, bit for bit, there and everywhere else
+    two_pi = 2.0 * math.pi
+    rng = np.random.default_rng(7)
+    edges = [0.0, -0.0, two_pi, -two_pi, 2 * two_pi, -1e-300, -5e-17, two_pi - 1e-15]
+    edges += [math.nextafter(v, d) for v in (0.0, two_pi, -two_pi, 2 * two_pi) for d in (-9, 9)]
+    values = np.concatenate([edges, rng.uniform(-3 * two_pi, 5 * two_pi, 20_000)])
+    robot = np.zeros(1, dtype=ROBOT_DTYPE)
+    params = np.zeros(1, dtype=DRIVE_DTYPE)
+    for v in values:
+        robot["heading"] = 1.0  # != v, so the drive sets it
+        drive(robot[0], params[0], False, float(v))
+        want = float(v) % two_pi
+        assert robot["heading"][0] == want and math.copysign(1, robot["heading"][0]) == 1
+        assert robot["cos_h"][0] == math.cos(want) and robot["sin_h"][0] == math.sin(want)

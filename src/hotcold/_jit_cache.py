@@ -9,12 +9,15 @@ them selects a fresh folder. Folders unused for ``STALE_DAYS`` days are removed.
 
 The folder is ``$HOTCOLD_CACHE_DIR`` or ``$XDG_CACHE_HOME/hotcold`` (``~/.cache/hotcold``),
 then ``numba-<hash>``. A ``NUMBA_CACHE_DIR`` set by the user is respected as the parent.
-This runs at ``import hotcold`` and does not import numba.
+This runs at ``import hotcold`` and does not import numba. The digest is remembered beside
+the modules' modification times and sizes (``sources-*.json`` in the cache folder's parent),
+so a start reads the modules only after one of them changed.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import shutil
@@ -22,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["compiled_sources", "configure", "is_cold", "sources_digest"]
+__all__ = ["compiled_sources", "configure", "is_cold", "memo_digest", "sources_digest"]
 
 _PACKAGE = Path(__file__).resolve().parent
 STALE_DAYS = 14  # a cache folder unused this long is removed when a new one is made
@@ -65,6 +68,12 @@ def _prune(keep: Path) -> None:
     """Remove the caches of sources not used for ``STALE_DAYS`` days. Caches of other
     checkouts in use (a second work tree, a CI clone) are kept: each run touches its own."""
     cutoff = time.time() - STALE_DAYS * 86400
+    for old in keep.parent.glob("sources-*.json"):  # digests remembered for old checkouts
+        try:
+            if old.stat().st_mtime < cutoff:
+                old.unlink()
+        except OSError:
+            continue
     for old in keep.parent.glob("numba-*"):
         try:
             if old != keep and old.stat().st_mtime < cutoff:
@@ -81,6 +90,36 @@ def is_cold() -> bool:
     return _FOLDER is None or not any(_FOLDER.rglob("*.nbi"))
 
 
+def _stats(root: Path = _PACKAGE) -> list[list]:
+    # every package module's path, modification time and size: what the digest depends on
+    out = []
+    for p in sorted(root.rglob("*.py")):
+        st = p.stat()
+        out.append([str(p.relative_to(root)), st.st_mtime_ns, st.st_size])
+    return out
+
+
+def memo_digest(base: Path, root: Path = _PACKAGE) -> str:
+    """:func:`sources_digest`, remembered in ``base`` beside the modules' modification times
+    and sizes: it is computed again (every module read) only when one of them changed."""
+    stats = _stats(root)
+    memo = base / f"sources-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}.json"
+    try:
+        saved = json.loads(memo.read_text())
+        if saved["stats"] == stats:
+            return saved["digest"]
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    digest = sources_digest(root)
+    tmp = memo.with_suffix(f".{os.getpid()}.tmp")
+    try:
+        tmp.write_text(json.dumps({"stats": stats, "digest": digest}))
+        os.replace(tmp, memo)
+    except OSError:
+        pass  # a read-only cache: the digest is recomputed next time
+    return digest
+
+
 def configure() -> Path | None:
     """Point numba's cache at the folder of the current compiled sources; return it."""
     base = os.environ.get("HOTCOLD_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
@@ -88,7 +127,8 @@ def configure() -> Path | None:
         xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         base = os.path.join(xdg, "hotcold")
     try:
-        folder = Path(base) / f"numba-{sources_digest()}"
+        Path(base).mkdir(parents=True, exist_ok=True)
+        folder = Path(base) / f"numba-{memo_digest(Path(base))}"
         if not folder.is_dir():
             folder.mkdir(parents=True, exist_ok=True)
             _prune(folder)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -136,7 +135,12 @@ def sweep(
     if grid_file is not None:
         try:
             text = grid_file.read_text()
-            spec = json.loads(text) if grid_file.suffix == ".json" else tomllib.loads(text)
+            if grid_file.suffix == ".json":
+                spec = json.loads(text)
+            else:
+                import tomllib  # only where a TOML file is read (start-up time)
+
+                spec = tomllib.loads(text)
         except (OSError, ValueError) as exc:
             raise typer.BadParameter(str(exc), param_hint="--grid") from exc
         if not isinstance(spec, dict):

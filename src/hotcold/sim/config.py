@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import difflib
 import json
-import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
@@ -263,7 +262,12 @@ def load_config(path: str | Path, *, preset: str = "paper") -> SimConfig:
     p = Path(path)
     try:
         text = p.read_text()
-        data = tomllib.loads(text) if p.suffix != ".json" else json.loads(text)
+        if p.suffix == ".json":
+            data = json.loads(text)
+        else:
+            import tomllib  # only where a TOML file is read (start-up time)
+
+            data = tomllib.loads(text)
     except (OSError, ValueError) as exc:
         raise ConfigError(f"config file {p}: {exc}") from exc
     if not isinstance(data, dict):

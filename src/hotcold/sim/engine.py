@@ -13,8 +13,9 @@ in parallel over seeds) and read by all the runs of that seed (``hotcold.sim.ker
 
 Memory is bounded whatever the batch: seeds are processed in blocks of at most
 ``block_runs`` runs (4096), and each thread prepares a seed's target path and fading draws
-``chunk_cycles`` at a time (12 kB), so the working set is about ``block_runs · 1 kB`` of run
-state (about 4 MB) plus the result columns (56 B a run), unless trajectories are requested
+``chunk_cycles`` at a time (12 kB), so the working set is about ``block_runs · 0.9 kB`` of
+run state (about 3.6 MB; each setting's parameter records are packed once and shared by its
+runs) plus the result columns (56 B a run), unless trajectories are requested
 (96 B per cycle of each requested run). A block also holds at most ``BLOCK_BUFFER_BYTES``
 (64 MB) of policy scratch buffers, so a block of particle filters (80 B a particle) holds
 fewer runs.

@@ -115,7 +115,17 @@ def wrap_angle(a: float) -> float:
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def set_heading(robot, heading: float) -> None:
     """Set the heading [rad] (wrapped to [0, 2π)) and its cached cosine and sine."""
-    h = heading % TWO_PI
+    # heading % 2π, without the division where one turn's correction gives the same value:
+    # on [2π, 4π) the subtraction is exact (Sterbenz), on [-2π, 0) it is the modulo's own
+    # final step (and -0.0 becomes +0.0, as in the modulo)
+    if 0.0 <= heading < TWO_PI:
+        h = heading + 0.0
+    elif TWO_PI <= heading < 2.0 * TWO_PI:
+        h = heading - TWO_PI
+    elif -TWO_PI <= heading < 0.0:
+        h = heading + TWO_PI
+    else:
+        h = heading % TWO_PI
     robot.heading = h
     robot.cos_h = math.cos(h)
     robot.sin_h = math.sin(h)
@@ -126,8 +136,9 @@ def drive(robot, params, move: bool, new_heading: float) -> bool:
     """Execute one cycle's command on the ``robot`` record in place; return whether it
     translated."""
     if new_heading != robot.heading:
-        dh = wrap_angle(new_heading - robot.heading)
-        if params.turn_cycles > 0 and abs(dh) > params.free_turn_rad:
+        if params.turn_cycles > 0 and abs(wrap_angle(new_heading - robot.heading)) > (
+            params.free_turn_rad
+        ):
             robot.turn_left = params.turn_cycles
         set_heading(robot, new_heading)
     if robot.turn_left > 0:
