@@ -19,8 +19,10 @@ load), each on the same model and order of events:
           per robot-cycle, so the sample size does not matter)
 
 Ratios are per repeat (engine rate / baseline rate) and their median is reported. Then the
-whole-process timings of the command line (median of 5 runs, warm cache) and the peak
-traced memory of 2,000 against 100,000 runs (bounded memory: about the same).
+engine alone on shape B's batch at SWS 1, 4 and 10 (the cost per robot-cycle depends on the
+setting: a small window turns more often), the whole-process timings of the command line
+(median of 5 runs, warm cache) and the peak traced memory of 2,000 against 100,000 runs
+(bounded memory: about the same).
 """
 
 from __future__ import annotations
@@ -234,6 +236,15 @@ def main() -> None:
             f"    vs python: {statistics.median(r_py):6.0f}x the pure-Python loop "
             f"(range {min(r_py):.0f}-{max(r_py):.0f}x)"
         )
+    print("  by setting: 1 setting x 3,500 seeds, sigma 2 dB (median of 5; shape B is SWS 4):")
+    for sws in (1, 4, 10):
+        cfg = SimConfig.reference(radio={"sigma_db": 2.0}, policy={"sws": sws})
+        rates = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            simulate(cfg, range(1, 3501))
+            rates.append(total / (time.perf_counter() - t0))
+        print(f"    SWS {sws:2d}   : {statistics.median(rates) / 1e6:6.1f} M robot-cycles/s")
     print("  whole process, warm cache (median of 5):")
     for argv in (
         ["--help"],
