@@ -330,31 +330,20 @@ class _World:
             chunk = segment
         else:
             segment = segment // chunk * chunk
+        world = (self.mobility, self.script, self.segments)
+        seed_records = (mobility_keys, fading_keys, interference_keys, target_state)
+        setting_records = (
+            self.settings,
+            self.radio,
+            self.policy,
+            self.safety,
+            self.drive,
+            self.metrics,
+        )
+        run_records = (traj_rows, state, buf, robot, metrics, traj)
         for k_start in range(0, w.cycles, segment):
-            block(
-                k_start,
-                min(k_start + segment, w.cycles),
-                chunk,
-                self.mobility,
-                self.script,
-                mobility_keys,
-                fading_keys,
-                interference_keys,
-                target_state,
-                self.settings,
-                self.radio,
-                self.policy,
-                self.safety,
-                self.drive,
-                self.metrics,
-                traj_rows,
-                state,
-                buf,
-                robot,
-                metrics,
-                traj,
-                self.segments,
-            )
+            end = min(k_start + segment, w.cycles)
+            block(k_start, end, chunk, world, seed_records, setting_records, run_records)
         part = {
             "config": np.repeat(self.indices, ns),
             "seed": np.tile(seeds, nc),

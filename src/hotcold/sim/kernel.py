@@ -81,33 +81,15 @@ TRAJ_FIELDS = (
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _advance_run(
-    c: int,
-    r: int,
-    k0: int,
-    nk: int,
-    targets: np.ndarray,
-    fading: np.ndarray,
-    ikey: np.uint64,
-    settings: np.ndarray,
-    radio: np.ndarray,
-    policy: np.ndarray,
-    safety: np.ndarray,
-    drive_params: np.ndarray,
-    metrics_params: np.ndarray,
-    traj_rows: np.ndarray,
-    state: np.ndarray,
-    buf: np.ndarray,
-    robot: np.ndarray,
-    metrics: np.ndarray,
-    traj: np.ndarray,
-    segments: np.ndarray,
-    aux: np.ndarray,
-    no_trace: np.ndarray,
+    c, r, k0, nk, targets, fading, ikey, segments, setting_records, run_records, aux, no_trace
 ) -> None:
     """Advance run ``r`` (of setting ``c``) by ``nk`` cycles from cycle ``k0``
     (:func:`_run_cycles`). The loop is compiled apart for the bulk of every sweep, Hot-Cold
     in the open field with no trajectory recorded, so that it holds none of the other
     policies' and stages' code."""
+    settings = setting_records[0]
+    policy = setting_records[2]
+    traj_rows = run_records[0]
     if policy[c].policy == POLICY_HOTCOLD and settings[c].world == 0 and traj_rows[r] < 0:
         _run_cycles(
             POLICY_HOTCOLD,
@@ -119,19 +101,9 @@ def _advance_run(
             targets,
             fading,
             ikey,
-            settings,
-            radio,
-            policy,
-            safety,
-            drive_params,
-            metrics_params,
-            traj_rows,
-            state,
-            buf,
-            robot,
-            metrics,
-            traj,
             segments,
+            setting_records,
+            run_records,
             aux,
             no_trace,
         )
@@ -146,19 +118,9 @@ def _advance_run(
             targets,
             fading,
             ikey,
-            settings,
-            radio,
-            policy,
-            safety,
-            drive_params,
-            metrics_params,
-            traj_rows,
-            state,
-            buf,
-            robot,
-            metrics,
-            traj,
             segments,
+            setting_records,
+            run_records,
             aux,
             no_trace,
         )
@@ -175,28 +137,20 @@ def _run_cycles(
     targets: np.ndarray,
     fading: np.ndarray,
     ikey: np.uint64,
-    settings: np.ndarray,
-    radio: np.ndarray,
-    policy: np.ndarray,
-    safety: np.ndarray,
-    drive_params: np.ndarray,
-    metrics_params: np.ndarray,
-    traj_rows: np.ndarray,
-    state: np.ndarray,
-    buf: np.ndarray,
-    robot: np.ndarray,
-    metrics: np.ndarray,
-    traj: np.ndarray,
     segments: np.ndarray,
+    setting_records: tuple,
+    run_records: tuple,
     aux: np.ndarray,
     no_trace: np.ndarray,
 ) -> None:
     """Advance run ``r`` of setting ``c`` by ``nk`` cycles from cycle ``k0`` (the pipeline
     above), its seed's target positions in ``targets[nk+1, 2]``, its fading draws in
-    ``fading[antenna, nk]`` and its interference stream's key ``ikey``; ``kind`` is the
-    policy's code, and ``open_field`` says that the run has no world and no trajectory (both
-    constants where the caller specialises the loop); ``aux`` (6 values) and ``no_trace``
-    (0 × 2) are scratch arrays."""
+    ``fading[antenna, nk]`` and its interference stream's key ``ikey``; the records are those
+    of :func:`simulate_block`. ``kind`` is the policy's code, and ``open_field`` says that
+    the run has no world and no trajectory (both constants where the caller specialises the
+    loop); ``aux`` (6 values) and ``no_trace`` (0 × 2) are scratch arrays."""
+    settings, radio, policy, safety, drive_params, metrics_params = setting_records
+    traj_rows, state, buf, robot, metrics, traj = run_records
     setting = settings[c]
     row = -1 if open_field else traj_rows[r]
     target_first = setting.cycle_order == TARGET_MOVES_FIRST
@@ -285,36 +239,14 @@ def _run_cycles(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _simulate_seed(
-    s,
-    k_start,
-    k_end,
-    chunk,
-    mobility,
-    script,
-    mobility_keys,
-    fading_keys,
-    interference_keys,
-    target_state,
-    settings,
-    radio,
-    policy,
-    safety,
-    drive_params,
-    metrics_params,
-    traj_rows,
-    state,
-    buf,
-    robot,
-    metrics,
-    traj,
-    segments,
-):
+def _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records):
     """All the runs of seed row ``s`` (run ``c·ns + s`` of setting ``c``), chunk by chunk:
     the seed's target path and fading draws are prepared once per chunk and read by each of
     its runs."""
+    mobility, script, segments = world
+    mobility_keys, fading_keys, interference_keys, target_state = seed_records
     ns = mobility_keys.shape[0]
-    nc = settings.shape[0]
+    nc = setting_records[0].shape[0]
     targets = np.empty((chunk + 1, 2))
     aux = np.empty(6)
     no_trace = np.empty((0, 2))
@@ -340,19 +272,9 @@ def _simulate_seed(
                 targets,
                 fading,
                 ikey,
-                settings,
-                radio,
-                policy,
-                safety,
-                drive_params,
-                metrics_params,
-                traj_rows,
-                state,
-                buf,
-                robot,
-                metrics,
-                traj,
                 segments,
+                setting_records,
+                run_records,
                 aux,
                 no_trace,
             )
@@ -360,121 +282,27 @@ def _simulate_seed(
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def simulate_block(
-    k_start,
-    k_end,
-    chunk,
-    mobility,
-    script,
-    mobility_keys,
-    fading_keys,
-    interference_keys,
-    target_state,
-    settings,
-    radio,
-    policy,
-    safety,
-    drive_params,
-    metrics_params,
-    traj_rows,
-    state,
-    buf,
-    robot,
-    metrics,
-    traj,
-    segments,
-):
+def simulate_block(k_start, k_end, chunk, world, seed_records, setting_records, run_records):
     """Run a block of ``nc`` settings × ``ns`` seeds (run ``c·ns + s``) from cycle
     ``k_start`` to ``k_end`` (exclusive), in parallel over seeds: one thread start-up for
     the whole segment; the state records carry over to the next segment.
 
-    ``mobility`` is a 1-element ``MOBILITY_DTYPE`` array (the world is shared), ``script``
-    its scripted waypoints, ``mobility_keys[ns]``, ``fading_keys[ns, antennas]`` and
-    ``interference_keys[ns]`` the seeds' stream keys (one fading stream per antenna that any
-    run of the block has: 1 or 3), ``target_state[ns, 8]`` the targets' state. Per setting
-    (read only): ``settings`` (``SETTING_DTYPE``) and the stages' parameter records
-    ``radio``, ``policy``, ``safety``, ``drive_params``, ``metrics_params``. Per run:
-    ``traj_rows`` (its row in ``traj[row, k, field]``, or -1) and the records it advances,
-    ``state``, ``buf``, ``robot``, ``metrics``. ``segments[n, 4]``: the world's walls
-    (shared by the block; empty in an open field).
+    ``world = (mobility, script, segments)``: a 1-element ``MOBILITY_DTYPE`` array (the
+    target's world is shared), its scripted waypoints, and the walls ``segments[n, 4]``
+    (empty in an open field). ``seed_records = (mobility_keys[ns], fading_keys[ns,
+    antennas], interference_keys[ns], target_state[ns, 8])``: the seeds' stream keys (one
+    fading stream per antenna that any run of the block has: 1 or 3) and the targets'
+    state. ``setting_records = (settings, radio, policy, safety, drive_params,
+    metrics_params)``, one entry per setting, read only: ``SETTING_DTYPE`` and the stages'
+    parameter records. ``run_records = (traj_rows, state, buf, robot, metrics, traj)``, one
+    entry per run: its row in ``traj[row, k, field]`` (or -1) and the records it advances.
     """
-    for s in prange(mobility_keys.shape[0]):
-        _simulate_seed(
-            s,
-            k_start,
-            k_end,
-            chunk,
-            mobility,
-            script,
-            mobility_keys,
-            fading_keys,
-            interference_keys,
-            target_state,
-            settings,
-            radio,
-            policy,
-            safety,
-            drive_params,
-            metrics_params,
-            traj_rows,
-            state,
-            buf,
-            robot,
-            metrics,
-            traj,
-            segments,
-        )
+    for s in prange(seed_records[0].shape[0]):
+        _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def simulate_block_serial(
-    k_start,
-    k_end,
-    chunk,
-    mobility,
-    script,
-    mobility_keys,
-    fading_keys,
-    interference_keys,
-    target_state,
-    settings,
-    radio,
-    policy,
-    safety,
-    drive_params,
-    metrics_params,
-    traj_rows,
-    state,
-    buf,
-    robot,
-    metrics,
-    traj,
-    segments,
-):
+def simulate_block_serial(k_start, k_end, chunk, world, seed_records, setting_records, run_records):
     """:func:`simulate_block` on one thread (small blocks: no thread start-up)."""
-    for s in range(mobility_keys.shape[0]):
-        _simulate_seed(
-            s,
-            k_start,
-            k_end,
-            chunk,
-            mobility,
-            script,
-            mobility_keys,
-            fading_keys,
-            interference_keys,
-            target_state,
-            settings,
-            radio,
-            policy,
-            safety,
-            drive_params,
-            metrics_params,
-            traj_rows,
-            state,
-            buf,
-            robot,
-            metrics,
-            traj,
-            segments,
-        )
+    for s in range(seed_records[0].shape[0]):
+        _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)
