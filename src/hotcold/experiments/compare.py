@@ -370,8 +370,6 @@ def _plot(summary: pd.DataFrame, axis: str, kpi: str, fig_dir: Path, stem: str) 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    from hotcold.experiments.figures import save_figure
-
     fig_dir.mkdir(parents=True, exist_ok=True)
     data = summary[summary["axis"] == axis]
     label, unit = KPIS[kpi]
@@ -412,26 +410,13 @@ def _plot(summary: pd.DataFrame, axis: str, kpi: str, fig_dir: Path, stem: str) 
     # after every panel is drawn: the panels share the y axis
     np.atleast_1d(axes)[0].set_ylim(bottom=0.0, top=101.0 if kpi == "in_range_pct" else None)
     np.atleast_1d(axes)[0].set_ylabel(f"{label} [{unit}]")
-    handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
-    f.legend(
-        handles,
-        labels,
-        loc="upper center",
-        ncol=len(labels),
-        fontsize=8,
-        bbox_to_anchor=(0.5, 0.95),
-    )
-    f.suptitle(
+    return _finish_figure(
+        f,
+        axes,
         f"{label.capitalize()} per follower (mean over seeds, 95 % t-interval)",
-        fontsize=11,
-        y=0.995,
+        fig_dir / f"{stem}.png",
+        csv_rows,
     )
-    f.tight_layout(rect=(0, 0, 1, 0.9))
-    png = fig_dir / f"{stem}.png"
-    save_figure(f, png)
-    plt.close(f)
-    pd.DataFrame(csv_rows).to_csv(png.with_suffix(".csv"), index=False)
-    return png
 
 
 def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
@@ -439,8 +424,6 @@ def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
-
-    from hotcold.experiments.figures import save_figure
 
     data = paired[paired["axis"] == "sigma_db"]
     f, axes = plt.subplots(1, len(MODELS), figsize=(12, 4.6), sharey=True)
@@ -475,6 +458,22 @@ def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
         ax.set_xticklabels([f"{x:g}" for x in xs])
         ax.grid(True, alpha=0.3)
     np.atleast_1d(axes)[0].set_ylabel("follower − Hot-Cold, average distance [m]")
+    return _finish_figure(
+        f,
+        axes,
+        "Paired difference from Hot-Cold at its best fixed SWS (same seeds; below 0: closer)",
+        fig_dir / "compare-paired-sigma.png",
+        csv_rows,
+    )
+
+
+def _finish_figure(f, axes, title: str, png: Path, csv_rows: list) -> Path:
+    """The panels' shared legend above them and the title; save the figure as ``png`` (and
+    PDF) and what it plots as the CSV beside it."""
+    import matplotlib.pyplot as plt
+
+    from hotcold.experiments.figures import save_figure
+
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     f.legend(
         handles,
@@ -484,13 +483,8 @@ def _plot_paired(paired: pd.DataFrame, fig_dir: Path) -> Path:
         fontsize=8,
         bbox_to_anchor=(0.5, 0.95),
     )
-    f.suptitle(
-        "Paired difference from Hot-Cold at its best fixed SWS (same seeds; below 0: closer)",
-        fontsize=11,
-        y=0.995,
-    )
+    f.suptitle(title, fontsize=11, y=0.995)
     f.tight_layout(rect=(0, 0, 1, 0.9))
-    png = fig_dir / "compare-paired-sigma.png"
     save_figure(f, png)
     plt.close(f)
     pd.DataFrame(csv_rows).to_csv(png.with_suffix(".csv"), index=False)
