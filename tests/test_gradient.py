@@ -13,7 +13,8 @@ from pydantic import ValidationError
 from hotcold.policies import Controller, PolicyConfig, Pose
 from hotcold.policies.gradient import plane_fit
 from hotcold.radio import RadioConfig
-from hotcold.sim import SimConfig, simulate
+from hotcold.sim import SimConfig
+from replay_helpers import replay_through_controller
 
 LINK = RadioConfig().link_budget()
 
@@ -76,17 +77,4 @@ def test_engine_and_controller_run_the_same_step() -> None:
     cfg = SimConfig.paper(
         cycles=200, radio={"sigma_db": 3.0}, robot={"turn_cycles": 0}, policy={"name": "gradient"}
     )
-    res = simulate(cfg, [4], trajectories=True)
-    traj = res.trajectories[(0, 4)]
-    ctl = Controller(cfg.policy, cfg.radio.link_budget())
-    ctl.reset(seed=4)
-    x, y, h = float(traj.robot_x[0]), float(traj.robot_y[0]), 0.0
-    path = []
-    for z in traj.rssi_dbm:
-        path.append((x, y))
-        d = ctl.step(None if np.isnan(z) else float(z), Pose(x, y, h))
-        h = d.heading
-        if d.move:
-            x += cfg.robot_step_m * math.cos(h)
-            y += cfg.robot_step_m * math.sin(h)
-    np.testing.assert_allclose(np.array(path), traj[["robot_x", "robot_y"]].to_numpy(), atol=1e-9)
+    replay_through_controller(cfg, 4)

@@ -17,6 +17,7 @@ from hotcold.policies.particle import _resample, _update
 from hotcold.radio import RadioConfig
 from hotcold.rng import STREAM_POLICY, stream_key, uniform
 from hotcold.sim import SimConfig, simulate
+from replay_helpers import replay_through_controller
 
 LINK = RadioConfig().link_budget()
 SHARP = {"pf_sigma_db": 1.0, "pf_accel": 0.01, "pf_jitter": 0.01}
@@ -124,25 +125,6 @@ def test_robot_reaches_a_static_target_and_halts_near_it(seed: int) -> None:
     assert np.linalg.norm(target - r) < cfg.halt_distance_m + 2.0
 
 
-def _replay(cfg: SimConfig, seed: int) -> np.ndarray:
-    """Drive a robot with the single-robot Controller on the engine's own readings."""
-    res = simulate(cfg, [seed], trajectories=True)
-    traj = res.trajectories[(0, seed)]
-    ctl = Controller(cfg.policy, cfg.radio.link_budget())
-    ctl.reset(seed=seed)
-    x, y, h = float(traj.robot_x[0]), float(traj.robot_y[0]), 0.0
-    path = []
-    for z in traj.rssi_dbm:
-        path.append((x, y))
-        d = ctl.step(None if np.isnan(z) else float(z), Pose(x, y, h))
-        h = d.heading
-        if d.move:
-            x += cfg.robot_step_m * math.cos(h)
-            y += cfg.robot_step_m * math.sin(h)
-    np.testing.assert_allclose(np.array(path), traj[["robot_x", "robot_y"]].to_numpy(), atol=1e-9)
-    return res.columns["avg_distance_m"]
-
-
 def test_engine_and_controller_run_the_same_filter() -> None:
     cfg = SimConfig.paper(
         cycles=120,
@@ -150,7 +132,7 @@ def test_engine_and_controller_run_the_same_filter() -> None:
         robot={"turn_cycles": 0},
         policy={"name": "particle_filter", "pf_particles": 200},
     )
-    _replay(cfg, 5)
+    replay_through_controller(cfg, 5)
 
 
 def test_the_filter_draws_from_its_own_stream() -> None:
