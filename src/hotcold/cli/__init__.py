@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from typing import Annotated
 
 import typer
@@ -78,7 +79,19 @@ def main(argv: list[str] | None = None) -> None:
     option, a config or grid key, an output path); 130 with one line on Ctrl-C; 1 with a
     traceback and a request for a bug report only for a genuine internal error.
     """
-    raise SystemExit(run(argv))
+    # The command line's process: imports and numba's typing registries make about a million
+    # objects that live until the process ends. With the default thresholds the collector
+    # walks them again and again (80-160 ms of a 1 s `simulate`, 279 collections) and once
+    # more at exit (0.2-0.5 s, the interpreter's last collection). Collections are made rarer
+    # (young objects every 50,000 allocations, not 700), and everything is frozen before
+    # exit: a finished command leaves no garbage whose collection matters (files are closed,
+    # atexit handlers still run), and the operating system frees the memory.
+    gc.set_threshold(50_000, 20, 20)
+    try:
+        status = run(argv)
+    finally:
+        gc.freeze()
+    raise SystemExit(status)
 
 
 def run(argv: list[str] | None = None) -> int:
