@@ -62,7 +62,7 @@ def _closed_loop(params, state, buf, cycles, sigma, fading_key) -> float:
         ty = 32.0 * math.sin(a)
         d = math.hypot(rx - tx, ry - ty)
         z = mean_rss(p.pf_intercept_dbm, p.pf_slope_db, d) + sigma * normal(fading_key, k)
-        move, h, _, _, _ = policy_step(p, s, b, z, True, rx, ry, h, aux)
+        move, h, _, _, _ = policy_step(p, s, b, z, True, rx, ry, h, aux, False)
         if move:
             rx += math.cos(h)
             ry += math.sin(h)
