@@ -326,3 +326,44 @@ def test_a_subscriber_that_falls_behind_is_caught_up_from_the_store(tmp_path, mo
         assert reader.ids == [o.id for o in n.node.store.after(0, limit=1000)]
         assert [e[2]["seq"] for e in reader.events] == list(range(1, 101))
         assert n.node.hub.overflows > 0  # the catch-up path did run
+
+
+def test_stopping_the_node_ends_open_streams_after_their_last_frames(tmp_path) -> None:
+    """A node stopped with a client on /v1/stream sends that client what it has and ends the
+    response; the client sees a complete stream, not a connection cut at shutdown."""
+    import threading
+
+    n = start_node(NodeConfig(db=tmp_path / "node.db", keys=KEYS, node_id="n9", heartbeat_s=60))
+    token = n.admin_token
+    outcome: dict = {}
+    opened = threading.Event()
+
+    def read() -> None:
+        ids = []
+        try:
+            with httpx.stream("GET", n.url + "/v1/stream", headers=auth(token), timeout=30) as r:
+                for line in r.iter_lines():
+                    opened.set()
+                    if line.startswith("id:"):
+                        ids.append(int(line[3:]))
+            outcome["end"] = "complete"
+        except httpx.HTTPError as exc:
+            outcome["end"] = repr(exc)
+        outcome["ids"] = ids
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        assert opened.wait(10)
+        sent = []
+        platform = SensorPlatform("P1", KEY1, seed=5)
+        run_platform(platform, n.udp_address, interval_s=0.02, count=5, on_send=sent.append)
+        wait_until(lambda: n.node.store.has_seq("P1", sent[-1].seq), what="the last packet")
+        stored = get(n, "/v1/things/P1/observations", token, params={"limit": 100}).json()
+    finally:
+        n.stop()
+    reader.join(10)
+    assert not reader.is_alive()
+    assert outcome["end"] == "complete"
+    assert sorted(outcome["ids"]) == sorted(o["id"] for o in stored["items"])
+    assert len(outcome["ids"]) == 5

@@ -216,6 +216,8 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
             if out:
                 sent_at = loop.time()
                 yield b"".join(out)
+            if sub.closed:
+                return
     finally:
         hub.unsubscribe(sub)
 

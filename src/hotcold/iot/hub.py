@@ -39,6 +39,7 @@ class Subscription:
     wake: asyncio.Event = field(default_factory=asyncio.Event)
     overflowed: bool = False
     beat: bool = False  # a heartbeat is due
+    closed: bool = False  # the hub is closing: send what is queued, then end the stream
 
     def take(self) -> list[Frame]:
         """Every queued frame, oldest first (and clear the wake-up)."""
@@ -57,9 +58,12 @@ class Hub:
         self._subs: set[Subscription] = set()
         self.overflows = 0  # times a subscriber fell behind and was caught up from the store
         self.new_data = asyncio.Event()  # set on every publish (the relay waits on it)
+        self.closed = False
 
     def subscribe(self, thing: str | None = None) -> Subscription:
-        sub = Subscription(thing)
+        sub = Subscription(thing, closed=self.closed)
+        if self.closed:  # a request that raced the node's stop: its stream ends at once
+            sub.wake.set()
         self._subs.add(sub)
         return sub
 
@@ -89,6 +93,14 @@ class Hub:
             sub.wake.set()
         self.new_data.set()
         self.new_data = asyncio.Event()
+
+    def close(self) -> None:
+        """End every subscriber's stream once its queued frames are sent (the node is
+        stopping): clients see a complete response, not a connection cut at the server's
+        shutdown timeout, and reconnect with their ``Last-Event-ID``."""
+        for sub in self._subs:
+            sub.closed = True
+            sub.wake.set()
 
     def beat(self) -> None:
         """Mark a heartbeat due on every subscriber and wake it."""

@@ -314,6 +314,7 @@ async def serve(
             t.cancel()
         await asyncio.gather(*relay_tasks, return_exceptions=True)
         await node.drain()
+        node.hub.close()  # open streams end after their last frames
         server.should_exit = True
         await asyncio.gather(serving, return_exceptions=True)
         tcp.close()
