@@ -18,7 +18,13 @@ load), each on the same model and order of events:
   python  a plain per-run, per-cycle Python loop, timed on a sample of runs (its rate is
           per robot-cycle, so the sample size does not matter)
 
-Ratios are per repeat (engine rate / baseline rate) and their median is reported. Then the
+Each timed engine call follows an untimed one (steady state, as in a sweep, whose calls run
+back to back). On the 2-core VM this is measured on, the first parallel call after a
+single-threaded phase (the baselines, or an idle second) was up to 15 % slower in some runs
+and not at all in others (the second core has to wake). That first call is timed too and
+reported on its own line.
+
+Ratios are per repeat (steady engine rate / baseline rate) and their median is reported. Then the
 engine alone on shape B's batch at SWS 1, 4 and 10 (the cost per robot-cycle depends on the
 setting: a small window turns more often), the whole-process timings of the command line
 (median of 5 runs, warm cache) and the peak traced memory of 2,000 against 100,000 runs
@@ -208,8 +214,11 @@ def main() -> None:
     print("batch engine, Hot-Cold, reference model, 2000-cycle runs")
     print(f"  compile / cache load : {time.perf_counter() - t0:.2f} s (not counted below)")
     for label, (_, run, sws, sig) in shapes().items():
-        rates, r_np, r_py = [], [], []
+        rates, first, r_np, r_py = [], [], [], []
         for rep in range(args.repeats):
+            t0 = time.perf_counter()
+            run()  # the first call after the baselines (untimed for the ratios)
+            first.append(total / (time.perf_counter() - t0))
             t0 = time.perf_counter()
             run()
             rates.append(total / (time.perf_counter() - t0))
@@ -227,6 +236,10 @@ def main() -> None:
         print(
             f"    engine   : {statistics.median(rates) / 1e6:6.1f} M robot-cycles/s median "
             f"({min(rates) / 1e6:.1f}-{max(rates) / 1e6:.1f} over {args.repeats} repeats)"
+        )
+        print(
+            f"    1st call : {statistics.median(first) / 1e6:6.1f} M robot-cycles/s median "
+            f"({min(first) / 1e6:.1f}-{max(first) / 1e6:.1f}), right after the baselines"
         )
         print(
             f"    vs numpy : {statistics.median(r_np):6.1f}x the NumPy batch implementation "
