@@ -70,6 +70,8 @@ BAD_INPUTS = [
     (["analyze", "convergence", "--phi", "90"], "--phi"),
     (["analyze", "convergence", "--cases", "100000000"], "--cases"),
     (["analyze", "exhaustive", "--out", "{tmp}/afile"], "--out"),
+    (["tune", "--out", "{tmp}/o/t.csv", "--phi", "400"], "value for --phi: policy.phi_deg"),
+    (["tune", "--out", "{tmp}/o/t.csv", "--target-speed", "0"], "value for --target-speed: "),
     (["testbed", "--scenario", "4"], "--scenario"),
     (["testbed", "--out", "{tmp}/afile"], "--out"),
 ]

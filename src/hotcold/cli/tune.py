@@ -17,6 +17,31 @@ __all__ = ["parse_values", "tune"]
 MAX_VALUES = 10_000
 
 
+#: the option that sets each configuration field the grid options write
+_OPTION_OF_FIELD = {
+    "cycles": "--cycles",
+    "radio.sigma_db": "--sigma",
+    "radio.model": "--radio-model",
+    "robot.speed_kmh": "--robot-speed",
+    "mobility.speed_kmh": "--target-speed",
+    "policy.sws": "--sws",
+    "policy.phi_deg": "--phi",
+    "policy.estimator": "--estimator",
+}
+
+
+def _option_of(exc) -> str:
+    """The options whose values the validation error ``exc`` names (every grid option for
+    a rule that spans fields)."""
+    options = []
+    for err in exc.errors():
+        field = ".".join(str(p) for p in err["loc"])
+        option = _OPTION_OF_FIELD.get(field, "--sigma/--robot-speed/--target-speed/--sws/--phi")
+        if option not in options:
+            options.append(option)
+    return "/".join(options)
+
+
 def parse_values(text: str, option: str, *, integer: bool = False) -> list[float]:
     """A comma-separated list (``0,2,4``) or an inclusive range ``start:stop[:step]``
     (``90:180:5``; step 1 by default) of finite numbers; ``typer.BadParameter`` otherwise."""
@@ -164,9 +189,7 @@ def tune(
             for p in (phis[0], phis[-1]):
                 cfg.with_(policy={"sws": s, "phi_deg": p})
     except ValidationError as exc:
-        raise typer.BadParameter(
-            explain_validation(exc), param_hint="--sigma/--robot-speed/--target-speed/--sws/--phi"
-        ) from exc
+        raise typer.BadParameter(explain_validation(exc), param_hint=_option_of(exc)) from exc
     announce_compile()
     import time
 
