@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -257,6 +258,13 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
     assert (
         "claims in the reference model:" in r.output and (tmp_path / "report-figures.html").exists()
     )
+    m = re.search(r"(\d+) claims in the reference model: (.*?); report", r.output)
+    parts = [p.split(" ", 1) for p in m.group(2).split(", ")]
+    assert sum(int(n) for n, _ in parts) == int(m.group(1))
+    for n, verdict in parts:  # "1 holds", "2 hold", "1 does not hold", "3 do not hold"
+        singular = {"holds", "does not hold", "not resolved", "not evaluated"}
+        plural = {"hold", "do not hold", "not resolved", "not evaluated"}
+        assert verdict in (singular if n == "1" else plural), m.group(0)
     assert not (tmp_path / "report.md").exists()
     assert (tmp_path / "figures" / "ekf_correct_vs_r-paper.pdf").exists()
     assert not (tmp_path / "figures" / "diff_avg_distance-paper.png").exists()
@@ -271,6 +279,18 @@ def test_cli_rejects_an_unknown_figure(tmp_path: Path) -> None:
     assert r.exit_code == 2
     assert "--figure" in r.output and "no_such_figure" in r.output
     assert not (tmp_path / "sweep.parquet").exists()
+
+
+def test_verdict_counts_agree_in_number_and_keep_their_order() -> None:
+    from hotcold.experiments.claims import verdict_counts
+
+    H, F, U = Verdict.HOLDS, Verdict.FAILS, Verdict.UNRESOLVED
+    assert verdict_counts([U, H, F, H, None]) == (
+        "2 hold, 1 does not hold, 1 not resolved, 1 not evaluated"
+    )
+    assert verdict_counts([F, H, F, F]) == "1 holds, 3 do not hold"
+    assert verdict_counts([U, U]) == "2 not resolved"
+    assert verdict_counts([]) == ""
 
 
 def test_verdict_enum_is_the_report_vocabulary() -> None:

@@ -106,11 +106,10 @@ def reproduce(
         phi_whole_range=phi_whole_range,
         figures=figure,
     )
-    from collections import Counter
+    from hotcold.experiments.claims import verdict_counts
 
     ref = [c for c in result.claims if c.preset == "reference"]
-    counts = Counter(c.verdict.value if c.verdict is not None else "not evaluated" for c in ref)
-    verdicts = ", ".join(f"{n} {v}" for v, n in counts.most_common())
+    verdicts = verdict_counts([c.verdict for c in ref])
     typer.echo(
         f"{result.rows} runs, {len(result.pngs)} figures in {out / 'figures'}; "
         f"{len(ref)} claims in the reference model: {verdicts}; report: {result.report_html} "

@@ -58,6 +58,7 @@ __all__ = [
     "comparisons_table",
     "evaluate_claims",
     "paired_interval",
+    "verdict_counts",
 ]
 
 #: confidence level of every claim's (simultaneous) intervals
@@ -72,6 +73,21 @@ class Verdict(Enum):
     HOLDS = "holds"
     FAILS = "does not hold"
     UNRESOLVED = "not resolved"
+
+
+_PLURAL = {Verdict.HOLDS: "hold", Verdict.FAILS: "do not hold"}  # 1 holds, 2 hold
+
+
+def verdict_counts(verdicts: Sequence[Verdict | None]) -> str:
+    """How many claims got each verdict, in the order holds, does not hold, not resolved,
+    not evaluated (``None``): for example ``"2 hold, 1 does not hold, 3 not resolved"``."""
+    parts = []
+    for v in [*Verdict, None]:
+        n = sum(1 for x in verdicts if x is v)
+        if n:
+            word = "not evaluated" if v is None else v.value if n == 1 else _PLURAL.get(v, v.value)
+            parts.append(f"{n} {word}")
+    return ", ".join(parts)
 
 
 def all_of(vs: Sequence[Verdict]) -> Verdict:
