@@ -40,6 +40,23 @@ def _cross(ax: float, ay: float, bx: float, by: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _line_meets_segment(segments: np.ndarray, i: int, px: float, py: float, dx: float, dy: float):
+    """Where the line ``P + t·d`` meets segment ``i``, ``Q0 + u·e``: ``(t, u)`` with
+    ``t = (w × e) / (d × e)`` and ``u = (w × d) / (d × e)``, ``w = Q0 - P``; ``(NaN, NaN)``
+    for a segment parallel to the line (every comparison with them is false)."""
+    qx = segments[i, 0]
+    qy = segments[i, 1]
+    ex = segments[i, 2] - qx
+    ey = segments[i, 3] - qy
+    den = _cross(dx, dy, ex, ey)
+    if den == 0.0:
+        return np.nan, np.nan
+    wx = qx - px
+    wy = qy - py
+    return _cross(wx, wy, ex, ey) / den, _cross(wx, wy, dx, dy) / den
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def point_segment_distance(
     px: float, py: float, x0: float, y0: float, x1: float, y1: float
 ) -> float:
@@ -58,27 +75,15 @@ def point_segment_distance(
 @njit(cache=True, nogil=True, error_model="numpy")
 def ray_distance(segments: np.ndarray, x: float, y: float, angle: float, max_range: float):
     """Distance [m] along the ray from ``(x, y)`` at ``angle`` [rad] to the first wall it
-    meets, or NaN when it meets none within ``max_range`` [m].
-
-    Ray ``P + t·d`` and segment ``Q0 + u·e`` meet where ``t = (w × e) / (d × e)`` and
-    ``u = (w × d) / (d × e)``, ``w = Q0 - P``, for ``t >= 0`` and ``0 <= u <= 1``; a
-    segment parallel to the ray is not met.
+    meets, or NaN when it meets none within ``max_range`` [m]: the ray ``P + t·d`` meets a
+    segment at ``t >= 0`` and ``0 <= u <= 1`` (:func:`_line_meets_segment`); a segment
+    parallel to the ray is not met.
     """
     dx = math.cos(angle)
     dy = math.sin(angle)
     best = math.inf
     for i in range(segments.shape[0]):
-        x0 = segments[i, 0]
-        y0 = segments[i, 1]
-        ex = segments[i, 2] - x0
-        ey = segments[i, 3] - y0
-        den = _cross(dx, dy, ex, ey)
-        if den == 0.0:
-            continue
-        wx = x0 - x
-        wy = y0 - y
-        t = _cross(wx, wy, ex, ey) / den
-        u = _cross(wx, wy, dx, dy) / den
+        t, u = _line_meets_segment(segments, i, x, y, dx, dy)
         if t >= 0.0 and 0.0 <= u <= 1.0 and t < best:
             best = t
     return best if best <= max_range else np.nan
@@ -247,17 +252,7 @@ def walls_crossed(segments: np.ndarray, x0: float, y0: float, x1: float, y1: flo
     dy = y1 - y0
     n = 0
     for i in range(segments.shape[0]):
-        qx = segments[i, 0]
-        qy = segments[i, 1]
-        ex = segments[i, 2] - qx
-        ey = segments[i, 3] - qy
-        den = _cross(dx, dy, ex, ey)
-        if den == 0.0:
-            continue
-        wx = qx - x0
-        wy = qy - y0
-        t = _cross(wx, wy, ex, ey) / den
-        u = _cross(wx, wy, dx, dy) / den
+        t, u = _line_meets_segment(segments, i, x0, y0, dx, dy)
         if 0.0 <= t <= 1.0 and 0.0 <= u < 1.0:
             n += 1
     return n
