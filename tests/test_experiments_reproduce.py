@@ -192,6 +192,8 @@ def test_report_reads_cleanly(run) -> None:
     assert "**reference model**: reference model" not in md
     assert "— reference model (" not in md
     assert "σ = none" not in md
+    # every verdict in the claims' sentences is a verb: "... below trilateration is not resolved"
+    assert not re.search(r"(trilateration|control|SWS 3–7) not resolved", md)
     # the HTML is the Markdown rendered: no literal markup left, tables and emphasis rendered
     assert "**" not in page and "*reference model*" not in page and "](" not in page
     assert "<table>" in page and "<strong>" in page and "<em>not resolved" in page

@@ -78,6 +78,11 @@ class Verdict(Enum):
 _PLURAL = {Verdict.HOLDS: "hold", Verdict.FAILS: "do not hold"}  # 1 holds, 2 hold
 
 
+def _predicate(v: Verdict) -> str:
+    """The verdict as the verb of a sentence: "holds", "does not hold", "is not resolved"."""
+    return "is not resolved" if v is Verdict.UNRESOLVED else v.value
+
+
 def verdict_counts(verdicts: Sequence[Verdict | None]) -> str:
     """How many claims got each verdict, in the order holds, does not hold, not resolved,
     not evaluated (``None``): for example ``"2 hold, 1 does not hold, 3 not resolved"``."""
@@ -455,11 +460,13 @@ def _tri_only_sigma0(t: pd.DataFrame):
             if s == 0:
                 c = _decisive(g, v)
                 parts.append(
-                    f"At σ = 0 dB trilateration below every SWS 3–7 {v.value} ({c.text()})"
+                    f"At σ = 0 dB trilateration below every SWS 3–7 {_predicate(v)} ({c.text()})"
                 )
             else:
                 c = _decisive_any(g, v)
-                parts.append(f"at σ = {s:g} dB some SWS below trilateration {v.value} ({c.text()})")
+                parts.append(
+                    f"at σ = {s:g} dB some SWS below trilateration {_predicate(v)} ({c.text()})"
+                )
             keys.append((v, c))
         overall = verdict([c.verdict for c in cs])
         key = next((c for v, c in keys if v is overall), keys[0][1])
@@ -524,11 +531,13 @@ def _in_range(t: pd.DataFrame):
                 c = _decisive_any(g, v)
                 parts.append(
                     f"{'At' if not parts else 'at'} σ = {s:g} dB some SWS above the control "
-                    f"{v.value} ({c.text()})"
+                    f"{_predicate(v)} ({c.text()})"
                 )
             else:
                 c = _decisive(g, v)
-                parts.append(f"at σ = {s:g} dB every SWS below the control {v.value} ({c.text()})")
+                parts.append(
+                    f"at σ = {s:g} dB every SWS below the control {_predicate(v)} ({c.text()})"
+                )
             keys.append((v, c))
         overall = verdict([c.verdict for c in cs])
         key = next((c for v, c in keys if v is overall), keys[0][1])
