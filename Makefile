@@ -22,7 +22,7 @@ demo: $(STAMP)
 	$(BIN)/hotcold demo
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/python -m pytest -q --durations=20
 
 bench: $(STAMP)

@@ -1,14 +1,18 @@
 """The documentation's Python runs as written: every ```python block of the README and of
-docs/ (in a scratch folder, on loopback), and the docstring examples (doctest). Each block
-has its own check of what it produced, so a new block must say what it shows."""
+docs/, and every numbered script of examples/ (in a scratch folder, on loopback), and the
+docstring examples (doctest). Each block and script has its own check of what it produced,
+so a new one must say what it shows."""
 
 from __future__ import annotations
 
 import doctest
 import importlib
 import re
+import runpy
 from pathlib import Path
 
+import matplotlib.image as mpimg
+import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -78,7 +82,7 @@ def test_the_docs_python_examples_run(doc, index, code, tmp_path, monkeypatch) -
         from hotcold.iot.keys import add_platform
 
         add_platform(tmp_path / "keys.json", "P1")
-    ns: dict = {}
+    ns: dict = {"__name__": "__main__"}  # as a script runs it
     try:
         exec(compile(code, f"{doc} example {index}", "exec"), ns)  # noqa: S102 - our own docs
         CHECKS[(doc, index)](ns)
@@ -106,3 +110,57 @@ def test_docstring_examples_run() -> None:
         assert result.failed == 0, name
         attempted += result.attempted
     assert attempted >= 5  # the controller's walk through Algorithm 1
+
+
+def _numbers(text: str) -> list[float]:
+    return [float(x) for x in re.findall(r"[-+]?\d+\.\d+", text)]
+
+
+def _example_1(out: str) -> None:
+    hc, tri = (_numbers(line)[0] for line in out.splitlines()[1:3])
+    diff, lo, hi = _numbers(out.splitlines()[3])
+    assert abs(diff - (hc - tri)) <= 0.011  # printed to 2 decimals
+    assert lo < diff < hi
+
+
+def _example_2(out: str) -> None:
+    table = pd.read_parquet("sweep.parquet")
+    assert len(table) == 3 * 4 * 20 and f"{len(table)} runs in sweep.parquet" in out
+    image = mpimg.imread("sweep.png")
+    assert image.shape[0] > 300 and image.shape[1] > 500  # 6 x 4 in at 120 dpi
+    # the printed means are the table's
+    mean = table.groupby(["sws", "sigma_db"])["avg_distance_m"].mean()
+    assert f"{mean[(4, 2.0)]:.2f}" in out
+
+
+def _example_3(out: str) -> None:
+    assert "stopped after 120 s: duration" in out
+    assert "readings 240, lost 0" in out  # one reading per 0.5 s broadcast
+    commands = eval(re.search(r"drive commands: (\{.*?\})", out).group(1))  # noqa: S307
+    assert commands["rotate"] >= 1 and commands["forward"] >= 1 and commands["stop"] >= 1
+
+
+def _example_4(out: str) -> None:
+    assert "sent 10 packets; the node stored 10" in out
+    assert "position prone" in out  # the fall at 0.5 s
+    assert "may not ingest: HTTP 403" in out
+
+
+EXAMPLE_CHECKS = {
+    "01_compare_followers.py": _example_1,
+    "02_sweep_and_figure.py": _example_2,
+    "03_your_robot.py": _example_3,
+    "04_sensor_node.py": _example_4,
+}
+EXAMPLES = sorted((ROOT / "examples").glob("[0-9][0-9]_*.py"))
+
+
+def test_every_numbered_example_has_a_check() -> None:
+    assert {p.name for p in EXAMPLES} == set(EXAMPLE_CHECKS)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_the_numbered_examples_run(path, tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(path), run_name="__main__")
+    EXAMPLE_CHECKS[path.name](capsys.readouterr().out)
