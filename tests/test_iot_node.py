@@ -367,3 +367,14 @@ def test_stopping_the_node_ends_open_streams_after_their_last_frames(tmp_path) -
     assert outcome["end"] == "complete"
     assert sorted(outcome["ids"]) == sorted(o["id"] for o in stored["items"])
     assert len(outcome["ids"]) == 5
+
+
+def test_a_closed_hub_ends_its_subscribers_and_any_that_come_later() -> None:
+    from hotcold.iot.hub import Hub
+
+    hub = Hub()
+    before = hub.subscribe("P1")
+    hub.close()
+    after = hub.subscribe()  # a request that raced the node's stop
+    for sub in (before, after):
+        assert sub.closed and sub.wake.is_set()

@@ -98,6 +98,7 @@ class Hub:
         """End every subscriber's stream once its queued frames are sent (the node is
         stopping): clients see a complete response, not a connection cut at the server's
         shutdown timeout, and reconnect with their ``Last-Event-ID``."""
+        self.closed = True
         for sub in self._subs:
             sub.closed = True
             sub.wake.set()
