@@ -120,6 +120,17 @@ def test_help_shows_every_unit_and_default(tmp_path: Path) -> None:
     assert version.returncode == 0 and version.stdout.startswith("hotcold ")
 
 
+@pytest.mark.parametrize("group", [[], ["analyze"], ["client"], ["keys"], ["tokens"]])
+def test_command_lists_say_what_each_command_does_in_full(group, tmp_path: Path) -> None:
+    """A command list's one-liners are whole: none is cut off with '...'."""
+    out = run_cli([*group, "--help"], cwd=tmp_path).stdout
+    commands = out.split("Commands:", 1)[1].strip().splitlines()
+    assert commands
+    for line in commands:
+        name, _, text = line.strip().partition(" ")
+        assert text.strip() and not text.rstrip().endswith("..."), line
+
+
 def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: Path) -> None:
     """1,000,000 runs (the --runs maximum) of 10 cycles: blocks keep the peak far below the
     50 GB that one array per run per cycle needed; the docs state 500 MB."""

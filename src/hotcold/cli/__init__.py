@@ -53,21 +53,41 @@ def _root(
 
 
 # researchers: the simulator, the paper's evaluation, studies
-app.command("simulate")(simulate)
-app.command("reproduce")(reproduce)
-app.command("sweep")(sweep)
-app.command("tune")(tune)
-app.command("compare")(compare)
-app.add_typer(analyze_app, name="analyze")
+app.command("simulate", short_help="Simulate one setting over many seeds; print its KPIs.")(
+    simulate
+)
+app.command("reproduce", short_help="Regenerate section 5.1: figures, claims and the report.")(
+    reproduce
+)
+app.command("sweep", short_help="Run a parameter grid to a resumable table (Dask).")(sweep)
+app.command("tune", short_help="Find the best (SWS, φ) for each condition by simulation.")(tune)
+app.command(
+    "compare", short_help="Compare every follower over σ and speed, paired, with its costs."
+)(compare)
+app.add_typer(
+    analyze_app,
+    name="analyze",
+    short_help="The rotation-angle and convergence analyses (section 4).",
+)
 # the robot: the testbed in simulation, the runtime on a real or simulated robot
-app.command("testbed")(testbed)
-app.command("follow")(follow)
+app.command("testbed", short_help="The paper's testbed scenarios in the simulated hall (5.2).")(
+    testbed
+)
+app.command("follow", short_help="Run the robot: follow the person on a real or simulated robot.")(
+    follow
+)
 # the IoT system: the whole of it on loopback, then each service on its own
-app.command("demo")(demo)
-app.command("platform")(platform)
-app.command("node")(node)
-app.command("biospace")(biospace)
-app.add_typer(client_app, name="client")
+app.command("demo", short_help="The whole system on loopback, with the web dashboard.")(demo)
+app.command("platform", short_help="Sensor platform: broadcast signed vital-sign packets.")(
+    platform
+)
+app.command("node", short_help="Sensor node: receive, store and serve packets (REST, SSE).")(node)
+app.command(
+    "biospace", short_help="Biospace: find sensor nodes and serve their data to end users."
+)(biospace)
+app.add_typer(
+    client_app, name="client", short_help="End-user client: find services, watch and export vitals."
+)
 app.add_typer(keys_app, name="keys")
 app.add_typer(tokens_app, name="tokens")
 

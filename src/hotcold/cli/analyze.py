@@ -126,7 +126,7 @@ def _fmt(x: float | None, nd: int = 4) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.{nd}f}"
 
 
-@app.command("geometric")
+@app.command("geometric", short_help="4.1: the three-step construction and its interval of φ.")
 def geometric(
     phi: Annotated[
         list[float] | None, typer.Option("--phi", help="Angles to draw (deg, repeatable).")
@@ -164,7 +164,7 @@ def geometric(
     _emit(obj, as_json, table, files)
 
 
-@app.command("numerical")
+@app.command("numerical", short_help="4.2: rotations needed to reach every target angle.")
 def numerical(
     phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
     phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
@@ -221,7 +221,7 @@ def numerical(
     _emit(obj, as_json, table, files, seconds)
 
 
-@app.command("exhaustive")
+@app.command("exhaustive", short_help="4.3: exhaustive fading-free walks, mean steps per φ.")
 def exhaustive(
     phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
     phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
@@ -300,7 +300,9 @@ def exhaustive(
     _emit(obj, as_json, table, files, seconds)
 
 
-@app.command("convergence")
+@app.command(
+    "convergence", short_help="4.4: Lemma 2's thresholds (SymPy), Lemmas 1-2 by simulation."
+)
 def convergence(
     phi: Annotated[float, typer.Option("--phi", help="Rotation angle (deg, in (0, 360)).")] = 137.0,
     cases: Annotated[int, typer.Option("--cases", help="Random geometries to check.")] = 100_000,

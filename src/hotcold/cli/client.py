@@ -77,7 +77,7 @@ def parse_time(text: str, option: str, now: float | None = None) -> float:
     return dt.timestamp()
 
 
-@app.command("discover")
+@app.command("discover", short_help="List the federation's sensor-data services.")
 def discover(
     biospace: BiospaceOpt = None,
     token_file: TokenFileOpt = None,
@@ -153,7 +153,7 @@ def watch(
                 return
 
 
-@app.command("export")
+@app.command("export", short_help="Export a platform's observations as a table.")
 def export(
     platform: Annotated[str, typer.Argument(help="The sensor platform's id, e.g. P1.")],
     since: Annotated[

@@ -164,7 +164,7 @@ def node(
 keys_app = typer.Typer(help="Platform keys (HMAC) in a key file.", no_args_is_help=True)
 
 
-@keys_app.command("add")
+@keys_app.command("add", short_help="Add a platform with a fresh random key.")
 def keys_add(
     key_file: Annotated[Path, typer.Argument(help="Key file (created, mode 0600).")],
     platform_id: Annotated[str, typer.Argument(help="Platform id.")],
@@ -206,7 +206,7 @@ def tokens_list(
         typer.echo(f"{t.name}\t{','.join(t.scopes)}\t{state}")
 
 
-@tokens_app.command("revoke")
+@tokens_app.command("revoke", short_help="Revoke a token at once.")
 def tokens_revoke(
     name: Annotated[str, typer.Argument(help="The token's name.")],
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
