@@ -127,20 +127,14 @@ def sweep(
     from hotcold.errors import ConfigError
     from hotcold.experiments.grid import Grid
     from hotcold.experiments.sweep import run_sweep
-    from hotcold.sim.config import explain_validation
+    from hotcold.sim.config import explain_validation, read_json_or_toml
 
     output_file(out, "--out", (".parquet", ".csv"))
     scheduler = check_scheduler(scheduler)
     spec: dict[str, Any] = {}
     if grid_file is not None:
         try:
-            text = grid_file.read_text()
-            if grid_file.suffix == ".json":
-                spec = json.loads(text)
-            else:
-                import tomllib  # only where a TOML file is read (start-up time)
-
-                spec = tomllib.loads(text)
+            spec = read_json_or_toml(grid_file)
         except (OSError, ValueError) as exc:
             raise typer.BadParameter(str(exc), param_hint="--grid") from exc
         if not isinstance(spec, dict):

@@ -21,7 +21,14 @@ from hotcold.radio import RadioConfig
 from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
 from hotcold.world.config import RobotGeometry, WorldConfig
 
-__all__ = ["ArenaConfig", "MetricsConfig", "RobotConfig", "SimConfig", "load_config"]
+__all__ = [
+    "ArenaConfig",
+    "MetricsConfig",
+    "RobotConfig",
+    "SimConfig",
+    "load_config",
+    "read_json_or_toml",
+]
 
 Point = tuple[Coordinate, Coordinate]
 CycleOrderName = Literal[tuple(CYCLE_ORDERS)]  # type: ignore[valid-type]
@@ -254,6 +261,17 @@ def _field_names(model: type[BaseModel], path: tuple[Any, ...]) -> list[str]:
     return list(model.model_fields)
 
 
+def read_json_or_toml(path: Path) -> Any:
+    """The document in ``path``: JSON for a ``.json`` file, TOML otherwise. Raises what
+    reading raises (``OSError``) and what parsing raises (a ``ValueError``)."""
+    text = path.read_text()
+    if path.suffix == ".json":
+        return json.loads(text)
+    import tomllib  # only where a TOML file is read (start-up time)
+
+    return tomllib.loads(text)
+
+
 def load_config(path: str | Path, *, preset: str = "paper") -> SimConfig:
     """Read a TOML or JSON file of overrides on top of a preset (``paper``/``reference``).
 
@@ -261,13 +279,7 @@ def load_config(path: str | Path, *, preset: str = "paper") -> SimConfig:
     """
     p = Path(path)
     try:
-        text = p.read_text()
-        if p.suffix == ".json":
-            data = json.loads(text)
-        else:
-            import tomllib  # only where a TOML file is read (start-up time)
-
-            data = tomllib.loads(text)
+        data = read_json_or_toml(p)
     except (OSError, ValueError) as exc:
         raise ConfigError(f"config file {p}: {exc}") from exc
     if not isinstance(data, dict):
