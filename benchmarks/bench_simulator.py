@@ -249,7 +249,10 @@ def main() -> None:
             f"    vs python: {statistics.median(r_py):6.0f}x the pure-Python loop "
             f"(range {min(r_py):.0f}-{max(r_py):.0f}x)"
         )
-    print("  by setting: 1 setting x 3,500 seeds, sigma 2 dB (median of 5; shape B is SWS 4):")
+    print(
+        f"  by setting: 1 setting x 3,500 seeds, sigma 2 dB (median of {args.repeats}; "
+        "shape B is SWS 4):"
+    )
     for sws in (1, 4, 10):
         cfg = SimConfig.reference(radio={"sigma_db": 2.0}, policy={"sws": sws})
         rates = []

@@ -5,6 +5,7 @@ so a new one must say what it shows."""
 
 from __future__ import annotations
 
+import ast
 import doctest
 import importlib
 import re
@@ -136,7 +137,7 @@ def _example_2(out: str) -> None:
 def _example_3(out: str) -> None:
     assert "stopped after 120 s: duration" in out
     assert "readings 240, lost 0" in out  # one reading per 0.5 s broadcast
-    commands = eval(re.search(r"drive commands: (\{.*?\})", out).group(1))  # noqa: S307
+    commands = ast.literal_eval(re.search(r"drive commands: (\{.*?\})", out).group(1))
     assert commands["rotate"] >= 1 and commands["forward"] >= 1 and commands["stop"] >= 1
 
 
