@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 
 from hotcold.iot.keys import add_platform, load_keys
 from iot_helpers import Sender, SSEReader, auth, wait_until
@@ -103,3 +104,40 @@ def test_sigkill_mid_stream_loses_and_duplicates_nothing(tmp_path) -> None:
     assert len(seqs) == len(set(seqs))  # nothing is stored twice
     assert seqs == sorted(seqs)  # ids follow the platform's order, across the restart
     assert max(seqs) > max(seen) + 100  # and the restarted node went on storing
+
+
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 0)])
+def test_ctrl_c_and_sigterm_end_open_streams_cleanly(sig, status, tmp_path) -> None:
+    """Stopping `hotcold node` with a client on /v1/stream ends the client's response
+    cleanly (not cut at the server's shutdown timeout) and logs no traceback."""
+    add_platform(tmp_path / "keys.json", "P1")
+    udp, http = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_STREAM)
+    url = f"http://127.0.0.1:{http}"
+    proc = start(tmp_path, udp, http)
+    outcome: dict = {}
+    opened = threading.Event()
+    try:
+        token = wait_ready(url, tmp_path, proc)
+
+        def read() -> None:
+            try:
+                with httpx.stream("GET", url + "/v1/stream", headers=auth(token), timeout=30) as r:
+                    for _ in r.iter_lines():
+                        opened.set()
+                outcome["end"] = "complete"
+            except httpx.HTTPError as exc:
+                outcome["end"] = repr(exc)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        assert opened.wait(10)
+        proc.send_signal(sig)
+        assert proc.wait(10) == status
+        reader.join(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+    log = proc.stdout.read().decode()
+    assert outcome.get("end") == "complete", log
+    assert "Traceback" not in log and "ERROR" not in log, log

@@ -23,6 +23,7 @@ Starting a node in-process (tests, ``hotcold demo``)::
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import socket
 import threading
@@ -286,7 +287,12 @@ async def serve(
             app, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1
         )
     )
+    # the node's shutdown is this function's: drain, end the open streams, then the server.
+    # uvicorn would take Ctrl-C and SIGTERM itself and start the server's shutdown first,
+    # cutting the streams at its timeout (``install_signal_handlers`` for uvicorn < 0.29,
+    # ``capture_signals`` since)
     server.install_signal_handlers = lambda: None  # type: ignore[method-assign]
+    server.capture_signals = contextlib.nullcontext  # type: ignore[method-assign]
     serving = loop.create_task(server.serve(sockets=[tcp]))
     relays = [Relay(node, rc) for rc in config.relays]
     relay_tasks = [loop.create_task(r.run()) for r in relays]
