@@ -64,3 +64,21 @@ def test_numba_is_pointed_at_the_keyed_folder(tmp_path: Path) -> None:
     ).stdout.split()
     assert out[0] == str(tmp_path / f"numba-{out[1]}")
     assert (tmp_path / f"numba-{out[1]}").is_dir()
+
+
+def test_child_processes_use_the_parents_folder(tmp_path: Path) -> None:
+    """Dask's workers and other children inherit the NUMBA_CACHE_DIR that ``import
+    hotcold`` sets; they must load the parent's compiled code, not nest a new folder."""
+    show = "import hotcold, numba.core.config as c; print(c.CACHE_DIR)"
+    code = (
+        "import subprocess, sys, hotcold, numba.core.config as c; print(c.CACHE_DIR); "
+        f"subprocess.run([sys.executable, '-c', {show!r}], check=True)"
+    )
+    # the default location, as on a machine where no cache variable is set
+    env = {"XDG_CACHE_HOME": str(tmp_path), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    ).stdout.split()
+    assert len(out) == 2 and out[0] == out[1], out
+    assert Path(out[0]).parent == tmp_path / "hotcold"
+    assert [p.name for p in (tmp_path / "hotcold").glob("numba-*/numba-*")] == []

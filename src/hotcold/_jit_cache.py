@@ -9,6 +9,8 @@ them selects a fresh folder. Folders unused for ``STALE_DAYS`` days are removed.
 
 The folder is ``$HOTCOLD_CACHE_DIR`` or ``$XDG_CACHE_HOME/hotcold`` (``~/.cache/hotcold``),
 then ``numba-<hash>``. A ``NUMBA_CACHE_DIR`` set by the user is respected as the parent.
+The chosen parent is exported as ``$HOTCOLD_CACHE_DIR``, so that child processes, which
+inherit the ``NUMBA_CACHE_DIR`` set here, use the same folder.
 This runs at ``import hotcold`` and does not import numba. The digest is remembered beside
 the modules' modification times and sizes (``sources-*.json`` in the cache folder's parent),
 so a start reads the modules only after one of them changed.
@@ -139,6 +141,9 @@ def configure() -> Path | None:
     global _FOLDER
     _FOLDER = folder
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    # child processes (Dask's workers, a test's subprocess) inherit both variables: the
+    # parent they name here keeps them on this folder, not on a new one nested inside it
+    os.environ["HOTCOLD_CACHE_DIR"] = str(base)
     numba_config = sys.modules.get("numba.core.config")
     if numba_config is not None:  # numba was imported first: tell it directly
         numba_config.CACHE_DIR = str(folder)
