@@ -43,7 +43,15 @@ from hotcold.policies.static import static_step
 from hotcold.policies.trilateration import trilateration_step
 from hotcold.registry import POLICIES, SIGNAL_LOSS_RULES
 
-__all__ = ["PARAMS_DTYPE", "STATE_DTYPE", "policy_step", "policy_step_as", "policy_step_batch"]
+__all__ = [
+    "PARAMS_DTYPE",
+    "STATE_DTYPE",
+    "hotcold_policy_step",
+    "policy_step",
+    "policy_step_as",
+    "policy_step_batch",
+    "signal_loss_rule",
+]
 
 POLICY_HOTCOLD = POLICIES["hotcold"]
 POLICY_TRILATERATION = POLICIES["trilateration"]
@@ -117,7 +125,7 @@ def policy_step(
     return policy_step_as(p.policy, p, s, buf, reading, valid, x, y, h, aux, turning)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def policy_step_as(
     code: int,
     p,
@@ -131,11 +139,15 @@ def policy_step_as(
     aux,
     turning: bool,
 ):
-    """:func:`policy_step` for a robot whose policy is ``code`` (``p.policy``): a caller that
-    passes a constant gets code specialised to that policy (the compiler drops the others)."""
+    """:func:`policy_step` for a robot whose policy is ``code`` (``p.policy``).
+
+    Compiled once, as a call of its own: every policy's code, inlined into each loop that
+    calls it, made the engine's first compilation several times longer. The engine's loop
+    for Hot-Cold in the open field calls :func:`hotcold_policy_step`, the same code as the
+    branch below, inlined."""
     if code == POLICY_HOTCOLD:
-        move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h, turning)
-    elif code == POLICY_TRILATERATION:
+        return hotcold_policy_step(p, s, buf, reading, valid, h, turning)
+    if code == POLICY_TRILATERATION:
         move, heading, halted, win, ind = trilateration_step(
             p, s, buf, reading, valid, x, y, h, aux
         )
@@ -149,7 +161,22 @@ def policy_step_as(
         move, heading, halted, win, ind = gradient_step(p, s, buf, reading, valid, x, y, h)
     else:
         move, heading, halted, win, ind = False, h, False, WINDOW_UNUSED, NO_INDICATION
-    # the signal-loss rule (module docstring)
+    return signal_loss_rule(p, s, valid, h, move, heading, halted, win, ind)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def hotcold_policy_step(p, s, buf: np.ndarray, reading: float, valid: bool, h: float, turning):
+    """:func:`policy_step_as` for a Hot-Cold robot (``POLICY_HOTCOLD``), compiled into the
+    caller's loop."""
+    move, heading, halted, win, ind = hotcold_step(p, s, buf, reading, valid, h, turning)
+    return signal_loss_rule(p, s, valid, h, move, heading, halted, win, ind)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def signal_loss_rule(p, s, valid: bool, h: float, move, heading, halted, win, ind):
+    """The signal-loss rule (module docstring) on top of a policy's decision ``move``,
+    ``heading``, ``halted``, ``win``, ``ind`` for a reading that is ``valid`` or missing;
+    ``h``: the robot's heading."""
     if valid:
         s.missing = 0
         return move, heading, halted, win, ind

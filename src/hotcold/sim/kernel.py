@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from hotcold.mobility import advance_target
-from hotcold.policies.core import POLICY_HOTCOLD, policy_step_as
+from hotcold.policies.core import POLICY_HOTCOLD, hotcold_policy_step, policy_step_as
 from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
@@ -92,7 +92,6 @@ def _advance_run(
     traj_rows = run_records[0]
     if policy[c].policy == POLICY_HOTCOLD and settings[c].world == 0 and traj_rows[r] < 0:
         _run_cycles(
-            POLICY_HOTCOLD,
             True,
             c,
             r,
@@ -109,7 +108,6 @@ def _advance_run(
         )
     else:
         _run_cycles(
-            policy[c].policy,
             False,
             c,
             r,
@@ -128,7 +126,6 @@ def _advance_run(
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _run_cycles(
-    kind: int,
     open_field: bool,
     c: int,
     r: int,
@@ -146,9 +143,10 @@ def _run_cycles(
     """Advance run ``r`` of setting ``c`` by ``nk`` cycles from cycle ``k0`` (the pipeline
     above), its seed's target positions in ``targets[nk+1, 2]``, its fading draws in
     ``fading[antenna, nk]`` and its interference stream's key ``ikey``; the records are those
-    of :func:`simulate_block`. ``kind`` is the policy's code, and ``open_field`` says that
-    the run has no world and no trajectory (both constants where the caller specialises the
-    loop); ``aux`` (6 values) and ``no_trace`` (0 × 2) are scratch arrays."""
+    of :func:`simulate_block`. ``open_field`` (a constant at each call site) says that the
+    run is Hot-Cold with no world and no trajectory: the loop specialised to it; otherwise
+    the run's policy is called through :func:`policy_step_as`. ``aux`` (6 values) and
+    ``no_trace`` (0 × 2) are scratch arrays."""
     settings, radio, policy, safety, drive_params, metrics_params = setting_records
     traj_rows, state, buf, robot, metrics, traj = run_records
     setting = settings[c]
@@ -199,9 +197,15 @@ def _run_cycles(
                 aux[3 * a + 1] = ay
                 aux[3 * a + 2] = za if ok else np.nan
         rh = rob.heading
-        move, heading, halted, win, ind = policy_step_as(
-            kind, pol, st, bufr, reading, valid, rx, ry, rh, aux, rob.turn_left > 0
-        )
+        turning = rob.turn_left > 0
+        if open_field:  # Hot-Cold (the caller's constant): its code compiled into this loop
+            move, heading, halted, win, ind = hotcold_policy_step(
+                pol, st, bufr, reading, valid, rh, turning
+            )
+        else:
+            move, heading, halted, win, ind = policy_step_as(
+                pol.policy, pol, st, bufr, reading, valid, rx, ry, rh, aux, turning
+            )
         move, heading = safety_filter(saf, move, heading)
         if row >= 0 and world:
             left, right = ultrasonic_ranges(
@@ -298,7 +302,11 @@ def simulate_block(k_start, k_end, chunk, world, seed_records, setting_records, 
     entry per run: its row in ``traj[row, k, field]`` (or -1) and the records it advances.
     """
     for s in prange(seed_records[0].shape[0]):
-        _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)
+        # prange's index is unsigned: as int64 it selects the serial path's compiled seed loop
+        # (one compilation of the pipeline instead of two)
+        _simulate_seed(
+            np.int64(s), k_start, k_end, chunk, world, seed_records, setting_records, run_records
+        )
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
