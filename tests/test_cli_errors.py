@@ -239,10 +239,15 @@ def test_ctrl_c_stops_analyze_exhaustive(tmp_path: Path) -> None:
 def test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it(tmp_path: Path, workers: str) -> None:
     out = tmp_path / "s.parquet"
     args = ["sweep", "--out", str(out), "--sws", "1,2,3,4,5,6,7,8", "--sigma", "0,1,2,3,4,5"]
-    args += ["--seeds", "40", "--seed-block", "2", "--cycles", "20000", "--workers", workers]
+    # 115,200,000 robot-cycles: long enough that no machine finishes before the signal
+    args += ["--seeds", "40", "--seed-block", "2", "--cycles", "60000", "--workers", workers]
     # on Dask, once the workers run (a Ctrl-C while they start up reaches their imports)
     ready = r"[1-9]\d*/1920" if workers != "0" else "run/s"
-    status, elapsed, err = interrupt(args, tmp_path, ready=ready, group=workers != "0")
+    # the sweep's compiled code is loaded from the cache, not compiled under the signal
+    warm = ["sweep", "--out", str(tmp_path / "warm.parquet"), "--seeds", "2", "--cycles", "50"]
+    status, elapsed, err = interrupt(
+        args, tmp_path, ready=ready, group=workers != "0", warm=[*warm, "--workers", "0"]
+    )
     assert status == 130 and elapsed < 2.0, (elapsed, err)
     assert "runs are saved" in err and "again to resume" in err and "Traceback" not in err
     assert len(err.strip().splitlines()[-1]) < 300

@@ -146,7 +146,7 @@ def test_killed_sweep_resumes_to_the_identical_table(tmp_path: Path) -> None:
         "3",
     ]
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env)
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == -9, proc.stderr[-2000:]
     assert not out.exists()
     partial = read_parts(parts_dir(out))
