@@ -134,7 +134,7 @@ def test_command_lists_say_what_each_command_does_in_full(group, tmp_path: Path)
 def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: Path) -> None:
     """1,000,000 runs (the --runs maximum) of 10 cycles: blocks keep the peak far below the
     50 GB that one array per run per cycle needed; the docs state 500 MB."""
-    # warm the compiled-code cache first: compiling is a one-time cost of ~300 MB that does
+    # warm the compiled-code cache first: compiling is a one-time cost of up to ~1 GB that does
     # not grow with the number of runs
     # (3000 runs of 30 cycles take the parallel path, as the 1,000,000 runs do)
     warm = run_cli(["simulate", "--runs", "3000", "--cycles", "30"], cwd=tmp_path, timeout=600)

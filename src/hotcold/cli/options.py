@@ -106,13 +106,13 @@ def output_file(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path
 
 def announce_compile() -> None:
     """Say so on stderr when the compiled code is not cached yet: the first run after an
-    install or an edit compiles for 20-60 s before any progress shows."""
+    install or an edit compiles for about a minute before any progress shows."""
     from hotcold._jit_cache import is_cold
 
     if is_cold():
         typer.echo(
             "hotcold: compiling the simulator (first run after installing or editing it: "
-            "20-60 s; cached afterwards)...",
+            "about a minute; cached afterwards)...",
             err=True,
         )
 
