@@ -142,7 +142,7 @@ def policy_step_as(
     """:func:`policy_step` for a robot whose policy is ``code`` (``p.policy``).
 
     Compiled once, as a call of its own: every policy's code, inlined into each loop that
-    calls it, made the engine's first compilation several times longer. The engine's loop
+    calls it, made the engine's first compilation almost twice as long. The engine's loop
     for Hot-Cold in the open field calls :func:`hotcold_policy_step`, the same code as the
     branch below, inlined."""
     if code == POLICY_HOTCOLD:
