@@ -253,7 +253,13 @@ def test_ray_distance_known_values() -> None:
 @settings(max_examples=300, deadline=None)
 @given(worlds, coord, coord, st.floats(-7, 7), st.floats(0.1, math.pi / 2), st.floats(0.5, 30))
 def test_sector_distance_matches_the_candidate_enumeration(seg, x, y, h, alpha, rng) -> None:
-    assume(clearance(seg, x, y) > 1e-6)  # a sensor on a wall: the wedge's apex is degenerate
+    """Away from the degenerate inputs, where the two formulations may round to opposite
+    sides: a sensor nearer than 1 mm to a wall (the reference's angles to its candidates lose
+    the precision of its in-wedge test) and a wall end within 1e-6 m of an edge's line (the
+    reference's on-segment test has a 1e-9 m tolerance; a wall along an edge lies within
+    rounding of it)."""
+    assume(clearance(seg, x, y) > 1e-3)
+    assume(not grazes_an_end(seg, x, y, h + alpha) and not grazes_an_end(seg, x, y, h - alpha))
     got = sector_distance(seg, x, y, h, alpha, rng)
     want = ref_sector(seg.tolist(), x, y, h, alpha, rng)
     if math.isnan(want) or math.isnan(got):
