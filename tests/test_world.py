@@ -90,9 +90,9 @@ def ref_sector(segments, x, y, heading, alpha, max_range):
     return best if best <= max_range else math.nan
 
 
-def ref_contact(seg, x, y, dx, dy, r, limit):
-    """First t in [0, limit] where the moving centre comes within r of the segment: the
-    distance is convex in t, so ternary search finds its minimum and bisection the entry."""
+def ref_closest(seg, x, y, dx, dy, limit):
+    """The t in [0, limit] at which the moving centre is nearest to the segment, and that
+    distance: the distance is convex in t, so ternary search finds its minimum."""
 
     def f(t):
         return ref_point_segment(x + t * dx, y + t * dy, seg)
@@ -105,7 +105,18 @@ def ref_contact(seg, x, y, dx, dy, r, limit):
         else:
             lo = m1
     tmin = (lo + hi) / 2
-    if f(tmin) > r:
+    return tmin, f(tmin)
+
+
+def ref_contact(seg, x, y, dx, dy, r, limit):
+    """First t in [0, limit] where the moving centre comes within r of the segment: the
+    minimum of the distance (:func:`ref_closest`), then bisection for the entry."""
+
+    def f(t):
+        return ref_point_segment(x + t * dx, y + t * dy, seg)
+
+    tmin, nearest = ref_closest(seg, x, y, dx, dy, limit)
+    if nearest > r:
         return limit
     lo, hi = 0.0, tmin
     if f(0.0) <= r:
@@ -307,9 +318,13 @@ def test_ultrasonic_ranges_geometry() -> None:
     st.floats(0.0, 5.0),
 )
 def test_free_distance_matches_the_convex_search(seg, x, y, angle, r, limit) -> None:
-    if clearance(seg, x, y) < r:  # a start overlapping a wall is not a state the drive reaches
+    """Away from the degenerate inputs: a start overlapping a wall is not a state the drive
+    reaches, and a disc that touches a wall at the start or whose path grazes one (nearest
+    at exactly r: tangent) meets it or not by rounding, in either formulation."""
+    if clearance(seg, x, y) < r + 1e-9:
         return
     dx, dy = math.cos(angle), math.sin(angle)
+    assume(all(abs(ref_closest(s, x, y, dx, dy, limit)[1] - r) > 1e-9 for s in seg.tolist()))
     got = free_distance(seg, x, y, dx, dy, r, limit)
     want = min(ref_contact(s, x, y, dx, dy, r, limit) for s in seg.tolist())
     assert got == pytest.approx(want, abs=1e-6)
