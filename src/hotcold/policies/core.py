@@ -17,9 +17,11 @@ where it lost it rather than driving away). The halt state the policy reports is
 the rule never makes a robot move that its policy keeps still (a halted robot, the static
 control).
 
-``policy_step`` is what the engine's kernel calls for every robot and cycle;
-``policy_step_batch`` is the same call looped over a batch, used by the Python-facing
-controllers (and so by the robot runtime with a batch of one). A policy sees only its
+``policy_step`` is the decision of every robot and cycle: the engine's kernel calls it as
+``policy_step_as`` with the run's policy code, or, in its loop for Hot-Cold in the open
+field, as ``hotcold_policy_step`` (the same code, inlined); ``policy_step_batch`` is the same
+call looped over a batch, used by the Python-facing controllers (and so by the robot runtime
+with a batch of one). A policy sees only its
 readings and the robot's own pose, never the truth.
 """
 
