@@ -1,0 +1,99 @@
+"""Markers for the heavy tests, so that ``make test-fast`` can leave them out.
+
+``make test`` runs everything; ``make test-fast`` runs
+``pytest -m "not (subprocess or dask or browser or fuzz or reproduce or slow)"``.
+The markers are registered in pyproject.toml. Each heavy test is named once in ``HEAVY``
+below, by the rule of the key:
+
+- ``"test_x.py"``: every test of the module;
+- ``"test_x.py::test_name"``: every parametrisation of that test function;
+- ``"test_x.py::test_name[id]"``: one parametrisation.
+
+A key that names a test function its module lacks (a test renamed or removed) is an error
+at collection, so that the list cannot silently go stale. A new test
+that starts a process, a Dask cluster or a browser belongs here (or in its module, as
+``pytestmark = pytest.mark.<marker>``).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+SUBPROCESS = "subprocess"  # starts a Python interpreter, the CLI or a server process
+DASK = "dask"  # starts a Dask cluster (scheduler and worker processes)
+BROWSER = "browser"  # drives a real browser
+FUZZ = "fuzz"  # schemathesis fuzzing, or hypothesis with hundreds of examples
+REPRODUCE = "reproduce"  # runs the reproduce job (all figures and claims)
+SLOW = "slow"  # in-process but takes seconds of compute or waiting (timed warm, 2 cores)
+
+HEAVY: dict[str, tuple[str, ...]] = {
+    # --- whole modules
+    "test_cli_errors.py": (SUBPROCESS,),  # every test runs `python -m hotcold ...`
+    "test_iot_crash.py": (SUBPROCESS,),  # kills node processes
+    "test_iot_dashboard.py": (BROWSER,),
+    "test_iot_fuzz.py": (FUZZ,),
+    "test_numba_start.py": (SUBPROCESS,),
+    "test_runtime_cli.py": (SUBPROCESS,),  # every test runs `hotcold follow` as a process
+    "test_experiments_reproduce.py": (REPRODUCE,),
+    # --- single tests
+    "test_cli_errors.py::test_ctrl_c_stops_reproduce": (REPRODUCE,),
+    "test_cli_errors.py::test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it[1]": (DASK,),
+    "test_compare.py::test_command_line_rejects_quick_with_seeds_and_help_stays_light": (
+        SUBPROCESS,
+    ),
+    # run_sweep with its default: two local Dask workers
+    "test_docs_run.py::test_the_docs_python_examples_run[reproduce.md#1]": (DASK,),
+    "test_docs_run.py::test_the_numbered_examples_run[02_sweep_and_figure.py]": (DASK,),
+    # the `run` fixture: reproduce(quick=True)
+    "test_experiments_phi_study.py::test_section_and_figures_exist": (REPRODUCE,),
+    "test_experiments_phi_study.py::test_csv_has_the_right_series": (REPRODUCE,),
+    "test_experiments_phi_study.py::test_dynamic_optimum_is_what_the_data_says": (REPRODUCE,),
+    "test_experiments_sweep.py::test_dask_one_worker_via_scheduler_and_two_workers_agree": (DASK,),
+    "test_experiments_sweep.py::test_killed_sweep_resumes_to_the_identical_table": (SUBPROCESS,),
+    "test_iot_global.py::test_killing_a_biospace_leaves_the_other_serving_its_own_biobots": (
+        SUBPROCESS,
+    ),
+    "test_iot_global_parts.py::test_the_commands_refuse_bad_input_with_one_line": (SUBPROCESS,),
+    "test_iot_global_parts.py::test_hotcold_demo_serves_the_system_and_stops_cleanly_on_ctrl_c": (
+        SUBPROCESS,
+    ),
+    "test_jit_cache.py::test_numba_is_pointed_at_the_keyed_folder": (SUBPROCESS,),
+    "test_jit_cache.py::test_child_processes_use_the_parents_folder": (SUBPROCESS,),
+    "test_provenance.py::test_a_resumed_sweep_says_it_computed_nothing": (SUBPROCESS,),
+    "test_provenance.py::test_analysis_json_and_files_carry_provenance": (SUBPROCESS,),
+    "test_public_api.py::test_module_imports_alone": (SUBPROCESS,),
+    "test_public_api.py::test_the_command_line_help_loads_no_simulator": (SUBPROCESS,),
+    "test_public_api.py::"
+    "test_the_simulator_and_the_experiments_import_neither_the_runtime_nor_the_iot_layer": (
+        SUBPROCESS,
+    ),
+}
+
+
+def _keys(item: pytest.Item) -> list[str]:
+    module = item.path.name
+    keys = [module]
+    original = getattr(item, "originalname", item.name)
+    keys.append(f"{module}::{original}")
+    if item.name != original:
+        keys.append(f"{module}::{item.name}")
+    return keys
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    modules = {}
+    for item in items:
+        if isinstance(item, pytest.Function):
+            modules[item.path.name] = item.module
+        for key in _keys(item):
+            for name in HEAVY.get(key, ()):
+                item.add_marker(getattr(pytest.mark, name))
+    # a key naming a function its (collected) module lacks: the test was renamed or removed
+    stale = []
+    for key in HEAVY:
+        module, _, function = key.partition("::")
+        function = function.split("[")[0]
+        if function and module in modules and not hasattr(modules[module], function):
+            stale.append(key)
+    if stale:
+        raise pytest.UsageError(f"tests/conftest.py HEAVY names no test function: {stale}")
