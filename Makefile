@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: reproduce simulate demo test bench clean clean-cache
+.PHONY: reproduce simulate demo test test-fast bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,6 +24,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/python -m pytest -q --durations=20
+
+# the unit tests, without the subprocess, Dask, browser, fuzz, reproduce and slow ones
+# (markers: tests/conftest.py). Measured with a warm compile cache on 2 cores shared with other
+# jobs (load average about 6): 1 min 45 s wall, 66 s CPU (720 tests, src of 919d77a)
+test-fast: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/python -m pytest -q -m "not (subprocess or dask or browser or fuzz or reproduce or slow)"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py

@@ -35,6 +35,10 @@ HEAVY: dict[str, tuple[str, ...]] = {
     "test_numba_start.py": (SUBPROCESS,),
     "test_runtime_cli.py": (SUBPROCESS,),  # every test runs `hotcold follow` as a process
     "test_experiments_reproduce.py": (REPRODUCE,),
+    "test_compare.py": (SLOW,),  # its module fixture runs the comparison study
+    "test_experiments_claims.py": (SLOW,),  # each test evaluates claims on simulated runs
+    "test_iot_global.py": (SLOW,),  # nodes, Biospaces and discovery on loopback, with timers
+    "test_trilateration_study.py": (SLOW,),
     # --- single tests
     "test_cli_errors.py::test_ctrl_c_stops_reproduce": (REPRODUCE,),
     "test_cli_errors.py::test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it[1]": (DASK,),
@@ -63,6 +67,44 @@ HEAVY: dict[str, tuple[str, ...]] = {
     "test_provenance.py::test_analysis_json_and_files_carry_provenance": (SUBPROCESS,),
     "test_public_api.py::test_module_imports_alone": (SUBPROCESS,),
     "test_public_api.py::test_the_command_line_help_loads_no_simulator": (SUBPROCESS,),
+    # hypothesis properties with hundreds of examples each
+    "test_avoidance.py::test_the_robot_never_crosses_or_overlaps_a_wall": (FUZZ,),
+    "test_world.py::test_ray_distance_matches_the_line_form": (FUZZ,),
+    "test_world.py::test_sector_distance_matches_the_candidate_enumeration": (FUZZ,),
+    "test_world.py::test_free_distance_matches_the_convex_search": (FUZZ,),
+    "test_world.py::test_walls_crossed_matches_the_orientation_test": (FUZZ,),
+    # over 1 s each with a warm compile cache (measured on the 2 shared cores, loaded)
+    "test_adaptive.py::test_adaptive_follows_its_table_in_a_simulation": (SLOW,),
+    "test_adaptive.py::test_hysteresis_prevents_thrashing": (SLOW,),
+    "test_adaptive.py::test_sigma_estimate_is_unbiased_within_ten_percent": (SLOW,),
+    "test_analysis_cli.py::test_convergence_json": (SLOW,),
+    "test_analysis_cli.py::test_exhaustive_json": (SLOW,),
+    "test_analysis_cli.py::test_exhaustive_reports_walks_that_never_halt": (SLOW,),
+    "test_analysis_cli.py::test_geometric_json": (SLOW,),
+    "test_analysis_cli.py::test_human_table": (SLOW,),
+    "test_analysis_cli.py::test_numerical_json": (SLOW,),
+    "test_analysis_convergence.py::test_thresholds_separate_the_inequalities_on_random_points": (
+        SLOW,
+    ),
+    "test_analysis_exhaustive.py::test_detection_against_plain_walk": (SLOW,),
+    "test_analysis_exhaustive.py::test_full_default_run_reproduces_paper": (SLOW,),
+    "test_analysis_exhaustive.py::test_whole_range_favours_90_over_135": (SLOW,),
+    "test_analysis_numerical.py::test_paper_numbers_phi_139": (SLOW,),
+    "test_analysis_numerical.py::test_reduced_run_matches_brute_force_means_and_invalid_cells": (
+        SLOW,
+    ),
+    "test_analysis_numerical.py::test_whole_range": (SLOW,),
+    "test_docs_run.py::test_the_docs_python_examples_run[README.md#1]": (SLOW,),
+    "test_docs_run.py::test_the_numbered_examples_run": (SLOW,),
+    "test_experiments_sweep.py::test_split_does_not_change_results": (SLOW,),
+    "test_iot_global_parts.py::"
+    "test_dns_sd_on_loopback_finds_its_own_realm_only_and_hears_the_goodbye": (SLOW,),
+    "test_iot_node.py::test_every_endpoint_wants_a_token_and_says_nothing": (SLOW,),
+    "test_iot_node.py::test_ingest_is_served_while_packets_stream_in": (SLOW,),
+    "test_iot_relay.py::test_relay_chain_survives_a_cut_link": (SLOW,),
+    "test_particle.py::test_systematic_resampling_matches_a_plain_reference": (SLOW,),
+    "test_policies.py::test_trilateration_follows_closely_without_fading": (SLOW,),
+    "test_testbed.py::test_json_fields_and_files": (SLOW,),
     "test_public_api.py::"
     "test_the_simulator_and_the_experiments_import_neither_the_runtime_nor_the_iot_layer": (
         SUBPROCESS,
