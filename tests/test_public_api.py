@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import os
 import pkgutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -29,9 +31,34 @@ def test_all_names_exist(name: str) -> None:
             importlib.import_module(f"{name}.{attr}")
 
 
-@pytest.mark.parametrize("name", [m for m in MODULES if m.count(".") <= 2][:40])
-def test_module_imports_alone(name: str) -> None:
-    subprocess.run([sys.executable, "-c", f"import {name}"], check=True)
+# the optional hardware libraries (extras xbee, ble, ev3): their adapters import them only
+# when an adapter is made, so every module must import without them, installed or not
+HARDWARE_LIBRARIES = ("bleak", "digi", "ev3dev2")
+
+
+def _import_alone(name: str) -> tuple[str, subprocess.CompletedProcess]:
+    # a None in sys.modules makes `import bleak` (or `import digi.xbee...`) raise ImportError
+    code = f"import sys\nsys.modules.update(dict.fromkeys({HARDWARE_LIBRARIES!r}))\nimport {name}"
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    return name, res
+
+
+def test_module_imports_alone() -> None:
+    """Every module of the package imports in a fresh interpreter of its own, with none of the
+    optional hardware libraries (a few interpreters at a time)."""
+    assert len(MODULES) > 40 and "hotcold.runtime.adapters.xbee" in MODULES
+    with ThreadPoolExecutor(max_workers=min(4, max(2, os.cpu_count() or 2))) as pool:
+        results = list(pool.map(_import_alone, MODULES))
+    failed = {
+        name: (res.stderr.strip().splitlines() or [f"exit status {res.returncode}"])[-1]
+        for name, res in results
+        if res.returncode != 0
+    }
+    assert not failed, "modules that do not import on their own:\n" + "\n".join(
+        f"  {name}: {why}" for name, why in failed.items()
+    )
 
 
 def test_one_exception_tree() -> None:

@@ -3,9 +3,15 @@
 Numba's own cache checks only the source file of each compiled function; a function that
 inlines or calls compiled code from another module keeps its stale machine code after that
 module is edited. So the package points numba at a cache folder named by a hash of every
-module that holds compiled code (the ``njit`` modules) and of every package module they
-import (constants such as registry codes are frozen into the compiled code): any edit in
-them selects a fresh folder. Folders unused for ``STALE_DAYS`` days are removed.
+module that holds shared compiled code (the ``njit`` modules) and of every package module
+they import (constants such as registry codes are frozen into the compiled code): any edit
+in them selects a fresh folder. Folders unused for ``STALE_DAYS`` days are removed.
+
+Followers' modules are plug-ins (they say so with a line ``__hotcold_plugin__ = True``) and
+are left out of that hash: their code is compiled into entry points generated for the
+followers a run uses (``hotcold.policies.codegen``), whose files are named by a hash of the
+sources they compile (:func:`dependency_closure`). An edit to one follower's module thus
+recompiles the entry points that use it, and nothing else.
 
 The folder is ``$HOTCOLD_CACHE_DIR`` or ``$XDG_CACHE_HOME/hotcold`` (``~/.cache/hotcold``),
 then ``numba-<hash>``. A ``NUMBA_CACHE_DIR`` set by the user is respected as the parent.
@@ -27,33 +33,76 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["compiled_sources", "configure", "is_cold", "memo_digest", "sources_digest"]
+__all__ = [
+    "compiled_sources",
+    "configure",
+    "dependency_closure",
+    "folder",
+    "is_cold",
+    "memo_digest",
+    "sources_digest",
+]
 
 _PACKAGE = Path(__file__).resolve().parent
 STALE_DAYS = 14  # a cache folder unused this long is removed when a new one is made
 _IMPORT = re.compile(r"^\s*(?:from|import)\s+hotcold((?:\.\w+)*)", re.MULTILINE)
+_PLUGIN = re.compile(r"^__hotcold_plugin__ = True", re.MULTILINE)
 
 
-def compiled_sources(root: Path = _PACKAGE) -> list[Path]:
-    """The package modules whose text ends up in compiled code, sorted."""
+def _modules(root: Path) -> tuple[dict[Path, str], dict[str, Path]]:
     texts = {p: p.read_text(encoding="utf-8") for p in root.rglob("*.py")}
     by_name = {}
     for p in texts:
         parts = p.relative_to(root).with_suffix("").parts
         if parts[-1] == "__init__":
             parts = parts[:-1]
-        by_name[".".join(parts)] = p
-    todo = [p for p, t in texts.items() if "njit" in t]
+        by_name[".".join(("hotcold", *parts))] = p
+    return texts, by_name
+
+
+def _imports(text: str, by_name: dict[str, Path]) -> list[Path]:
+    out = []
+    for m in _IMPORT.finditer(text):
+        dep = by_name.get("hotcold" + m.group(1))
+        if dep is not None:
+            out.append(dep)
+    return out
+
+
+def dependency_closure(files: set[Path] | list[Path], root: Path = _PACKAGE) -> list[Path]:
+    """``files`` and every package module they import, transitively (plug-ins included),
+    sorted: the sources a follower's generated entry points compile."""
+    texts, by_name = _modules(root)
+    todo = [Path(f).resolve() for f in files]
     seen: set[Path] = set()
     while todo:
         p = todo.pop()
         if p in seen:
             continue
         seen.add(p)
-        for m in _IMPORT.finditer(texts[p]):
-            dep = by_name.get(m.group(1).lstrip("."))
-            if dep is not None and dep not in seen:
-                todo.append(dep)
+        text = texts.get(p)
+        if text is None:
+            try:
+                text = p.read_text(encoding="utf-8")
+            except OSError:
+                continue
+        todo.extend(d for d in _imports(text, by_name) if d not in seen)
+    return sorted(seen)
+
+
+def compiled_sources(root: Path = _PACKAGE) -> list[Path]:
+    """The package modules whose text ends up in shared compiled code, sorted: every
+    module that holds compiled code and every module it imports, plug-ins left out."""
+    texts, by_name = _modules(root)
+    plugins = {p for p, t in texts.items() if _PLUGIN.search(t)}
+    todo = [p for p, t in texts.items() if "njit" in t and p not in plugins]
+    seen: set[Path] = set()
+    while todo:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        todo.extend(d for d in _imports(texts[p], by_name) if d not in seen and d not in plugins)
     return sorted(seen)
 
 
@@ -85,6 +134,11 @@ def _prune(keep: Path) -> None:
 
 
 _FOLDER: Path | None = None
+
+
+def folder() -> Path | None:
+    """The cache folder of the current compiled sources (``None``: no writable cache)."""
+    return _FOLDER
 
 
 def is_cold() -> bool:

@@ -53,7 +53,10 @@ from hotcold.interference import (
     interfere,
     pack_interference,
 )
+from hotcold.registry import RADIO_MODELS
 from hotcold.rng import uniform
+
+RadioModelName = Literal[RADIO_MODELS]  # type: ignore[valid-type]
 
 __all__ = [
     "MIN_DISTANCE_M",
@@ -75,7 +78,6 @@ __all__ = [
 ]
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
-RADIO_MODELS = ("paper", "reference")
 MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
 
 #: most segments of a σ schedule and most shadowing zones
@@ -136,7 +138,7 @@ class RadioConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    model: Literal["paper", "reference"] = "paper"
+    model: RadioModelName = "paper"
     tx_power_dbm: float = Field(0.0, ge=-60, le=40, allow_inf_nan=False)
     tx_gain_dbi: float = Field(0.0, ge=-20, le=30, allow_inf_nan=False)
     rx_gain_dbi: float = Field(2.0, ge=-20, le=30, allow_inf_nan=False)

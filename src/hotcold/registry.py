@@ -1,14 +1,14 @@
-"""The one registry of named parts: policies, their variants, estimators, mobility models,
-signal-loss rules, safety filters and configuration presets.
+"""The named parts that are not plug-ins: Hot-Cold's variants, trilateration's designs,
+estimators, mobility models, signal-loss rules, safety filters, radio models and
+configuration presets.
 
 Each name maps to the integer code that the compiled stages dispatch on. The typed
 configurations (their ``Literal`` choices), the command line's choices and the sweep grid
-all read these tables, so a new part is named here once. This module imports nothing heavy:
+all read these tables, so a part is named here once. This module imports nothing heavy:
 the command line reads it to build its help without loading numba.
 
-Adding a policy: its name and code here, its compiled ``step`` in ``hotcold.policies`` (with
-its parameter and state fields), one dispatch line in ``hotcold.policies.core``, and its
-options in ``PolicyConfig``.
+Followers are plug-ins with a registry of their own (``hotcold.policies.follower``): a new
+follower is one module that registers itself, and nothing here changes.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ __all__ = [
     "ESTIMATORS",
     "HOTCOLD_VARIANTS",
     "MOBILITY_MODELS",
-    "POLICIES",
     "PRESETS",
     "RADIO_MODELS",
     "SAFETY_FILTERS",
@@ -28,19 +27,6 @@ __all__ = [
     "TRILATERATION_DESIGNS",
 ]
 
-#: tracker policies
-#: (``adaptive``: Hot-Cold choosing SWS and φ from a tuned table by the fading it measures;
-#: ``particle_filter`` and ``gradient``: followers from the literature, see docs/followers.md)
-POLICIES = MappingProxyType(
-    {
-        "hotcold": 0,
-        "trilateration": 1,
-        "static": 2,
-        "adaptive": 3,
-        "particle_filter": 4,
-        "gradient": 5,
-    }
-)
 #: trilateration designs (``hotcold.policies.trilateration``): one antenna fitting the
 #: target's position and velocity, one antenna with eq. 1 over the last anchors, or three
 #: antennas giving three readings per broadcast

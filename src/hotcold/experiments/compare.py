@@ -122,9 +122,9 @@ class CompareResult:
 
 def has_adaptive() -> bool:
     """Whether this build has adaptive Hot-Cold (and with it the tuned table)."""
-    from hotcold.registry import POLICIES
+    from hotcold.policies.follower import follower_names
 
-    return "adaptive" in POLICIES
+    return "adaptive" in follower_names()
 
 
 def tuned_entries() -> dict[tuple[float, float], tuple[int, float]]:
@@ -155,7 +155,7 @@ def compare_grids(
     """Every setting of the comparison (both radio models)."""
     common = {"preset": list(MODELS), "seeds": list(seeds), "cycles": cycles}
     others = [v["name"] for v in FOLLOWERS.values()]
-    over = {"policy": {"pf_particles": particles}} if particles else {}
+    over = {"policy": {"particles": particles}} if particles else {}
     sig, spd = list(SIGMAS), list(SPEEDS)
     adaptive = has_adaptive()
     if adaptive:
@@ -303,7 +303,6 @@ def follower_costs(
     from hotcold.policies import hotcold as hc
     from hotcold.policies import particle as pf
     from hotcold.policies import trilateration as tri
-    from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
     from hotcold.sim import SimConfig, simulate
 
     own = {
@@ -345,7 +344,8 @@ def follower_costs(
                 {
                     "follower": label,
                     "us_per_reading": best[label] * 1e6,
-                    "record_bytes": PARAMS_DTYPE.itemsize + STATE_DTYPE.itemsize,
+                    "record_bytes": cfg.policy.spec().params_dtype().itemsize
+                    + cfg.policy.spec().state_dtype().itemsize,
                     "own_field_bytes": np.dtype(fields).itemsize if fields else 0,
                     "buffer_bytes": 8 * cfg.policy.buffer_size(),
                 }
@@ -625,7 +625,7 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
     pf = PolicyConfig(name="particle_filter")
     gr = PolicyConfig(name="gradient")
     tri = PolicyConfig(name="trilateration")
-    n = particles or pf.pf_particles
+    n = particles or pf.particles
     lines = [
         f"- **{HOTCOLD_BEST}**: φ = 137°, window mean, Algorithm 1 in the paper's-equation "
         "preset and the published simulator's per-cycle logic in the reference preset; SWS "
@@ -644,14 +644,14 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
     lines += [
         f"- **trilateration**: the one-antenna moving-target fit `{tri.trilateration}` "
         f"(W = {tri.window}, assumed σ {tri.fit_sigma_db:g} dB), the project's default.",
-        f"- **particle filter**: {n} particles, velocity noise {pf.pf_accel:g} m/cycle², "
-        f"position noise {pf.pf_jitter:g} m, assumed σ {pf.pf_sigma_db:g} dB, top speed "
-        f"{pf.pf_max_speed:g} m/cycle, resampling below N_eff = {pf.pf_resample:g}·N, "
-        f"roughening K = {pf.pf_roughen:g}, collapse at {pf.pf_collapse:g} σ "
+        f"- **particle filter**: {n} particles, velocity noise {pf.accel:g} m/cycle², "
+        f"position noise {pf.jitter:g} m, assumed σ {pf.sigma_db:g} dB, top speed "
+        f"{pf.max_speed:g} m/cycle, resampling below N_eff = {pf.resample:g}·N, "
+        f"roughening K = {pf.roughen:g}, collapse at {pf.collapse:g} σ "
         "(`hotcold.policies.particle`).",
-        f"- **gradient**: plane fit over the last {gr.gr_window} readings, dither "
-        f"±{gr.gr_probe_deg:g}° in legs of {gr.gr_leg} cycles, fits accepted from "
-        f"{gr.gr_min_spread_m:g} m of cross-track spread (`hotcold.policies.gradient`).",
+        f"- **gradient**: plane fit over the last {gr.window} readings, dither "
+        f"±{gr.dither_deg:g}° in legs of {gr.dither_leg} cycles, fits accepted from "
+        f"{gr.min_spread_m:g} m of cross-track spread (`hotcold.policies.gradient`).",
         "- **static**: the control robot that never moves.",
         "",
         "Every follower halts by its own rule at the same halt distance (3 m): a reading at "

@@ -127,11 +127,16 @@ def _select(t: pd.DataFrame, **eq: object) -> pd.DataFrame:
 
 
 def default_rows(t: pd.DataFrame, vary: Sequence[str] = (), **eq: object) -> pd.DataFrame:
-    """The rows ``eq`` selects, at the default robot speed and φ unless given or in ``vary``."""
-    for col, v in (("robot_speed_kmh", DEFAULT_SPEED), ("phi_deg", DEFAULT_PHI)):
-        if col not in vary:
-            eq.setdefault(col, v)
-    return _select(t, **eq)
+    """The rows ``eq`` selects, at the default robot speed and φ unless given or in ``vary``
+    (the default φ only among the rows of followers that have a φ: each follower's options
+    are its own columns, empty in the rows of the others)."""
+    t = _select(t, **eq)
+    if "robot_speed_kmh" not in vary and "robot_speed_kmh" not in eq:
+        t = _select(t, robot_speed_kmh=DEFAULT_SPEED)
+    if "phi_deg" not in vary and "phi_deg" not in eq and "phi_deg" in t:
+        phi = t["phi_deg"]
+        t = t[phi.isna() | _isclose(phi, DEFAULT_PHI)]
+    return t
 
 
 def _hotcold(t: pd.DataFrame, speed: float = DEFAULT_SPEED) -> pd.DataFrame:

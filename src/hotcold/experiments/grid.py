@@ -24,7 +24,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from hotcold.registry import ESTIMATORS, POLICIES, RADIO_MODELS
+from hotcold.policies.follower import follower_names
+from hotcold.registry import ESTIMATORS, RADIO_MODELS
 from hotcold.registry import PRESETS as ALL_PRESETS
 from hotcold.sim import SimConfig
 
@@ -34,7 +35,6 @@ __all__ = ["PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "poin
 #: name any preset of the registry (the robot program's ``prototype`` too)
 PRESETS = ("reference", "paper")
 PresetName = Literal[tuple(ALL_PRESETS)]  # type: ignore[valid-type]
-PolicyName = Literal[tuple(POLICIES)]  # type: ignore[valid-type]
 EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
 RadioName = Literal[RADIO_MODELS]  # type: ignore[valid-type]
 
@@ -49,8 +49,19 @@ class Grid(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    @field_validator("policy")
+    @classmethod
+    def _known_followers(cls, names: list[str]) -> list[str]:
+        known = follower_names()
+        for name in names:
+            if name not in known:
+                raise ValueError(f"unknown follower {name!r} (known: {', '.join(known)})")
+        return names
+
     preset: list[PresetName] = Field(default_factory=lambda: ["reference"])
-    policy: list[PolicyName] = Field(default_factory=lambda: ["hotcold"])
+    policy: list[str] = Field(
+        default_factory=lambda: ["hotcold"], description="followers (hotcold policies list)"
+    )
     sws: list[int] | None = Field(None, description="None: the preset's SWS")
     sigma_db: list[float] | None = None
     robot_speed_kmh: list[float] | None = None

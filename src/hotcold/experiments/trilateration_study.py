@@ -76,10 +76,10 @@ def _scan_settings() -> list[tuple[dict, dict]]:
         out.append(
             (
                 {"design": "three_probe", "spacing_m": s},
-                _tri(trilateration="three_probe", antenna_spacing_m=s),
+                _tri(design="three_probe", antenna_spacing_m=s),
             )
         )
-    out.append(({"design": "static_lls"}, _tri(trilateration="static_lls")))
+    out.append(({"design": "static_lls"}, _tri(design="static_lls")))
     for sws in HOTCOLD_SWS:
         out.append(({"design": "hotcold", "sws": sws}, {"name": "hotcold", "sws": sws}))
     return out
@@ -88,8 +88,8 @@ def _scan_settings() -> list[tuple[dict, dict]]:
 def _compare_settings() -> list[tuple[dict, dict]]:
     out = [
         ({"design": "moving_lsq"}, _tri()),
-        ({"design": "three_probe"}, _tri(trilateration="three_probe")),
-        ({"design": "static_lls"}, _tri(trilateration="static_lls")),
+        ({"design": "three_probe"}, _tri(design="three_probe")),
+        ({"design": "static_lls"}, _tri(design="static_lls")),
     ]
     out += [({"design": "hotcold", "sws": s}, {"name": "hotcold", "sws": s}) for s in COMPARE_SWS]
     return out

@@ -36,15 +36,28 @@ table and hysteresis
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from numba import njit
+from pydantic import Field, field_validator
 
-from hotcold.policies.adaptive_table import MAX_SIGMAS, MAX_SPEEDS
+from hotcold.policies import hotcold as _hotcold
+from hotcold.policies.adaptive_table import (
+    MAX_SIGMAS,
+    MAX_SPEEDS,
+    AdaptiveEntry,
+    check_table,
+    default_table,
+    pack_table,
+)
+from hotcold.policies.follower import Follower, register_follower
 from hotcold.policies.hotcold import VARIANT_ALGORITHM1, hotcold_window_step
 
 __all__ = [
+    "AdaptiveConfig",
     "BLOCK_READINGS",
+    "FOLLOWER",
     "MAX_SIGMAS",
     "MAX_SPEEDS",
     "PARAM_FIELDS",
@@ -55,7 +68,11 @@ __all__ = [
     "select_column",
     "sigma_add",
     "sigma_value",
+    "step",
 ]
+
+#: a follower's module: compiled into the entry points generated for it
+__hotcold_plugin__ = True
 
 #: valid readings per block of the σ estimator
 BLOCK_READINGS = 6
@@ -77,6 +94,9 @@ PARAM_FIELDS = [
     ("ad_max_ratio", np.float64),  # blocks with (s + t)/d above this are not used
     ("ad_floor_dbm", np.float64),  # the receiver's sensitivity [dBm]
     ("ad_margin", np.float64),  # blocks nearer the sensitivity than this many σ are not used
+    # the noise-free link budget the σ estimator inverts: RSS at 1 m [dBm], dB per decade
+    ("intercept_dbm", np.float64),
+    ("slope_db", np.float64),
 ]
 #: fields of the policy state record owned by adaptive Hot-Cold
 STATE_FIELDS = [
@@ -324,3 +344,110 @@ def estimate_sigma_series(
         z = readings[k]
         sigma_add(p, s, z, not np.isnan(z), x[k], y[k])
         out[k] = sigma_value(s)
+
+
+class AdaptiveConfig(_hotcold.HotColdConfig):
+    """Adaptive Hot-Cold's options: Hot-Cold's, and how it picks SWS and φ as it runs."""
+
+    name: Literal["adaptive"] = "adaptive"  # type: ignore[assignment]
+    table: tuple[AdaptiveEntry, ...] | None = Field(
+        None,
+        description="the (robot step, sigma) -> (SWS, phi) table; None = the package's "
+        "(hotcold.policies.adaptive_table.default_table); load a hotcold tune file with "
+        "hotcold.policies.adaptive_table.load_table",
+    )
+    hysteresis_db: float = Field(
+        0.3,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="the sigma estimate must pass a midpoint between two table columns by "
+        "this much before the column changes [dB]",
+    )
+    tau: float = Field(
+        50.0,
+        ge=1,
+        le=1e6,
+        allow_inf_nan=False,
+        description="blocks of 6 readings the sigma estimate averages over",
+    )
+    min_blocks: int = Field(10, ge=0, le=1_000_000, description="blocks before the first change")
+    initial_sigma_db: float = Field(
+        2.0,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="the table column used until the estimate is ready [dB]",
+    )
+    target_step_m: float = Field(
+        0.0,
+        ge=0,
+        le=1000,
+        allow_inf_nan=False,
+        description="the target's step assumed by the sigma estimator [m/cycle]",
+    )
+    max_ratio: float = Field(
+        0.4,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="blocks where (robot step + target step) / distance exceeds this are "
+        "not used by the sigma estimator",
+    )
+    margin: float = Field(
+        2.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="blocks whose mean RSS is within this many sigma of the receiver "
+        "sensitivity are not used by the sigma estimator",
+    )
+
+    @field_validator("table")
+    @classmethod
+    def _table_ok(cls, v: tuple[AdaptiveEntry, ...] | None) -> tuple[AdaptiveEntry, ...] | None:
+        return None if v is None else check_table(v)
+
+    def entries(self) -> tuple[AdaptiveEntry, ...]:
+        """The table in use: ``table`` or the package's."""
+        return default_table() if self.table is None else self.table
+
+
+def pack_adaptive(cfg: AdaptiveConfig, link, p: np.ndarray) -> None:
+    """Fill Hot-Cold's and adaptive Hot-Cold's fields of a parameter record."""
+    _hotcold.pack_hotcold(cfg, link, p)
+    sign = 1.0 if cfg.rotation == "ccw" else -1.0
+    pack_table(cfg.entries(), p, sign, cfg.initial_sigma_db)
+    p["ad_hyst_db"] = cfg.hysteresis_db
+    p["ad_tau"] = cfg.tau
+    p["ad_min_blocks"] = cfg.min_blocks
+    p["ad_target_step_m"] = cfg.target_step_m
+    p["ad_max_ratio"] = cfg.max_ratio
+    p["ad_floor_dbm"] = link.sensitivity_dbm
+    p["ad_margin"] = cfg.margin
+    p["intercept_dbm"] = link.intercept_dbm
+    p["slope_db"] = link.slope_db
+
+
+@njit(nogil=True, error_model="numpy", inline="always")
+def step(p, s, buf, reading, valid, x, y, h, aux, turning):
+    """The follower's step (``hotcold.policies.follower``): :func:`adaptive_step`."""
+    return adaptive_step(p, s, buf, reading, valid, x, y, h, turning)
+
+
+FOLLOWER = register_follower(
+    Follower(
+        name="adaptive",
+        options=AdaptiveConfig,
+        step=step,
+        param_fields=_hotcold.FOLLOWER.param_fields + PARAM_FIELDS,
+        state_fields=_hotcold.FOLLOWER.state_fields + STATE_FIELDS,
+        pack=pack_adaptive,
+        buffer_size=lambda cfg: (
+            max(cfg.sws, max(e.sws for e in cfg.entries())) + _hotcold.window_memory(cfg)
+        ),
+        cost=lambda cfg: 1,
+        needs_pose=True,
+        summary="Hot-Cold choosing SWS and φ from a tuned table by the fading it measures",
+    )
+)

@@ -28,8 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hotcold.errors import ReadingError
-from hotcold.policies.config import PolicyConfig, pack_policy
-from hotcold.policies.core import STATE_DTYPE, policy_step_batch
+from hotcold.policies.codegen import batch_module
 from hotcold.policies.decision import (
     COLD,
     HOT,
@@ -38,6 +37,7 @@ from hotcold.policies.decision import (
     WINDOW_CLOSED_SECOND,
     WINDOW_OPEN,
 )
+from hotcold.policies.follower import PolicyConfig, pack_policy, state_dtype
 from hotcold.radio import LinkBudget
 from hotcold.rng import STREAM_POLICY, stream_keys
 
@@ -96,11 +96,15 @@ class ControllerBatch:
     def __init__(self, policy: PolicyConfig, link: LinkBudget, n: int = 1) -> None:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ReadingError(f"n: batch size must be an integer >= 1, got {n!r}")
+        if not isinstance(policy, PolicyConfig):
+            raise ReadingError(f"policy: expected a PolicyConfig, got {policy!r}")
         self.policy = policy
         self.link = link
         self.n = n
+        self._spec = policy.spec()
         self._params = np.repeat(pack_policy(policy, link)[None], n)
         self._buf_size = policy.buffer_size()
+        self._step_batch = batch_module(self._spec).step_batch
         self.reset()
 
     def reset(
@@ -117,7 +121,7 @@ class ControllerBatch:
             raise ReadingError(f"seed: expected a non-negative integer or None, got {seed!r}")
         h = self._vector("headings", headings, broadcast=True)
         self.seed = seed
-        self._state = np.zeros(self.n, dtype=STATE_DTYPE)
+        self._state = np.zeros(self.n, dtype=state_dtype(self._spec))
         base = 0 if seed is None else seed
         stream_keys(
             np.arange(base, base + self.n, dtype=np.int64), STREAM_POLICY, self._state["rng_key"]
@@ -185,7 +189,7 @@ class ControllerBatch:
         new_heading = np.zeros(self.n)
         halted = np.zeros(self.n, dtype=np.bool_)
         indication = np.zeros(self.n, dtype=np.int64)
-        policy_step_batch(
+        self._step_batch(
             self._params,
             self._state,
             self._buf,
@@ -211,19 +215,8 @@ class ControllerBatch:
     def _window_dbm(self, window: np.ndarray) -> np.ndarray:
         """The value of the window each robot's reading completed (NaN where none)."""
         out = np.full(self.n, np.nan)
-        if self.policy.name != "hotcold":
-            return out
-        variant = self.policy.variant
-        sws = self.policy.sws
         for r in np.flatnonzero(window >= WINDOW_CLOSED_FIRST):
-            s = self._state[r]
-            if variant == "prototype":  # the M window values are kept after the samples
-                k = int(s["stored"]) - 1 if s["stored"] > 0 else self.policy.memory - 1
-                out[r] = self._buf[r, sws + k]
-            elif variant == "algorithm1":  # the pair index has already moved on
-                out[r] = s["slot0"] if s["pair"] == 1 else s["slot1"]
-            else:
-                out[r] = s["slot0"] if window[r] == WINDOW_CLOSED_FIRST else s["slot1"]
+            out[r] = self._spec.window_value(self.policy, self._state[r], self._buf[r], window[r])
         return out
 
     def _vector(self, name: str, values, *, allow_nan: bool = False, broadcast: bool = False):

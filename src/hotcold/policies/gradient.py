@@ -45,13 +45,29 @@ could not tell them apart.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from numba import njit
+from pydantic import Field, model_validator
 
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
+from hotcold.policies.follower import Follower, PolicyConfig, register_follower
+from hotcold.policies.mechanics import next_leg
 
-__all__ = ["PARAM_FIELDS", "ROW_COLS", "STATE_FIELDS", "gradient_step", "plane_fit"]
+__all__ = [
+    "FOLLOWER",
+    "GradientConfig",
+    "PARAM_FIELDS",
+    "ROW_COLS",
+    "STATE_FIELDS",
+    "gradient_step",
+    "plane_fit",
+    "step",
+]
+
+#: a follower's module: compiled into the entry points generated for it
+__hotcold_plugin__ = True
 
 #: fields of the policy parameter record owned by the gradient follower
 PARAM_FIELDS = [
@@ -150,11 +166,72 @@ def gradient_step(
         s.halted = 1 if reading >= p.halt_dbm else 0
     halted = s.halted == 1
     bearing = math.atan2(s.gr_gy, s.gr_gx) if s.gr_has == 1 else s.gr_base_heading
-    s.gr_legcount += 1
-    if s.gr_legcount >= p.gr_leg:
-        s.gr_legcount = 0
-        s.gr_side = -s.gr_side
+    s.gr_legcount, s.gr_side = next_leg(s.gr_legcount, s.gr_side, p.gr_leg)
     new_heading = bearing + s.gr_side * p.gr_probe
     if halted:
         new_heading = heading
     return not halted, new_heading, halted, WINDOW_UNUSED, NO_INDICATION
+
+
+class GradientConfig(PolicyConfig):
+    """The RSS-gradient follower's options."""
+
+    name: Literal["gradient"] = "gradient"
+    window: int = Field(16, ge=3, le=4096, description="readings per plane fit N")
+    dither_deg: float = Field(
+        30.0,
+        gt=0,
+        le=90,
+        allow_inf_nan=False,
+        description="dither ψ about the gradient's bearing [°]",
+    )
+    dither_leg: int = Field(4, ge=1, le=1000, description="cycles per dither leg L")
+    min_spread_m: float = Field(
+        0.3,
+        gt=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="smallest accepted std of the positions across the track [m]",
+    )
+
+    @model_validator(mode="after")
+    def _window_spans_a_period(self) -> GradientConfig:
+        if self.window < 2 * self.dither_leg:
+            raise ValueError(
+                f"window ({self.window}) must be at least 2·dither_leg "
+                f"({2 * self.dither_leg}): a fit window must span a whole dither period"
+            )
+        return self
+
+
+def pack_gradient(cfg: GradientConfig, link, p: np.ndarray) -> None:
+    """Fill the gradient follower's fields of a parameter record."""
+    p["gr_window"] = cfg.window
+    p["gr_probe"] = math.radians(cfg.dither_deg)
+    p["gr_leg"] = cfg.dither_leg
+    p["gr_min_spread_m"] = cfg.min_spread_m
+
+
+@njit(nogil=True, error_model="numpy", inline="always")
+def step(p, s, buf, reading, valid, x, y, h, aux, turning):
+    """The follower's step (``hotcold.policies.follower``): :func:`gradient_step`."""
+    return gradient_step(p, s, buf, reading, valid, x, y, h)
+
+
+#: compute per robot-cycle relative to Hot-Cold's (measured: about 3x, benchmarks/)
+GRADIENT_COST = 4
+
+FOLLOWER = register_follower(
+    Follower(
+        name="gradient",
+        options=GradientConfig,
+        step=step,
+        param_fields=PARAM_FIELDS,
+        state_fields=STATE_FIELDS,
+        pack=pack_gradient,
+        buffer_size=lambda cfg: ROW_COLS * cfg.window,
+        cost=lambda cfg: GRADIENT_COST,
+        needs_pose=True,
+        summary="climbs a plane fitted to the recent readings over the robot's positions",
+    )
+)

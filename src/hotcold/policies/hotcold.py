@@ -44,10 +44,15 @@ The function does no I/O and keeps all state in the caller's arrays, so the simu
 
 from __future__ import annotations
 
+import math
+from typing import Literal
+
 import numpy as np
 from numba import njit
+from pydantic import Field
 
-from hotcold.estimators import estimator_add, estimator_value
+from hotcold import estimators
+from hotcold.estimators import ESTIMATORS, estimator_add, estimator_value
 from hotcold.policies.decision import (
     COLD,
     HOT,
@@ -58,9 +63,21 @@ from hotcold.policies.decision import (
     WINDOW_OPEN,
     WINDOW_UNUSED,
 )
+from hotcold.policies.follower import Follower, PolicyConfig, register_follower
 from hotcold.registry import HOTCOLD_VARIANTS
 
-__all__ = ["PARAM_FIELDS", "STATE_FIELDS", "hotcold_step", "hotcold_window_step"]
+__all__ = [
+    "FOLLOWER",
+    "HotColdConfig",
+    "PARAM_FIELDS",
+    "STATE_FIELDS",
+    "hotcold_step",
+    "hotcold_window_step",
+    "step",
+]
+
+#: a follower's module: compiled into the entry points generated for it
+__hotcold_plugin__ = True
 
 VARIANT_ALGORITHM1 = HOTCOLD_VARIANTS["algorithm1"]
 VARIANT_REFERENCE = HOTCOLD_VARIANTS["reference"]
@@ -249,3 +266,96 @@ def hotcold_window_step(
     s.started = 1
     s.halted = 1 if halted else 0
     return move, new_heading, halted, win, indication
+
+
+# --- the follower: its options, its step, its declaration -----------------------------------
+
+VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
+EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
+
+
+class HotColdConfig(PolicyConfig):
+    """Hot-Cold's options (Algorithm 1; the paper's values as defaults)."""
+
+    name: Literal["hotcold"] = "hotcold"
+    sws: int = Field(4, ge=1, le=1000, description="samples window size SWS")
+    phi_deg: float = Field(
+        137.0, gt=0, lt=360, allow_inf_nan=False, description="rotation φ on cold [°]"
+    )
+    rotation: Literal["ccw", "cw"] = Field(
+        "ccw", description="sense of the rotation: counter-clockwise (ccw) or clockwise (cw)"
+    )
+    variant: VariantName = Field(
+        "algorithm1",
+        description="cycle logic: the paper's Algorithm 1, the published simulator's "
+        "(reference) or the published robot program's (prototype)",
+    )
+    estimator: EstimatorName = Field("mean", description="how a window becomes one value")
+    memory: int = Field(
+        2,
+        ge=2,
+        le=100,
+        description="prototype variant: window values M analysed together (hot >= cold)",
+    )
+    sliding: bool = Field(
+        False,
+        description="prototype variant: a full window drops only its oldest reading "
+        "(sliding) instead of all of them",
+    )
+    kalman_q: float = Field(
+        1.0, gt=0, le=1e6, allow_inf_nan=False, description="Kalman process noise Q [dB²]"
+    )
+    kalman_r: float = Field(
+        1.0, gt=0, le=1e6, allow_inf_nan=False, description="Kalman observation noise R [dB²]"
+    )
+
+
+def pack_hotcold(cfg: HotColdConfig, link, p: np.ndarray) -> None:
+    """Fill Hot-Cold's fields (and the estimators') of a parameter record."""
+    sign = 1.0 if cfg.rotation == "ccw" else -1.0
+    p["estimator"] = ESTIMATORS[cfg.estimator]
+    p["kalman_q"] = cfg.kalman_q
+    p["kalman_r"] = cfg.kalman_r
+    p["variant"] = HOTCOLD_VARIANTS[cfg.variant]
+    p["sws"] = cfg.sws
+    p["phi"] = sign * math.radians(cfg.phi_deg)
+    p["memory"] = cfg.memory
+    p["sliding"] = 1 if cfg.sliding else 0
+
+
+def window_memory(cfg: HotColdConfig) -> int:
+    """Buffer floats the prototype variant keeps after the samples (its M window values)."""
+    return cfg.memory if cfg.variant == "prototype" else 0
+
+
+def window_value(cfg: HotColdConfig, s, buf: np.ndarray, window: int) -> float:
+    """The value of the window a reading completed (``window`` is ``WINDOW_CLOSED_*``)."""
+    if cfg.variant == "prototype":  # the M window values are kept after the samples
+        k = int(s["stored"]) - 1 if s["stored"] > 0 else cfg.memory - 1
+        return float(buf[cfg.sws + k])
+    if cfg.variant == "algorithm1":  # the pair index has already moved on
+        return float(s["slot0"] if s["pair"] == 1 else s["slot1"])
+    return float(s["slot0"] if window == WINDOW_CLOSED_FIRST else s["slot1"])
+
+
+@njit(nogil=True, error_model="numpy", inline="always")
+def step(p, s, buf, reading, valid, x, y, h, aux, turning):
+    """The follower's step (``hotcold.policies.follower``): :func:`hotcold_step`."""
+    return hotcold_step(p, s, buf, reading, valid, h, turning)
+
+
+FOLLOWER = register_follower(
+    Follower(
+        name="hotcold",
+        options=HotColdConfig,
+        step=step,
+        param_fields=estimators.PARAM_FIELDS + PARAM_FIELDS,
+        state_fields=estimators.STATE_FIELDS + STATE_FIELDS,
+        pack=pack_hotcold,
+        buffer_size=lambda cfg: cfg.sws + window_memory(cfg),
+        cost=lambda cfg: 1,
+        needs_pose=False,
+        window_value=window_value,
+        summary="Hot-Cold (Algorithm 1 of the paper): compare window means, rotate by φ on cold",
+    )
+)

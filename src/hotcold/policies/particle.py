@@ -70,22 +70,32 @@ unchanged.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from numba import njit
+from pydantic import Field
 
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
+from hotcold.policies.follower import Follower, PolicyConfig, register_follower
+from hotcold.policies.mechanics import next_leg
 from hotcold.rng import normal, uniform
 
 __all__ = [
     "COLLAPSE_READINGS",
+    "FOLLOWER",
     "PARAM_FIELDS",
     "PARTICLE_COLS",
+    "ParticleConfig",
     "STATE_FIELDS",
     "buffer_floats",
     "particle_step",
     "posterior",
+    "step",
 ]
+
+#: a follower's module: compiled into the entry points generated for it
+__hotcold_plugin__ = True
 
 #: fields of the policy parameter record owned by the particle filter
 PARAM_FIELDS = [
@@ -374,11 +384,112 @@ def particle_step(
     if lateral <= p.pf_probe_std_m:
         return True, bearing, False, WINDOW_UNUSED, NO_INDICATION
     # probe: zig-zag about the bearing; a flip turns by at most 2ψ from the current heading
-    s.pf_legcount += 1
-    if s.pf_legcount >= p.pf_leg:
-        s.pf_legcount = 0
-        s.pf_side = -s.pf_side
+    s.pf_legcount, s.pf_side = next_leg(s.pf_legcount, s.pf_side, p.pf_leg)
     probe = bearing + s.pf_side * p.pf_probe
     turn = (probe - heading + math.pi) % (2.0 * math.pi) - math.pi
     limit = 2.0 * p.pf_probe
     return True, heading + min(max(turn, -limit), limit), False, WINDOW_UNUSED, NO_INDICATION
+
+
+class ParticleConfig(PolicyConfig):
+    """The particle filter's options."""
+
+    name: Literal["particle_filter"] = "particle_filter"
+    particles: int = Field(1000, ge=10, le=100_000, description="particles N")
+    accel: float = Field(
+        0.1,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="velocity noise per cycle q_v [m/cycle²]",
+    )
+    jitter: float = Field(
+        0.05, ge=0, le=100, allow_inf_nan=False, description="position noise per cycle q_p [m]"
+    )
+    sigma_db: float = Field(
+        4.0,
+        gt=0,
+        le=50,
+        allow_inf_nan=False,
+        description="shadowing σ the likelihood assumes [dB]",
+    )
+    max_speed: float = Field(
+        0.75, gt=0, le=1000, allow_inf_nan=False, description="largest target speed [m/cycle]"
+    )
+    resample: float = Field(
+        0.5,
+        gt=0,
+        le=1,
+        allow_inf_nan=False,
+        description="resample when N_eff < this fraction of N",
+    )
+    roughen: float = Field(
+        0.2, ge=0, le=10, allow_inf_nan=False, description="roughening constant K (0: none)"
+    )
+    collapse: float = Field(
+        4.0,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="a reading further than this many σ from every particle is a collapse "
+        "(two in a row re-initialise)",
+    )
+    probe_std_m: float = Field(
+        2.0,
+        ge=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="zig-zag while the posterior's std across the bearing exceeds this [m]",
+    )
+    probe_leg: int = Field(6, ge=1, le=1000, description="cycles per zig-zag leg")
+    probe_deg: float = Field(
+        30.0,
+        ge=0,
+        le=45,
+        allow_inf_nan=False,
+        description="zig-zag offset ψ from the estimate's bearing [°]",
+    )
+
+
+def pack_particle(cfg: ParticleConfig, link, p: np.ndarray) -> None:
+    """Fill the particle filter's fields of a parameter record."""
+    p["pf_particles"] = cfg.particles
+    p["pf_accel"] = cfg.accel
+    p["pf_jitter"] = cfg.jitter
+    p["pf_sigma_db"] = cfg.sigma_db
+    p["pf_max_speed"] = cfg.max_speed
+    p["pf_resample"] = cfg.resample
+    p["pf_roughen"] = cfg.roughen
+    p["pf_collapse"] = cfg.collapse
+    p["pf_halt_m"] = cfg.halt_distance(link)
+    p["pf_probe_std_m"] = cfg.probe_std_m
+    p["pf_intercept_dbm"] = link.intercept_dbm
+    p["pf_slope_db"] = link.slope_db
+    p["pf_probe"] = math.radians(cfg.probe_deg)
+    p["pf_leg"] = cfg.probe_leg
+
+
+@njit(nogil=True, error_model="numpy", inline="always")
+def step(p, s, buf, reading, valid, x, y, h, aux, turning):
+    """The follower's step (``hotcold.policies.follower``): :func:`particle_step`."""
+    return particle_step(p, s, buf, reading, valid, x, y, h)
+
+
+#: compute per particle and robot-cycle relative to Hot-Cold's per robot-cycle (measured on
+#: one thread: about 100 ns per particle and cycle)
+COST_PER_PARTICLE = 4.0
+
+FOLLOWER = register_follower(
+    Follower(
+        name="particle_filter",
+        options=ParticleConfig,
+        step=step,
+        param_fields=PARAM_FIELDS,
+        state_fields=STATE_FIELDS,
+        pack=pack_particle,
+        buffer_size=lambda cfg: buffer_floats(cfg.particles),
+        cost=lambda cfg: max(1, round(COST_PER_PARTICLE * cfg.particles)),
+        needs_pose=True,
+        summary="a bootstrap particle filter over the target's position and velocity",
+    )
+)

@@ -85,11 +85,15 @@ over.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from numba import njit
+from pydantic import Field
 
 from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
+from hotcold.policies.follower import Follower, PolicyConfig, register_follower
+from hotcold.policies.mechanics import next_leg
 from hotcold.radio import rss_distance
 from hotcold.registry import TRILATERATION_DESIGNS
 
@@ -132,13 +136,19 @@ STATE_FIELDS = [
 ]
 
 __all__ = [
+    "FOLLOWER",
     "PARAM_FIELDS",
     "STATE_FIELDS",
+    "TrilaterationConfig",
     "lateral_std",
     "lls_fix",
     "moving_fix",
+    "step",
     "trilateration_step",
 ]
+
+#: a follower's module: compiled into the entry points generated for it
+__hotcold_plugin__ = True
 
 LN10 = math.log(10.0)
 GN_ITERATIONS = 6  # Gauss-Newton iterations per fit
@@ -345,10 +355,7 @@ def lateral_std(
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _zigzag_sign(p, s) -> float:
     """Advance the probing leg counter; the side (+1/-1) of the current leg."""
-    s.legcount += 1
-    if s.legcount >= p.leg:
-        s.legcount = 0
-        s.side = -s.side
+    s.legcount, s.side = next_leg(s.legcount, s.side, p.leg)
     return float(s.side)
 
 
@@ -567,3 +574,154 @@ def trilateration_step(
         s.halted = 1 if reading >= p.halt_dbm else 0
     halted = s.halted == 1
     return not halted, new_heading, halted, WINDOW_UNUSED, NO_INDICATION
+
+
+DesignName = Literal[tuple(TRILATERATION_DESIGNS)]  # type: ignore[valid-type]
+
+
+class TrilaterationConfig(PolicyConfig):
+    """Trilateration's options (the paper's baseline and two stronger designs)."""
+
+    name: Literal["trilateration"] = "trilateration"
+    design: DesignName = Field(
+        "moving_lsq",
+        description="one antenna fitting the target's position and velocity (moving_lsq), "
+        "one antenna with the paper's eq. 1 over the last anchors (static_lls), or three "
+        "antennas, three readings per broadcast (three_probe)",
+    )
+    anchors: int = Field(3, ge=3, le=256, description="static_lls: anchors per fix")
+    window: int = Field(24, ge=3, le=256, description="moving_lsq: readings per fit")
+    fit_sigma_db: float = Field(
+        2.0, gt=0, le=50, allow_inf_nan=False, description="moving_lsq: fading σ assumed [dB]"
+    )
+    prior_m: float = Field(
+        100.0,
+        gt=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="moving_lsq: predicted position std [m]",
+    )
+    prior_v: float = Field(
+        10.0,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="moving_lsq: predicted velocity std [m/cycle]",
+    )
+    gate_db: float = Field(
+        0.0,
+        ge=0,
+        le=100,
+        allow_inf_nan=False,
+        description="moving_lsq: reject readings this far from the prediction [dB]; 0 = off",
+    )
+    probe_std_m: float = Field(
+        1.0,
+        ge=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="moving_lsq: zig-zag while the lateral position std exceeds this [m]",
+    )
+    max_speed: float = Field(
+        0.75,
+        gt=0,
+        le=1000,
+        allow_inf_nan=False,
+        description="moving_lsq: largest target speed the fit accepts [m/cycle]",
+    )
+    lead_cycles: float = Field(
+        1.0, ge=0, le=1000, allow_inf_nan=False, description="moving_lsq: aim this far ahead"
+    )
+    antenna_spacing_m: float = Field(
+        1.0,
+        gt=0,
+        le=100,
+        allow_inf_nan=False,
+        description="three_probe: distance between the three antennas [m]",
+    )
+    probe_leg: int | None = Field(
+        None,
+        ge=1,
+        le=1000,
+        description="cycles per zig-zag leg; None = the design's own (moving_lsq 6, static_lls 2)",
+    )
+    probe_deg: float | None = Field(
+        None,
+        ge=0,
+        le=45,
+        allow_inf_nan=False,
+        description="zig-zag offset ψ from the estimate's bearing [°]; the flip (2ψ) stays "
+        "within the 90° the default robot steers while driving; None = the design's own "
+        "(moving_lsq 30°, static_lls 40°)",
+    )
+    range_constrained: bool = Field(
+        True,
+        description="static_lls and three_probe: place the fix on the newest measured "
+        "range, along the least-squares bearing",
+    )
+
+    @property
+    def probe_leg_cycles(self) -> int:
+        """Cycles per zig-zag leg: ``probe_leg``, or the design's default."""
+        if self.probe_leg is not None:
+            return self.probe_leg
+        return 2 if self.design == "static_lls" else 6
+
+    @property
+    def probe_angle_deg(self) -> float:
+        """Zig-zag offset ψ [°]: ``probe_deg``, or the design's default."""
+        if self.probe_deg is not None:
+            return self.probe_deg
+        return 40.0 if self.design == "static_lls" else 30.0
+
+
+def pack_trilateration(cfg: TrilaterationConfig, link, p: np.ndarray) -> None:
+    """Fill trilateration's fields of a parameter record."""
+    p["intercept_dbm"] = link.intercept_dbm
+    p["slope_db"] = link.slope_db
+    p["design"] = TRILATERATION_DESIGNS[cfg.design]
+    p["probe"] = math.radians(cfg.probe_angle_deg)
+    p["leg"] = cfg.probe_leg_cycles
+    p["anchors"] = cfg.anchors
+    p["range_clamp"] = 1 if cfg.range_constrained else 0
+    p["window"] = cfg.window
+    p["fit_sigma_db"] = cfg.fit_sigma_db
+    p["prior_m"] = cfg.prior_m
+    p["prior_v"] = cfg.prior_v
+    p["gate_db"] = cfg.gate_db
+    p["probe_std_m"] = cfg.probe_std_m
+    p["lead_cycles"] = cfg.lead_cycles
+    p["max_speed"] = cfg.max_speed
+
+
+def _buffer_size(cfg: TrilaterationConfig) -> int:
+    return {"static_lls": 3 * cfg.anchors, "moving_lsq": ANCHOR_COLS * cfg.window}.get(
+        cfg.design, 1
+    )
+
+
+@njit(nogil=True, error_model="numpy", inline="always")
+def step(p, s, buf, reading, valid, x, y, h, aux, turning):
+    """The follower's step (``hotcold.policies.follower``): :func:`trilateration_step`."""
+    return trilateration_step(p, s, buf, reading, valid, x, y, h, aux)
+
+
+#: compute per robot-cycle relative to Hot-Cold's (measured: 26 ns, moving_lsq 4.9 µs,
+#: static_lls 0.17 µs, three_probe 0.32 µs on 2 threads)
+COST = {"moving_lsq": 200, "static_lls": 7, "three_probe": 13}
+
+FOLLOWER = register_follower(
+    Follower(
+        name="trilateration",
+        options=TrilaterationConfig,
+        step=step,
+        param_fields=PARAM_FIELDS,
+        state_fields=STATE_FIELDS,
+        pack=pack_trilateration,
+        buffer_size=_buffer_size,
+        cost=lambda cfg: COST[cfg.design],
+        needs_pose=True,
+        antennas=lambda cfg: (3 if cfg.design == "three_probe" else 1, cfg.antenna_spacing_m),
+        summary="locates the target from ranges at several positions, then drives there",
+    )
+)

@@ -10,13 +10,22 @@ from __future__ import annotations
 import difflib
 import json
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
 
 from hotcold.errors import ConfigError
 from hotcold.mobility import Coordinate, MobilityConfig, start_position
-from hotcold.policies.config import PolicyConfig
+from hotcold.policies.follower import PolicyConfig, get_follower
 from hotcold.radio import RadioConfig
 from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
 from hotcold.world.config import RobotGeometry, WorldConfig
@@ -91,6 +100,20 @@ class MetricsConfig(BaseModel):
     )
 
 
+def _follower_options(value: Any) -> Any:
+    """A ``policy`` mapping validated by its follower's own options model."""
+    if isinstance(value, PolicyConfig) or not isinstance(value, dict):
+        return value
+    try:
+        return PolicyConfig.parse(value)
+    except ConfigError as exc:
+        raise PydanticCustomError("policy_options", "{text}", {"text": str(exc)}) from None
+
+
+#: a follower's options: a mapping is validated by the model of the follower it names
+FollowerOptions = Annotated[SerializeAsAny[PolicyConfig], BeforeValidator(_follower_options)]
+
+
 class SimConfig(BaseModel):
     """Everything that defines one simulated setting (the seed is separate)."""
 
@@ -101,7 +124,10 @@ class SimConfig(BaseModel):
     radio: RadioConfig = RadioConfig()
     mobility: MobilityConfig = MobilityConfig()
     robot: RobotConfig = RobotConfig()
-    policy: PolicyConfig = PolicyConfig()
+    policy: FollowerOptions = Field(
+        default_factory=lambda: PolicyConfig(),
+        description="the follower and its options (hotcold policies show NAME)",
+    )
     cycle_order: CycleOrderName = Field(
         "reading_first",
         description="reading_first: the reading is taken where robot and target stand at "
@@ -206,8 +232,15 @@ class SimConfig(BaseModel):
         return cls.model_validate(_merge(base, overrides))
 
     def with_(self, **overrides: Any) -> SimConfig:
-        """A copy with nested overrides, e.g. ``cfg.with_(policy={"sws": 5})``; validated."""
-        return SimConfig.model_validate(_merge(self.model_dump(), overrides))
+        """A copy with nested overrides, e.g. ``cfg.with_(policy={"sws": 5})``; validated.
+        A ``policy`` override that names another follower keeps those of the options set
+        here that the new follower has too (the shared ones, such as the halt distance)."""
+        base = self.model_dump()
+        base["policy"] = {
+            **self.policy.model_dump(exclude_unset=True),
+            "name": self.policy.name,
+        }
+        return SimConfig.model_validate(_merge(base, overrides))
 
     @property
     def robot_step_m(self) -> float:
@@ -223,11 +256,26 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     for key, value in over.items():
         if isinstance(value, BaseModel):
             value = value.model_dump()
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
+        if key == "policy" and isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge_policy(out[key], value)
+        elif isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = _merge(out[key], value)
         else:
             out[key] = value
     return out
+
+
+def _merge_policy(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Policy options ``over`` on top of ``base``; when ``over`` names another follower,
+    only the options of ``base`` that the new follower also has are kept."""
+    name = over.get("name", base.get("name", "hotcold"))
+    if name != base.get("name", "hotcold"):
+        try:
+            fields = get_follower(name).options.model_fields
+        except ConfigError:
+            fields = {}  # an unknown name: validation says so
+        base = {k: v for k, v in base.items() if k in fields}
+    return {**base, **over}
 
 
 def explain_validation(exc: ValidationError, model: type[BaseModel] | None = None) -> str:
@@ -242,6 +290,9 @@ def _explain(exc: ValidationError, model: type[BaseModel] | None) -> str:
     for err in exc.errors():
         loc = ".".join(str(p) for p in err["loc"]) or "(top level)"
         msg = err["msg"]
+        if err["type"] == "policy_options":  # a follower's options, explained already
+            lines.append(msg)
+            continue
         if err["type"] == "extra_forbidden":
             known = _field_names(model, err["loc"][:-1]) if model is not None else []
             close = difflib.get_close_matches(str(err["loc"][-1]), known, n=1)

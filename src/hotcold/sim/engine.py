@@ -37,8 +37,8 @@ from hotcold.mobility import (
     script_array,
     start_position,
 )
-from hotcold.policies.config import pack_policy
-from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
+from hotcold.policies.codegen import kernel_module
+from hotcold.policies.follower import pack_policy, state_dtype
 from hotcold.radio import RADIO_DTYPE, pack_radio
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import (
@@ -61,14 +61,6 @@ KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 DEFAULT_CHUNK_CYCLES = 512
 #: robot-cycles of one compiled call (about 0.2 s): Ctrl-C waits for no more than that
 SEGMENT_WORK = 8_000_000
-#: compute per robot-cycle relative to Hot-Cold's (measured: 26 ns, moving_lsq 4.9 µs,
-#: static_lls 0.17 µs, three_probe 0.32 µs on 2 threads), so that a segment of a costly
-#: policy is shorter
-TRILATERATION_COST = {"moving_lsq": 200, "static_lls": 7, "three_probe": 13}
-#: the particle filter's cost per particle, and the gradient follower's, on the same scale
-#: (measured on one thread: about 100 ns per particle and cycle, gradient 3x Hot-Cold)
-PARTICLE_COST_PER_PARTICLE = 4.0
-GRADIENT_COST = 4
 #: scratch-buffer bytes of one block at most (the particle filter's buffers are 80 B a
 #: particle): a block of costly-buffer runs holds fewer runs
 BLOCK_BUFFER_BYTES = 64 * 2**20
@@ -80,13 +72,9 @@ WORLD_COST = 10
 
 
 def _relative_cost(cfg: SimConfig) -> int:
-    cost = 1
-    if cfg.policy.name == "trilateration":
-        cost = TRILATERATION_COST[cfg.policy.trilateration]
-    elif cfg.policy.name == "particle_filter":
-        cost = max(1, round(PARTICLE_COST_PER_PARTICLE * cfg.policy.pf_particles))
-    elif cfg.policy.name == "gradient":
-        cost = GRADIENT_COST
+    """Compute per robot-cycle relative to Hot-Cold's in the open field: the follower's
+    own (``Follower.cost``), times ``WORLD_COST`` in a world."""
+    cost = max(1, round(cfg.policy.cost()))
     if cfg.world is not None:
         cost *= WORLD_COST
     return cost
@@ -235,7 +223,19 @@ class _World:
         self.indices = np.asarray(indices, dtype=np.int64)
         n = len(cfgs)
         self.radio = np.empty(n, dtype=RADIO_DTYPE)
-        self.policy = np.empty(n, dtype=PARAMS_DTYPE)
+        # the followers of these configurations, each with a parameter record per setting
+        # (the rows of the settings of other followers stay zero)
+        self.followers = []
+        for cfg in cfgs:
+            spec = cfg.policy.spec()
+            if all(f is not spec for f in self.followers):
+                self.followers.append(spec)
+        self.follower_index = [
+            next(i for i, f in enumerate(self.followers) if f is cfg.policy.spec()) for cfg in cfgs
+        ]
+        self.policy: list[np.ndarray] = [
+            np.zeros(n, dtype=spec.params_dtype()) for spec in self.followers
+        ]
         self.drive = np.zeros(n, dtype=DRIVE_DTYPE)
         self.safety = np.zeros(n, dtype=SAFETY_DTYPE)
         self.metrics = np.zeros(n, dtype=METRICS_PARAMS_DTYPE)
@@ -255,7 +255,7 @@ class _World:
         for c, cfg in enumerate(cfgs):
             link = cfg.radio.link_budget()
             self.radio[c] = pack_radio(cfg.radio, link)
-            self.policy[c] = pack_policy(cfg.policy, link)
+            self.policy[self.follower_index[c]][c] = pack_policy(cfg.policy, link)
             self.drive[c] = pack_drive(cfg)
             self.safety[c] = pack_safety(cfg.robot.safety)
             self.metrics[c] = (
@@ -270,10 +270,26 @@ class _World:
         self.cost = max(_relative_cost(c) for c in cfgs)
         self.settings = np.empty(n, dtype=K.SETTING_DTYPE)
         self.settings["cycle_order"] = self.order
-        self.settings["antennas"] = [c.policy.antennas for c in cfgs]
-        self.settings["antenna_spacing_m"] = [c.policy.antenna_spacing_m for c in cfgs]
+        layout = [c.policy.antenna_layout() for c in cfgs]
+        self.settings["antennas"] = [a for a, _ in layout]
+        self.settings["antenna_spacing_m"] = [s for _, s in layout]
         self.settings["world"] = self.in_world
+        self.settings["follower"] = self.follower_index
         self.antennas = int(self.settings["antennas"].max())
+
+    def _paths(self, traj_rows: np.ndarray, ns: int) -> set[tuple[int, bool]]:
+        """The loops the block's runs take: ``(follower index, open field)`` pairs, by the
+        kernel's own rule (``hotcold.sim.kernel.in_open_field``)."""
+        paths = set()
+        for c, i in enumerate(self.follower_index):
+            setting = self.settings[c]
+            open_ok = setting["world"] == 0 and setting["antennas"] == 1
+            rows = traj_rows[c * ns : (c + 1) * ns]
+            if open_ok and (rows < 0).any():
+                paths.add((i, True))
+            if not open_ok or (rows >= 0).any():
+                paths.add((i, False))
+        return paths
 
     def run(
         self,
@@ -311,10 +327,13 @@ class _World:
         robot["sin_h"] = np.sin(h)
         robot["left_m"] = np.nan
         robot["right_m"] = np.nan
-        state = np.zeros(n, dtype=STATE_DTYPE)
         policy_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_POLICY, policy_keys)
-        state["rng_key"] = np.tile(policy_keys, nc)
+        states = []
+        for spec in self.followers:  # a state record per run for each follower of the block
+            state = np.zeros(n, dtype=state_dtype(spec))
+            state["rng_key"] = np.tile(policy_keys, nc)
+            states.append(state)
         buf = np.zeros((n, self.buf_size))
         metrics = np.zeros(n, dtype=METRICS_DTYPE)
         if chunk_cycles is None:
@@ -322,7 +341,8 @@ class _World:
         chunk = min(chunk_cycles, w.cycles)
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
         parallel = ns > 1 and n * w.cycles >= K.PARALLEL_MIN_WORK
-        block = K.simulate_block if parallel else K.simulate_block_serial
+        kernel = kernel_module(self.followers, self._paths(traj_rows, ns))
+        block = kernel.simulate_block if parallel else kernel.simulate_block_serial
         # segments of at most SEGMENT_WORK Hot-Cold-equivalent robot-cycles: Ctrl-C is
         # honoured between them
         segment = max(1, SEGMENT_WORK // (n * self.cost))
@@ -335,12 +355,12 @@ class _World:
         setting_records = (
             self.settings,
             self.radio,
-            self.policy,
+            tuple(self.policy),
             self.safety,
             self.drive,
             self.metrics,
         )
-        run_records = (traj_rows, state, buf, robot, metrics, traj)
+        run_records = (traj_rows, tuple(states), buf, robot, metrics, traj)
         for k_start in range(0, w.cycles, segment):
             end = min(k_start + segment, w.cycles)
             block(k_start, end, chunk, world, seed_records, setting_records, run_records)

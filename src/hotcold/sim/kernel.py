@@ -16,13 +16,20 @@ every run of that seed. Per run and cycle ``k``:
                              ``motion.antenna_position``, with fading from streams of their
                              own, so antenna 0 keeps every policy's common random numbers;
                              the three share the cycle's interference draws);
-  4. ``policy_step``         the decision, from the reading and the robot's own pose only;
+  4. ``follower_step``       the decision, from the reading and the robot's own pose only,
+                             then ``signal_loss_rule`` (``hotcold.policies.core``);
   5. ``safety_filter``       the layer between decision and drive;
   6. ``motion.drive``        turn time, free-turn rule, one step; or, in a world with walls
                              (``runs.world``), ``motion.drive_world``: sub-stepped motion
                              with the ultrasonic ranges and the avoidance rule before every
                              forward step, cut at the first contact with a wall;
   7. ``metrics.after_step``  halts, and the scoring of the Hot/Cold indication.
+
+The loop and the seed loop are templates: ``hotcold.policies.codegen`` binds
+``follower_step`` to each follower a run uses (and ``GENERAL``, ``advance_run``) and
+compiles the entry points ``simulate_block``/``simulate_block_serial`` for exactly those
+followers; no follower is named here. A run's loop is the open field's (``GENERAL`` false: no
+world, one antenna, no trajectory recorded; :func:`in_open_field`) or the general one.
 
 A world's walls are ``segments[n, 4]`` (``hotcold.world``; empty in an open field); with
 ``wall_loss_db`` the reading of step 3 loses that much per wall between robot and target
@@ -34,10 +41,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hotcold.mobility import advance_target
-from hotcold.policies.core import POLICY_HOTCOLD, hotcold_policy_step, policy_step_as
+from hotcold.policies.core import signal_loss_rule
 from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
@@ -46,7 +53,14 @@ from hotcold.sim.metrics import after_step, book_cycle
 from hotcold.sim.motion import antenna_position, drive, drive_world
 from hotcold.world.geometry import ultrasonic_ranges, walls_crossed
 
-__all__ = ["PARALLEL_MIN_WORK", "SETTING_DTYPE", "TRAJ_FIELDS", "simulate_block"]
+__all__ = [
+    "PARALLEL_MIN_WORK",
+    "SETTING_DTYPE",
+    "TRAJ_FIELDS",
+    "in_open_field",
+    "run_cycles",
+    "simulate_seed",
+]
 
 #: below this many robot-cycles a block runs on one thread: starting the worker threads
 #: would cost more than the work
@@ -61,6 +75,7 @@ SETTING_DTYPE = np.dtype(
         ("antennas", np.int64),  # readings per broadcast: 1, or 3 (trilateration three_probe)
         ("antenna_spacing_m", np.float64),  # three antennas: distance between them
         ("world", np.int64),  # 1: drive_world among the segments (0: the open field's drive)
+        ("follower", np.int64),  # index of the setting's follower in the generated kernel
     ]
 )
 TRAJ_FIELDS = (
@@ -77,56 +92,49 @@ TRAJ_FIELDS = (
     "right_m",
     "avoidances",  # avoidance manoeuvres started in the cycle
 )
+#: the column of each of ``TRAJ_FIELDS`` in a trajectory row, by name
+(
+    T_TARGET_X,
+    T_TARGET_Y,
+    T_ROBOT_X,
+    T_ROBOT_Y,
+    T_DISTANCE,
+    T_RSSI,
+    T_HALTED,
+    T_MOVED,
+    T_HEADING,
+    T_LEFT,
+    T_RIGHT,
+    T_AVOIDANCES,
+) = range(len(TRAJ_FIELDS))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _advance_run(
+#: bound by ``hotcold.policies.codegen``: False in the loop of the runs in the open field,
+#: True in the general one (a constant of each compiled copy)
+GENERAL = True
+
+
+def follower_step(p, s, buf, reading, valid, x, y, h, aux, turning):  # pragma: no cover
+    """Placeholder: ``hotcold.policies.codegen.bind`` replaces it by a follower's step."""
+    raise NotImplementedError("run_cycles runs only as bound by hotcold.policies.codegen")
+
+
+def advance_run(  # pragma: no cover
     c, r, k0, nk, targets, fading, ikey, segments, setting_records, run_records, aux, no_trace
-) -> None:
-    """Advance run ``r`` (of setting ``c``) by ``nk`` cycles from cycle ``k0``
-    (:func:`_run_cycles`). The loop is compiled apart for the bulk of every sweep, Hot-Cold
-    in the open field with no trajectory recorded, so that it holds none of the other
-    policies' and stages' code."""
-    settings = setting_records[0]
-    policy = setting_records[2]
-    traj_rows = run_records[0]
-    if policy[c].policy == POLICY_HOTCOLD and settings[c].world == 0 and traj_rows[r] < 0:
-        _run_cycles(
-            True,
-            c,
-            r,
-            k0,
-            nk,
-            targets,
-            fading,
-            ikey,
-            segments,
-            setting_records,
-            run_records,
-            aux,
-            no_trace,
-        )
-    else:
-        _run_cycles(
-            False,
-            c,
-            r,
-            k0,
-            nk,
-            targets,
-            fading,
-            ikey,
-            segments,
-            setting_records,
-            run_records,
-            aux,
-            no_trace,
-        )
+):
+    """Placeholder: ``hotcold.policies.codegen`` binds the generated ``_advance_run``."""
+    raise NotImplementedError("simulate_seed runs only as bound by hotcold.policies.codegen")
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _run_cycles(
-    open_field: bool,
+def in_open_field(setting, traj_row: int) -> bool:
+    """Whether a run takes the open field's loop: no world, one antenna, no trajectory."""
+    return setting.world == 0 and setting.antennas == 1 and traj_row < 0
+
+
+def run_cycles(
+    pol,
+    st,
     c: int,
     r: int,
     k0: int,
@@ -141,31 +149,36 @@ def _run_cycles(
     no_trace: np.ndarray,
 ) -> None:
     """Advance run ``r`` of setting ``c`` by ``nk`` cycles from cycle ``k0`` (the pipeline
-    above), its seed's target positions in ``targets[nk+1, 2]``, its fading draws in
-    ``fading[antenna, nk]`` and its interference stream's key ``ikey``; the records are those
-    of :func:`simulate_block`. ``open_field`` (a constant at each call site) says that the
-    run is Hot-Cold with no world and no trajectory: the loop specialised to it; otherwise
-    the run's policy is called through :func:`policy_step_as`. ``aux`` (6 values) and
-    ``no_trace`` (0 × 2) are scratch arrays."""
+    above), its follower's parameter record ``pol`` and state record ``st``, its seed's
+    target positions in ``targets[nk+1, 2]``, its fading draws in ``fading[antenna, nk]``
+    and its interference stream's key ``ikey``; the records are those of
+    ``simulate_block``. A template (module docstring): ``GENERAL`` false says that the run
+    has no world, one antenna and no trajectory, and the loop is specialised to it. ``aux`` (6
+    values) and ``no_trace`` (0 × 2) are scratch arrays."""
     settings, radio, policy, safety, drive_params, metrics_params = setting_records
-    traj_rows, state, buf, robot, metrics, traj = run_records
+    traj_rows, states, buf, robot, metrics, traj = run_records
     setting = settings[c]
-    row = -1 if open_field else traj_rows[r]
     target_first = setting.cycle_order == TARGET_MOVES_FIRST
     rad = radio[c]
-    pol = policy[c]
     saf = safety[c]
     drv = drive_params[c]
     mp = metrics_params[c]
-    st = state[r]
     bufr = buf[r]
     rob = robot[r]
     m = metrics[r]
-    three = not open_field and setting.antennas == 3
     spacing = setting.antenna_spacing_m
     aux[:] = np.nan  # antennas 1 and 2: x, y, reading (NaN: none or lost)
-    world = not open_field and setting.world == 1
-    walls = world and rad.wall_loss_db > 0.0 and segments.shape[0] > 0
+    # the general loop's cases; ``if GENERAL:`` blocks (a constant) are left out of the open
+    # field's loop when it is compiled
+    row = -1
+    three = False
+    world = False
+    walls = False
+    if GENERAL:
+        row = traj_rows[r]
+        three = setting.antennas == 3
+        world = setting.world == 1
+        walls = world and rad.wall_loss_db > 0.0 and segments.shape[0] > 0
     for j in range(nk):
         tx = targets[j, 0]
         ty = targets[j, 1]
@@ -184,66 +197,78 @@ def _run_cycles(
             ex = rx - qx
             ey = ry - qy
             d_read = math.sqrt(ex * ex + ey * ey)
-        nw = walls_crossed(segments, rx, ry, qx, qy) if walls else 0
+        nw = 0
+        if GENERAL:  # noqa: SIM102 - a constant alone: the open field's copy drops the block
+            if walls:
+                nw = walls_crossed(segments, rx, ry, qx, qy)
         reading, valid = sample(rad, d_read, fading[0, j], nw, rx, ry, ikey, k0 + j)
-        if three:
-            for a in range(2):
-                ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
-                nw = walls_crossed(segments, ax, ay, qx, qy) if walls else 0
-                za, ok = sample(
-                    rad, math.hypot(ax - qx, ay - qy), fading[1 + a, j], nw, ax, ay, ikey, k0 + j
-                )
-                aux[3 * a] = ax
-                aux[3 * a + 1] = ay
-                aux[3 * a + 2] = za if ok else np.nan
+        if GENERAL:  # noqa: SIM102 - (as above)
+            if three:
+                for a in range(2):
+                    ax, ay = antenna_position(rob, 1.0 - 2.0 * a, spacing)
+                    nw = walls_crossed(segments, ax, ay, qx, qy) if walls else 0
+                    za, ok = sample(
+                        rad,
+                        math.hypot(ax - qx, ay - qy),
+                        fading[1 + a, j],
+                        nw,
+                        ax,
+                        ay,
+                        ikey,
+                        k0 + j,
+                    )
+                    aux[3 * a] = ax
+                    aux[3 * a + 1] = ay
+                    aux[3 * a + 2] = za if ok else np.nan
         rh = rob.heading
         turning = rob.turn_left > 0
-        if open_field:  # Hot-Cold (the caller's constant): its code compiled into this loop
-            move, heading, halted, win, ind = hotcold_policy_step(
-                pol, st, bufr, reading, valid, rh, turning
-            )
-        else:
-            move, heading, halted, win, ind = policy_step_as(
-                pol.policy, pol, st, bufr, reading, valid, rx, ry, rh, aux, turning
-            )
+        move, heading, halted, win, ind = follower_step(
+            pol, st, bufr, reading, valid, rx, ry, rh, aux, turning
+        )
+        move, heading, halted, win, ind = signal_loss_rule(
+            pol, st, valid, rh, move, heading, halted, win, ind
+        )
         move, heading = safety_filter(saf, move, heading)
-        if row >= 0 and world:
-            left, right = ultrasonic_ranges(
-                segments,
-                rx,
-                ry,
-                rh,
-                drv.sensor_forward_m,
-                drv.sensor_lateral_m,
-                drv.sensor_half_angle_rad,
-                drv.sensor_range_m,
-            )
-        else:
+        if GENERAL:
             left = np.nan
             right = np.nan
-        events = 0
-        if world:
-            moved, events, _ = drive_world(rob, drv, saf, segments, move, heading, rh, no_trace)
+            if row >= 0 and world:
+                left, right = ultrasonic_ranges(
+                    segments,
+                    rx,
+                    ry,
+                    rh,
+                    drv.sensor_forward_m,
+                    drv.sensor_lateral_m,
+                    drv.sensor_half_angle_rad,
+                    drv.sensor_range_m,
+                )
+            events = 0
+            if world:
+                moved, events, _ = drive_world(rob, drv, saf, segments, move, heading, rh, no_trace)
+            else:
+                moved = drive(rob, drv, move, heading)
+            after_step(m, d_read, halted, win, ind)
+            if row >= 0:
+                out = traj[row, k0 + j]
+                out[T_TARGET_X] = tx
+                out[T_TARGET_Y] = ty
+                out[T_ROBOT_X] = rx
+                out[T_ROBOT_Y] = ry
+                out[T_DISTANCE] = d
+                out[T_RSSI] = reading if valid else np.nan
+                out[T_HALTED] = 1.0 if halted else 0.0
+                out[T_MOVED] = 1.0 if moved else 0.0
+                out[T_HEADING] = rh
+                out[T_LEFT] = left
+                out[T_RIGHT] = right
+                out[T_AVOIDANCES] = events
         else:
-            moved = drive(rob, drv, move, heading)
-        after_step(m, d_read, halted, win, ind)
-        if row >= 0:
-            traj[row, k0 + j, 0] = tx
-            traj[row, k0 + j, 1] = ty
-            traj[row, k0 + j, 2] = rx
-            traj[row, k0 + j, 3] = ry
-            traj[row, k0 + j, 4] = d
-            traj[row, k0 + j, 5] = reading if valid else np.nan
-            traj[row, k0 + j, 6] = 1.0 if halted else 0.0
-            traj[row, k0 + j, 7] = 1.0 if moved else 0.0
-            traj[row, k0 + j, 8] = rh
-            traj[row, k0 + j, 9] = left
-            traj[row, k0 + j, 10] = right
-            traj[row, k0 + j, 11] = events
+            drive(rob, drv, move, heading)
+            after_step(m, d_read, halted, win, ind)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records):
+def simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records):
     """All the runs of seed row ``s`` (run ``c·ns + s`` of setting ``c``), chunk by chunk:
     the seed's target path and fading draws are prepared once per chunk and read by each of
     its runs."""
@@ -268,7 +293,7 @@ def _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_record
             for j in range(nk):
                 fading[a, j] = normal(fkey, k0 + j)
         for c in range(nc):
-            _advance_run(
+            advance_run(
                 c,
                 c * ns + s,
                 k0,
@@ -283,34 +308,3 @@ def _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_record
                 no_trace,
             )
         k0 += nk
-
-
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def simulate_block(k_start, k_end, chunk, world, seed_records, setting_records, run_records):
-    """Run a block of ``nc`` settings × ``ns`` seeds (run ``c·ns + s``) from cycle
-    ``k_start`` to ``k_end`` (exclusive), in parallel over seeds: one thread start-up for
-    the whole segment; the state records carry over to the next segment.
-
-    ``world = (mobility, script, segments)``: a 1-element ``MOBILITY_DTYPE`` array (the
-    target's world is shared), its scripted waypoints, and the walls ``segments[n, 4]``
-    (empty in an open field). ``seed_records = (mobility_keys[ns], fading_keys[ns,
-    antennas], interference_keys[ns], target_state[ns, 8])``: the seeds' stream keys (one
-    fading stream per antenna that any run of the block has: 1 or 3) and the targets'
-    state. ``setting_records = (settings, radio, policy, safety, drive_params,
-    metrics_params)``, one entry per setting, read only: ``SETTING_DTYPE`` and the stages'
-    parameter records. ``run_records = (traj_rows, state, buf, robot, metrics, traj)``, one
-    entry per run: its row in ``traj[row, k, field]`` (or -1) and the records it advances.
-    """
-    for s in prange(seed_records[0].shape[0]):
-        # prange's index is unsigned: as int64 it selects the serial path's compiled seed loop
-        # (one compilation of the pipeline instead of two)
-        _simulate_seed(
-            np.int64(s), k_start, k_end, chunk, world, seed_records, setting_records, run_records
-        )
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def simulate_block_serial(k_start, k_end, chunk, world, seed_records, setting_records, run_records):
-    """:func:`simulate_block` on one thread (small blocks: no thread start-up)."""
-    for s in range(seed_records[0].shape[0]):
-        _simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)

@@ -281,7 +281,9 @@ class SimWorld:
             drive = SimDrive(
                 clock,
                 speed_mps=r.speed_kmh / 3.6,
-                rotation_rate_rad_s=rotation_rate(turn_s, math.radians(config.policy.phi_deg)),
+                rotation_rate_rad_s=rotation_rate(
+                    turn_s, math.radians(getattr(config.policy, "phi_deg", 137.0))
+                ),
                 x=rx,
                 y=ry,
                 heading=heading,

@@ -1,0 +1,232 @@
+"""Compiled entry points generated for the followers a run uses, cached by what they use.
+
+The engine's loop (``hotcold.sim.kernel``) and the controller's batch step
+(``hotcold.policies.core``) are templates: plain functions that call a global
+``follower_step``. For a set of followers, this module writes a small module of entry points
+(``simulate_block`` / ``simulate_block_serial``, or ``step_batch``) in which each template is
+bound to one follower's compiled step (:func:`bind`: the template's code with its globals
+plus the step) and compiled for it alone. A run thus compiles the followers it uses and no
+other, and every follower's step is compiled into its own loop (inlined when it asks for
+it, as Hot-Cold's does).
+
+The generated module's file name is a hash of its text and of every source it compiles: the
+template modules, each follower's module and whatever package modules those import (the
+``hotcold._jit_cache`` digest of the shared compiled modules names the cache folder
+itself). Numba caches the entry points beside that file, so an edit to one follower's module
+gives the entry points that use it a new file and leaves every other one cached.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import itertools
+import os
+import sys
+import tempfile
+import threading
+import types
+from pathlib import Path
+from typing import Any
+
+from hotcold.policies.follower import Follower, get_follower
+
+__all__ = ["batch_module", "bind", "kernel_module", "registered_step", "source_digest"]
+
+_LOCK = threading.RLock()
+_COPIES = itertools.count(1)
+_MODULES: dict[str, types.ModuleType] = {}
+_TMP: Path | None = None
+
+_KERNEL_ARGS = (
+    "c, r, k0, nk, targets, fading, ikey, segments, setting_records, run_records, aux, no_trace"
+)
+_BLOCK_ARGS = "k_start, k_end, chunk, world, seed_records, setting_records, run_records"
+_BATCH_ARGS = (
+    "params, state, buf, readings, x, y, heading, out_move, out_heading, out_halted, "
+    "out_indication, aux, turning, out_window"
+)
+
+
+def bind(template: types.FunctionType, **names: Any) -> types.FunctionType:
+    """``template`` with its module's globals plus ``names``: the same code, resolving
+    ``names`` (for example ``follower_step``) to the given objects when numba compiles it."""
+    scope = dict(template.__globals__)
+    scope.update(names)
+    # a code object of its own (code objects compare by content: the name makes it differ):
+    # numba keeps what it derived from a function's bytecode, the globals it resolved
+    # included, per code object, so two copies must not share one
+    code = template.__code__.replace(co_name=f"{template.__name__}_{next(_COPIES)}")
+    fn = types.FunctionType(
+        code, scope, template.__name__, template.__defaults__, template.__closure__
+    )
+    fn.__qualname__ = template.__qualname__
+    fn.__doc__ = template.__doc__
+    fn.__module__ = template.__module__
+    return fn
+
+
+def registered_step(name: str) -> Any:
+    """The compiled step of the follower registered as ``name`` (generated modules call it
+    at import to bind their templates)."""
+    return get_follower(name).step
+
+
+def _module_file(obj: Any) -> Path | None:
+    target = getattr(obj, "py_func", obj)
+    try:
+        f = inspect.getsourcefile(target)
+    except TypeError:
+        return None
+    return Path(f).resolve() if f else None
+
+
+def source_digest(spec: Follower) -> str:
+    """A hash of the sources a follower's compiled code depends on: the files of its step
+    and of its options, and every package module they import (transitively)."""
+    from hotcold._jit_cache import dependency_closure
+
+    files = {f for f in (_module_file(spec.step), _module_file(spec.options)) if f is not None}
+    h = hashlib.sha256()
+    for f in sorted(dependency_closure(files)):
+        h.update(str(f).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _folder() -> Path:
+    global _TMP
+    from hotcold import _jit_cache
+
+    base = _jit_cache.folder()
+    if base is not None:
+        out = base / "generated"
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            return out
+        except OSError:
+            pass
+    if _TMP is None:  # no writable cache: a folder of this process (compiled in memory)
+        _TMP = Path(tempfile.mkdtemp(prefix="hotcold-generated-"))
+    return _TMP
+
+
+def _load(kind: str, text: str, specs: list[Follower]) -> types.ModuleType:
+    h = hashlib.sha256(text.encode())
+    for spec in specs:
+        h.update(spec.name.encode())
+        h.update(source_digest(spec).encode())
+    key = f"{kind}_{h.hexdigest()[:20]}"
+    with _LOCK:
+        mod = _MODULES.get(key)
+        if mod is not None:
+            return mod
+        path = _folder() / f"{key}.py"
+        if not path.is_file():
+            # written once, never replaced: numba's cache index is keyed by the file's time
+            tmp = path.with_name(f".{key}.{os.getpid()}.{threading.get_ident()}.tmp")
+            tmp.write_text(text, encoding="utf-8")
+            try:
+                os.link(tmp, path)
+            except FileExistsError:
+                pass  # another process wrote the same text first
+            except OSError:
+                os.replace(tmp, path)  # a file system without hard links
+            finally:
+                tmp.unlink(missing_ok=True)
+        name = f"hotcold._generated.{key}"
+        module_spec = importlib.util.spec_from_file_location(name, path)
+        assert module_spec is not None and module_spec.loader is not None
+        mod = importlib.util.module_from_spec(module_spec)
+        sys.modules[name] = mod
+        module_spec.loader.exec_module(mod)
+        _MODULES[key] = mod
+        return mod
+
+
+_HEADER = '''"""Generated by hotcold.policies.codegen for: {what}. Do not edit: the file's name is a
+hash of its text and of the sources it compiles."""
+
+import numpy as np
+from numba import njit, prange
+
+from hotcold.policies.codegen import bind, registered_step
+'''
+
+
+def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.ModuleType:
+    """The engine's entry points for the followers ``specs`` (follower ``i`` is
+    ``settings.follower == i``), compiling the loop of follower ``i`` in the open field
+    (``(i, True)`` in ``paths``: no world, one antenna, no trajectory) and/or in general
+    (``(i, False)``)."""
+    lines = [_HEADER.format(what="the engine, " + ", ".join(s.name for s in specs))]
+    lines.append("from hotcold.sim import kernel as _k\n")
+    for i, spec in enumerate(specs):
+        lines.append(f"_step_{i} = registered_step({spec.name!r})")
+        for open_field in (True, False):
+            if (i, open_field) in paths:
+                tag = "open" if open_field else "general"
+                lines.append(
+                    f"_cycles_{i}_{tag} = njit(nogil=True, error_model='numpy')(\n"
+                    f"    bind(_k.run_cycles, follower_step=_step_{i}, GENERAL={not open_field})\n"
+                    ")"
+                )
+    lines.append("\n\n@njit(nogil=True, error_model='numpy')")
+    lines.append(f"def _advance_run({_KERNEL_ARGS}):")
+    lines.append("    setting = setting_records[0][c]")
+    lines.append("    params = setting_records[2]")
+    lines.append("    states = run_records[1]")
+    lines.append("    open_field = _k.in_open_field(setting, run_records[0][r])")
+    lines.append("    f = setting.follower")
+    first = True
+    for i in range(len(specs)):
+        for open_field in (True, False):
+            if (i, open_field) not in paths:
+                continue
+            tag = "open" if open_field else "general"
+            cond = f"f == {i} and {'' if open_field else 'not '}open_field"
+            lines.append(f"    {'if' if first else 'elif'} {cond}:")
+            lines.append(
+                f"        _cycles_{i}_{tag}(params[{i}][c], states[{i}][r], c, r, k0, nk, targets, "
+                "fading, ikey, segments, setting_records, run_records, aux, no_trace)"
+            )
+            first = False
+    lines.append(
+        "\n\n_seed = njit(nogil=True, error_model='numpy')("
+        "bind(_k.simulate_seed, advance_run=_advance_run))"
+    )
+    lines.append(
+        f"""
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def simulate_block({_BLOCK_ARGS}):
+    for s in prange(seed_records[0].shape[0]):
+        # prange's index is unsigned: as int64 it selects the serial path's compiled seed
+        # loop (one compilation of the pipeline instead of two)
+        _seed(np.int64(s), k_start, k_end, chunk, world, seed_records, setting_records,
+              run_records)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def simulate_block_serial({_BLOCK_ARGS}):
+    for s in range(seed_records[0].shape[0]):
+        _seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)
+"""
+    )
+    return _load("kernel", "\n".join(lines) + "\n", specs)
+
+
+def batch_module(spec: Follower) -> types.ModuleType:
+    """The controller's ``step_batch`` for one follower (``hotcold.policies.core``)."""
+    text = (
+        _HEADER.format(what=f"the controller, {spec.name}")
+        + "from hotcold.policies import core as _core\n\n"
+        + f"_step = registered_step({spec.name!r})\n"
+        + "_batch = njit(nogil=True, error_model='numpy')("
+        + "bind(_core.decide_batch, follower_step=_step))\n\n\n"
+        + '@njit(cache=True, nogil=True, error_model="numpy")\n'
+        + f"def step_batch({_BATCH_ARGS}):\n"
+        + f"    _batch({_BATCH_ARGS})\n"
+    )
+    return _load("batch", text, [spec])
