@@ -14,6 +14,7 @@ from hotcold.cli.compare import compare
 from hotcold.cli.demo import demo
 from hotcold.cli.follow import follow
 from hotcold.cli.iot import keys_app, node, platform, tokens_app
+from hotcold.cli.policies import app as policies_app
 from hotcold.cli.reproduce import reproduce
 from hotcold.cli.simulate import simulate
 from hotcold.cli.sweep import sweep
@@ -60,6 +61,11 @@ app.command("reproduce", short_help="Regenerate section 5.1: figures, claims and
     reproduce
 )
 app.command("sweep", short_help="Run a parameter grid to a resumable table (Dask).")(sweep)
+app.add_typer(
+    policies_app,
+    name="policies",
+    short_help="List the followers and show each one's options (built-in or a user's).",
+)
 app.command("tune", short_help="Find the best (SWS, φ) for each condition by simulation.")(tune)
 app.command(
     "compare", short_help="Compare every follower over σ and speed, paired, with its costs."

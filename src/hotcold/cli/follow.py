@@ -15,6 +15,12 @@ from typing import Annotated, Any
 import typer
 
 from hotcold.cli.options import finite_float, output_file
+from hotcold.cli.policies import (
+    PolicyModuleOption,
+    PolicyOptionOption,
+    load_modules,
+    parse_policy_options,
+)
 from hotcold.registry import ESTIMATORS, PRESETS
 
 __all__ = ["EXIT_FAULT", "follow", "parse_rssi"]
@@ -87,6 +93,15 @@ def follow(
             "node:URL (a sensor node's service).",
         ),
     ] = "sim",
+    policy: Annotated[
+        str | None,
+        typer.Option(
+            help="The follower (default: the preset's, Hot-Cold); hotcold policies list "
+            "names them all."
+        ),
+    ] = None,
+    policy_module: PolicyModuleOption = None,
+    policy_option: PolicyOptionOption = None,
     drive: Annotated[
         DriveKind, typer.Option(help="Drive and range sensors: sim, or ev3 (a LEGO EV3).")
     ] = DriveKind.sim,
@@ -188,7 +203,11 @@ def follow(
             "--drive sim",
             param_hint="--drive",
         )
+    load_modules(policy_module)
     overrides: dict[str, Any] = {"policy": {}, "robot": {}, "radio": {}}
+    if policy is not None:
+        overrides["policy"]["name"] = policy
+    overrides["policy"].update(parse_policy_options(policy_option))
     for key, value in (
         ("sws", sws),
         ("phi_deg", phi),

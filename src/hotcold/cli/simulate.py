@@ -11,11 +11,17 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from hotcold.cli.options import announce_compile, finite_float
+from hotcold.cli.policies import (
+    PolicyModuleOption,
+    PolicyOptionOption,
+    load_modules,
+    parse_policy_options,
+)
+from hotcold.policies.follower import follower_names
 from hotcold.registry import (
     ESTIMATORS,
     HOTCOLD_VARIANTS,
     MOBILITY_MODELS,
-    POLICIES,
     PRESETS,
     SIGNAL_LOSS_RULES,
 )
@@ -25,8 +31,7 @@ if TYPE_CHECKING:
 
 __all__ = ["simulate"]
 
-# the choices come from the registry; the simulator itself is imported only when it runs
-Policy = StrEnum("Policy", {n: n for n in POLICIES})
+# the choices come from the registries; the simulator itself is imported only when it runs
 Radio = StrEnum("Radio", {n: n for n in PRESETS})
 Estimator = StrEnum("Estimator", {n: n for n in ESTIMATORS})
 Variant = StrEnum("Variant", {n: n for n in HOTCOLD_VARIANTS})
@@ -36,7 +41,16 @@ Mobility = StrEnum("Mobility", {n: n for n in MOBILITY_MODELS if n != "scripted"
 
 def simulate(
     ctx: typer.Context,
-    policy: Annotated[Policy, typer.Option(help="Tracker policy.")] = Policy.hotcold,
+    policy: Annotated[
+        str,
+        typer.Option(
+            help="The follower: "
+            + ", ".join(follower_names())
+            + ", or one that --policy-module registers (hotcold policies list)."
+        ),
+    ] = "hotcold",
+    policy_module: PolicyModuleOption = None,
+    policy_option: PolicyOptionOption = None,
     sws: Annotated[int, typer.Option(min=1, max=1000, help="Samples window size.")] = 4,
     phi: Annotated[
         float,
@@ -107,8 +121,8 @@ def simulate(
     on_signal_loss: Annotated[
         SignalLoss,
         typer.Option(
-            help="What a robot does once the signal is lost (no reading): stand, turn back "
-            "180°, or carry on."
+            help="What a robot does once the signal is lost (no reading): carry on "
+            "(continue), stand (stop) or turn back 180° (reverse)."
         ),
     ] = SignalLoss.stop,
     config: Annotated[
@@ -134,7 +148,7 @@ def simulate(
         "robot": {"speed_kmh": robot_speed},
         "mobility": {"speed_kmh": target_speed, "model": mobility.value},
         "policy": {
-            "name": policy.value,
+            "name": policy,
             "sws": sws,
             "phi_deg": phi,
             "estimator": estimator.value,
@@ -145,23 +159,32 @@ def simulate(
     }
     if variant is not None:
         overrides["policy"]["variant"] = variant.value
+    load_modules(policy_module)
+    own = parse_policy_options(policy_option)
     if turn_cycles is not None:
         overrides["robot"]["turn_cycles"] = turn_cycles
     import numpy as np
+    from pydantic import ValidationError
 
     from hotcold.errors import ConfigError
     from hotcold.sim import KPI_COLUMNS, SimConfig, load_config
     from hotcold.sim import simulate as run_simulation
+    from hotcold.sim.config import explain_validation
 
     try:
         if config is not None:
             base = load_config(config, preset=radio.value)
-            overrides = _only_given(overrides, given)
+            overrides = _with_own(_only_given(overrides, given), own)
             cfg = base.with_(**overrides)
         else:
             # the options' defaults are the paper's values: only those given override a
             # preset (the prototype preset has values of its own)
-            cfg = SimConfig.preset(radio.value, **_only_given(overrides, given))
+            cfg = SimConfig.preset(radio.value, **_with_own(_only_given(overrides, given), own))
+    except ValidationError as exc:
+        raise typer.BadParameter(
+            explain_validation(exc, SimConfig),
+            param_hint="--config" if config is not None else None,
+        ) from None
     except (ConfigError, ValueError) as exc:
         raise typer.BadParameter(
             str(exc), param_hint="--config" if config is not None else None
@@ -222,6 +245,13 @@ def _write_json(cfg, table, summary, link, seed: int, runs: int, seconds: float)
 TABLE_ROWS = 20
 
 
+def _with_own(overrides: dict[str, Any], own: dict[str, Any]) -> dict[str, Any]:
+    """``-O KEY=VALUE`` options on top of the policy overrides."""
+    if own:
+        overrides = {**overrides, "policy": {**overrides.get("policy", {}), **own}}
+    return overrides
+
+
 def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
     """Keep the overrides whose command-line option was given explicitly."""
     option_of = {
@@ -262,8 +292,13 @@ def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float
 
     console = Console()
     p = cfg.policy
+    what = (
+        f"{p.name} (SWS {p.sws}, φ {p.phi_deg:g}°, {p.estimator})"
+        if hasattr(p, "sws") and hasattr(p, "phi_deg")
+        else p.name
+    )
     title = (
-        f"{p.name} (SWS {p.sws}, φ {p.phi_deg:g}°, {p.estimator}) · radio {cfg.radio.model} · "
+        f"{what} · radio {cfg.radio.model} · "
         f"σ {cfg.radio.sigma_db:g} dB · robot {cfg.robot.speed_kmh:g} km/h · "
         f"target {cfg.mobility.speed_kmh:g} km/h · {cfg.cycles} cycles"
     )

@@ -16,7 +16,9 @@ from hotcold.cli.options import (
     nonempty_path,
     output_file,
 )
+from hotcold.cli.policies import PolicyModuleOption, load_modules
 from hotcold.cli.reproduce import check_scheduler
+from hotcold.policies.follower import follower_names
 
 __all__ = ["sweep"]
 
@@ -99,7 +101,15 @@ def sweep(
         ),
     ] = None,
     preset: Annotated[str | None, typer.Option(help="reference,paper")] = None,
-    policy: Annotated[str | None, typer.Option(help="hotcold,trilateration,static")] = None,
+    policy: Annotated[
+        str | None,
+        typer.Option(
+            help="Followers, e.g. hotcold,trilateration,static (any of "
+            + ", ".join(follower_names())
+            + ", or one that --policy-module registers)."
+        ),
+    ] = None,
+    policy_module: PolicyModuleOption = None,
     sws: Annotated[str | None, typer.Option(help="Samples window sizes, e.g. 1,2,3")] = None,
     sigma: Annotated[str | None, typer.Option(help="Shadowing σ values [dB], e.g. 0,2,4")] = None,
     robot_speed: Annotated[str | None, typer.Option(help="Robot speeds [km/h]")] = None,
@@ -131,6 +141,7 @@ def sweep(
 
     output_file(out, "--out", (".parquet", ".csv"))
     scheduler = check_scheduler(scheduler)
+    load_modules(policy_module)  # before the workers start: they inherit it
     spec: dict[str, Any] = {}
     if grid_file is not None:
         try:
