@@ -7,7 +7,7 @@ with 100, 300, 1,000 and 3,000 particles, the gradient follower, the static cont
 the median over the repeats, the policies interleaved within every repeat so that they share
 the machine's load:
 
-  step        the compiled ``policy_step`` alone, in a compiled loop of 4,000 cycles: a
+  step        the follower's compiled step alone, in a compiled loop of 4,000 cycles: a
               robot closes on a target walking at 0.5 m/cycle, fading σ = 4 dB, the robot
               driven by its own decisions (so the filter resamples and probes as it would)
   controller  ``Controller.step`` from Python, one reading and pose per call, 2,000 calls:
@@ -33,7 +33,8 @@ import numpy as np
 from numba import njit
 
 from hotcold.policies import Controller, PolicyConfig, Pose, pack_policy
-from hotcold.policies.core import STATE_DTYPE, policy_step
+from hotcold.policies.codegen import bind
+from hotcold.policies.core import signal_loss_rule
 from hotcold.radio import RadioConfig, mean_rss
 from hotcold.rng import STREAM_FADING, STREAM_POLICY, normal, stream_key
 from hotcold.sim import SimConfig, simulate
@@ -46,8 +47,12 @@ BROADCAST_S = 0.5  # 2 Hz
 PI_SLOWDOWN = (4.0, 6.0)  # assumed: a Pi 4 core against this machine's
 
 
-@njit(cache=True)
-def _closed_loop(params, state, buf, cycles, sigma, fading_key) -> float:
+def follower_step(p, s, buf, reading, valid, x, y, h, aux, turning):  # pragma: no cover
+    """Placeholder: bound to each follower's compiled step (``hotcold.policies.codegen``)."""
+    raise NotImplementedError
+
+
+def _closed_loop_template(params, state, buf, cycles, sigma, fading_key, intercept, slope):
     """``cycles`` decisions of one robot following a walking target; returns a checksum
     (the robot's final x) so the loop cannot be optimised away."""
     p = params[0]
@@ -61,12 +66,24 @@ def _closed_loop(params, state, buf, cycles, sigma, fading_key) -> float:
         tx = 32.0 * math.cos(a) - 32.0
         ty = 32.0 * math.sin(a)
         d = math.hypot(rx - tx, ry - ty)
-        z = mean_rss(p.pf_intercept_dbm, p.pf_slope_db, d) + sigma * normal(fading_key, k)
-        move, h, _, _, _ = policy_step(p, s, b, z, True, rx, ry, h, aux, False)
+        z = mean_rss(intercept, slope, d) + sigma * normal(fading_key, k)
+        move, new_h, halted, win, ind = follower_step(p, s, b, z, True, rx, ry, h, aux, False)
+        move, h, _, _, _ = signal_loss_rule(p, s, True, h, move, new_h, halted, win, ind)
         if move:
             rx += math.cos(h)
             ry += math.sin(h)
     return rx
+
+
+_LOOPS: dict[str, object] = {}
+
+
+def _closed_loop(cfg: PolicyConfig):
+    """The closed loop compiled for ``cfg``'s follower (once per follower)."""
+    spec = cfg.spec()
+    if spec.name not in _LOOPS:
+        _LOOPS[spec.name] = njit(bind(_closed_loop_template, follower_step=spec.step))
+    return _LOOPS[spec.name]
 
 
 POLICIES = {
@@ -74,22 +91,23 @@ POLICIES = {
     "static": {"name": "static"},
     "trilateration (moving_lsq)": {"name": "trilateration"},
     "gradient": {"name": "gradient"},
-    "particle filter, 100": {"name": "particle_filter", "pf_particles": 100},
-    "particle filter, 300": {"name": "particle_filter", "pf_particles": 300},
-    "particle filter, 1000": {"name": "particle_filter", "pf_particles": 1000},
-    "particle filter, 3000": {"name": "particle_filter", "pf_particles": 3000},
+    "particle filter, 100": {"name": "particle_filter", "particles": 100},
+    "particle filter, 300": {"name": "particle_filter", "particles": 300},
+    "particle filter, 1000": {"name": "particle_filter", "particles": 1000},
+    "particle filter, 3000": {"name": "particle_filter", "particles": 3000},
 }
 
 
 def time_step(cfg: PolicyConfig, rep: int) -> float:
     """Seconds per compiled decision."""
     params = pack_policy(cfg, LINK)[None]
-    state = np.zeros(1, dtype=STATE_DTYPE)
+    state = np.zeros(1, dtype=cfg.spec().state_dtype())
     state["rng_key"] = stream_key(rep, STREAM_POLICY)
     buf = np.zeros((1, cfg.buffer_size()))
     key = np.uint64(stream_key(rep, STREAM_FADING))
+    loop = _closed_loop(cfg)
     t0 = time.perf_counter()
-    _closed_loop(params, state, buf, STEP_CYCLES, SIGMA, key)
+    loop(params, state, buf, STEP_CYCLES, SIGMA, key, LINK.intercept_dbm, LINK.slope_db)
     return (time.perf_counter() - t0) / STEP_CYCLES
 
 

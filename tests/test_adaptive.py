@@ -17,9 +17,9 @@ from hotcold.policies.adaptive import (
     estimate_sigma_series,
     select_column,
 )
+from hotcold.policies.adaptive import FOLLOWER as ADAPTIVE
 from hotcold.policies.adaptive_table import AdaptiveEntry, default_table, load_table
 from hotcold.policies.config import pack_policy
-from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE
 from hotcold.sim import SimConfig, simulate
 
 SPEEDS_KMH = (3.6, 7.2, 10.8, 14.4, 18.0)
@@ -27,13 +27,13 @@ SIGMAS_DB = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
 def _params(policy: PolicyConfig, link) -> np.ndarray:
-    p = np.zeros(1, dtype=PARAMS_DTYPE)
+    p = np.zeros(1, dtype=ADAPTIVE.params_dtype())
     p[0] = pack_policy(policy, link)
     return p
 
 
 def _estimate(p, z, x, y) -> np.ndarray:
-    st = np.zeros(1, dtype=STATE_DTYPE)
+    st = np.zeros(1, dtype=ADAPTIVE.state_dtype())
     out = np.zeros(z.shape[0])
     estimate_sigma_series(p[0], st[0], z, x, y, out)
     return out
@@ -55,7 +55,7 @@ def test_block_fit_equals_plain_least_squares_with_its_rank():
     rng = np.random.default_rng(5)
     cfg = SimConfig.paper()
     link = cfg.radio.link_budget()
-    p = _params(PolicyConfig(name="adaptive", adaptive_target_step_m=0.0), link)
+    p = _params(PolicyConfig(name="adaptive", target_step_m=0.0), link)
     for case in range(20):
         m = BLOCK_READINGS
         heading = np.cumsum(rng.choice([0.0, 2.4], size=m))
@@ -141,7 +141,7 @@ def test_drift_correction_removes_the_bias_of_a_fast_robot_near_its_target():
     z = link.rss_dbm(np.hypot(x, y)) + rng.normal(0, 1.0, n)
     raw = _raw_block_sigma(z, x, y)
     assert raw > 1.15
-    p = _params(PolicyConfig(name="adaptive", adaptive_max_ratio=1.0), link)
+    p = _params(PolicyConfig(name="adaptive", max_ratio=1.0), link)
     assert _estimate(p, z, x, y)[-1] == pytest.approx(1.0, rel=0.05)
 
 
@@ -152,9 +152,7 @@ def _table(*rows):
 def test_select_column_hysteresis():
     table = _table((1.0, 0.0, 1, 137.0), (1.0, 2.0, 3, 137.0), (1.0, 4.0, 6, 137.0))
     link = SimConfig.paper().radio.link_budget()
-    p = _params(
-        PolicyConfig(name="adaptive", adaptive_table=table, adaptive_hysteresis_db=0.3), link
-    )[0]
+    p = _params(PolicyConfig(name="adaptive", table=table, hysteresis_db=0.3), link)[0]
     # from column 1 (σ 2): midpoints 1 and 3, so switching needs < 0.7 or > 3.3
     assert select_column(p, 1, 3.2) == 1
     assert select_column(p, 1, 3.31) == 2
@@ -176,10 +174,10 @@ def _switches(hyst: float, tau: float, sigma_true: float, seed: int = 0) -> tupl
     link = SimConfig.paper().radio.link_budget()
     pol = PolicyConfig(
         name="adaptive",
-        adaptive_table=table,
-        adaptive_hysteresis_db=hyst,
-        adaptive_min_blocks=5,
-        adaptive_tau=tau,
+        table=table,
+        hysteresis_db=hyst,
+        min_blocks=5,
+        tau=tau,
     )
     batch = ControllerBatch(pol, link, 1)
     rng = np.random.default_rng(seed)
@@ -215,7 +213,7 @@ def test_one_entry_table_equals_plain_hotcold(variant):
             base.with_(
                 policy={
                     "name": "adaptive",
-                    "adaptive_table": [e.model_dump() for e in table],
+                    "table": [e.model_dump() for e in table],
                     "rotation": "cw",
                 }
             )
@@ -245,8 +243,8 @@ def test_adaptive_follows_its_table_in_a_simulation():
     for sigma, want in ((0.0, 1), (6.0, 8)):
         pol = PolicyConfig(
             name="adaptive",
-            adaptive_table=table,
-            adaptive_initial_sigma_db=3.1 if sigma == 0.0 else 2.9,
+            table=table,
+            initial_sigma_db=3.1 if sigma == 0.0 else 2.9,
         )
         batch = ControllerBatch(pol, link, 1)
         rng = np.random.default_rng(1)

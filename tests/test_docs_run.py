@@ -147,11 +147,22 @@ def _example_4(out: str) -> None:
     assert "may not ingest: HTTP 403" in out
 
 
+def _example_5(out: str) -> None:
+    lines = out.splitlines()
+    hc, mine = _numbers(lines[1])[0], _numbers(lines[2])[0]
+    diff, half = _numbers(lines[3])
+    assert abs(diff - (mine - hc)) <= 0.011  # printed to 2 decimals
+    assert half > 0
+    decisions = ast.literal_eval(lines[4].removeprefix("Controller: "))
+    assert len(decisions) == 6 and decisions[-1][2] is True  # -30 dBm: halted
+
+
 EXAMPLE_CHECKS = {
     "01_compare_followers.py": _example_1,
     "02_sweep_and_figure.py": _example_2,
     "03_your_robot.py": _example_3,
     "04_sensor_node.py": _example_4,
+    "05_your_follower.py": _example_5,
 }
 EXAMPLES = sorted((ROOT / "examples").glob("[0-9][0-9]_*.py"))
 

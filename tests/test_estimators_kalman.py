@@ -14,7 +14,7 @@ filterpy_kalman = pytest.importorskip("filterpy.kalman")
 
 from hotcold.estimators import ESTIMATORS, estimator_add, estimator_value  # noqa: E402
 from hotcold.policies import ControllerBatch, PolicyConfig  # noqa: E402
-from hotcold.policies.core import PARAMS_DTYPE, STATE_DTYPE  # noqa: E402
+from hotcold.policies.hotcold import FOLLOWER as HOTCOLD  # noqa: E402
 from hotcold.radio import RadioConfig  # noqa: E402
 
 
@@ -47,11 +47,11 @@ def _readings(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _records(q: float, r: float) -> tuple[np.ndarray, np.ndarray]:
-    params = np.zeros(1, dtype=PARAMS_DTYPE)
+    params = np.zeros(1, dtype=HOTCOLD.params_dtype())
     params["estimator"] = ESTIMATORS["kalman"]
     params["kalman_q"] = q
     params["kalman_r"] = r
-    return params, np.zeros(1, dtype=STATE_DTYPE)
+    return params, np.zeros(1, dtype=HOTCOLD.state_dtype())
 
 
 @pytest.mark.parametrize("q", [1.0, 0.1, 7.5])

@@ -52,7 +52,7 @@ def test_plane_fit_refuses_collinear_and_too_narrow_tracks() -> None:
 
 def test_window_must_span_a_dither_period() -> None:
     with pytest.raises(ValidationError, match="gr_window"):
-        PolicyConfig(name="gradient", gr_window=6, gr_leg=4)
+        PolicyConfig(name="gradient", window=6, dither_leg=4)
 
 
 @pytest.mark.parametrize("start", [(0.0, 0.0), (40.0, 30.0), (-10.0, 25.0)])

@@ -12,7 +12,7 @@ import pytest
 from numba import njit
 
 from hotcold.policies import Controller, ControllerBatch, PolicyConfig, Pose, pack_policy
-from hotcold.policies.core import STATE_DTYPE
+from hotcold.policies.particle import FOLLOWER as PARTICLE
 from hotcold.policies.particle import _resample, _update
 from hotcold.radio import RadioConfig
 from hotcold.rng import STREAM_POLICY, stream_key, uniform
@@ -20,7 +20,7 @@ from hotcold.sim import SimConfig, simulate
 from replay_helpers import replay_through_controller
 
 LINK = RadioConfig().link_budget()
-SHARP = {"pf_sigma_db": 1.0, "pf_accel": 0.01, "pf_jitter": 0.01}
+SHARP = {"sigma_db": 1.0, "accel": 0.01, "jitter": 0.01}
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -51,9 +51,9 @@ def _resample_rows(params, state, parts):
 
 
 def test_systematic_resampling_matches_a_plain_reference() -> None:
-    cfg = PolicyConfig(name="particle_filter", pf_particles=50, pf_roughen=0.0)
+    cfg = PolicyConfig(name="particle_filter", particles=50, roughen=0.0)
     params = pack_policy(cfg, LINK)[None]
-    state = np.zeros(1, dtype=STATE_DTYPE)
+    state = np.zeros(1, dtype=PARTICLE.state_dtype())
     state["rng_key"] = stream_key(7, STREAM_POLICY)
     rng = np.random.default_rng(0)
     parts = np.empty((50, 5))
@@ -79,7 +79,7 @@ def _loglik(params, parts, reading, x, y):
 
 
 def test_likelihood_is_the_log_normal_shadowing_density_in_db() -> None:
-    cfg = PolicyConfig(name="particle_filter", pf_sigma_db=3.0)
+    cfg = PolicyConfig(name="particle_filter", sigma_db=3.0)
     params = pack_policy(cfg, LINK)[None]
     parts = np.zeros((4, 5))
     parts[:, 0] = [2.0, 5.0, 10.0, 40.0]
@@ -92,7 +92,7 @@ def test_likelihood_is_the_log_normal_shadowing_density_in_db() -> None:
 
 
 def test_one_deep_fade_is_skipped_and_two_in_a_row_reinitialise() -> None:
-    ctl = ControllerBatch(PolicyConfig(name="particle_filter", pf_particles=200), LINK)
+    ctl = ControllerBatch(PolicyConfig(name="particle_filter", particles=200), LINK)
     ctl.reset(seed=1)
     z = float(LINK.rss_dbm(10.0))
     for k in range(5):
@@ -130,14 +130,14 @@ def test_engine_and_controller_run_the_same_filter() -> None:
         cycles=120,
         radio={"sigma_db": 3.0},
         robot={"turn_cycles": 0},
-        policy={"name": "particle_filter", "pf_particles": 200},
+        policy={"name": "particle_filter", "particles": 200},
     )
     replay_through_controller(cfg, 5)
 
 
 def test_the_filter_draws_from_its_own_stream() -> None:
     base = SimConfig.paper(cycles=150, radio={"sigma_db": 4.0})
-    pf = base.with_(policy={"name": "particle_filter", "pf_particles": 100})
+    pf = base.with_(policy={"name": "particle_filter", "particles": 100})
     alone = simulate(base, range(1, 5)).columns
     mixed = simulate([base, pf], range(1, 5)).columns
     for col in ("avg_distance_m", "cycles_in_range", "decisions"):

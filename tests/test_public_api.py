@@ -104,15 +104,28 @@ def test_the_registry_names_the_choices_everywhere() -> None:
             ann = next(a for a in get_args(ann) if a is not type(None))
         return set(get_args(ann))
 
-    assert choices(PolicyConfig, "name") == set(registry.POLICIES)
-    assert choices(PolicyConfig, "estimator") == set(registry.ESTIMATORS)
-    assert choices(PolicyConfig, "variant") == set(registry.HOTCOLD_VARIANTS)
+    from hotcold.policies.follower import follower_names
+    from hotcold.policies.hotcold import HotColdConfig
+    from hotcold.policies.trilateration import TrilaterationConfig
+
+    followers = set(follower_names())
+    assert {"hotcold", "trilateration", "static", "adaptive"} <= followers
+    assert choices(HotColdConfig, "estimator") == set(registry.ESTIMATORS)
+    assert choices(HotColdConfig, "variant") == set(registry.HOTCOLD_VARIANTS)
+    assert choices(TrilaterationConfig, "design") == set(registry.TRILATERATION_DESIGNS)
     assert choices(PolicyConfig, "on_signal_loss") == set(registry.SIGNAL_LOSS_RULES)
     assert choices(MobilityConfig, "model") == set(registry.MOBILITY_MODELS)
     assert choices(SimConfig, "cycle_order") == set(registry.CYCLE_ORDERS)
-    assert choices(Grid, "policy") == set(registry.POLICIES)
+    assert Grid(policy=sorted(followers)).policy == sorted(followers)
+    with pytest.raises(ValueError, match="unknown follower 'nope'"):
+        Grid(policy=["nope"])
     assert choices(Grid, "preset") == set(registry.PRESETS)
-    assert {p.value for p in cli_simulate.Policy} == set(registry.POLICIES)
+    from typer.testing import CliRunner
+
+    from hotcold.cli import app
+
+    shown = CliRunner().invoke(app, ["simulate", "--help"], terminal_width=200).output
+    assert all(name in shown for name in followers)  # the help lists every follower
     assert {p.value for p in cli_simulate.Radio} == set(registry.PRESETS)
     for name in registry.PRESETS:
         assert isinstance(SimConfig.preset(name), SimConfig)

@@ -109,7 +109,7 @@ def test_probing_flips_stay_within_the_free_turn_limit() -> None:
 
 
 def test_three_probe_fix_is_exact_from_simultaneous_readings() -> None:
-    cfg = PolicyConfig(name="trilateration", trilateration="three_probe", halt_dbm=0.0)
+    cfg = PolicyConfig(name="trilateration", design="three_probe", halt_dbm=0.0)
     ctl = ControllerBatch(cfg, LINK)
     rng = np.random.default_rng(4)
     for _ in range(5):
@@ -126,7 +126,7 @@ def test_three_probe_fix_is_exact_from_simultaneous_readings() -> None:
 def test_three_antennas_leave_the_common_random_numbers_of_antenna_0_alone() -> None:
     base = SimConfig.reference(cycles=300, radio={"sigma_db": 2.0})
     hc = base.with_(policy={"sws": 3})
-    three = base.with_(policy={"name": "trilateration", "trilateration": "three_probe"})
+    three = base.with_(policy={"name": "trilateration", "design": "three_probe"})
     alone = simulate(hc, [1, 2]).runs
     beside = simulate([hc, three], [1, 2]).runs
     np.testing.assert_array_equal(alone.avg_distance_m, beside[beside.config == 0].avg_distance_m)

@@ -1,0 +1,83 @@
+"""Entry points generated per set of followers, and what their cache keys cover."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+import hotcold
+from hotcold import _jit_cache
+from hotcold.policies import codegen, get_follower
+from hotcold.policies.follower import follower_names
+
+PACKAGE = Path(hotcold.__file__).resolve().parent
+
+
+@pytest.fixture()
+def copy(tmp_path: Path) -> Path:
+    root = tmp_path / "hotcold"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__", "*.nb?"))
+    return root
+
+
+def _append(path: Path, text: str = "\n# an edit\n") -> None:
+    path.write_text(path.read_text() + text)
+
+
+def test_an_edit_to_a_follower_leaves_the_shared_cache_folder_alone(copy: Path) -> None:
+    before = _jit_cache.sources_digest(copy)
+    _append(copy / "policies" / "gradient.py")
+    _append(copy / "policies" / "trilateration.py")
+    assert _jit_cache.sources_digest(copy) == before
+    _append(copy / "radio.py")  # shared compiled code: a new folder
+    assert _jit_cache.sources_digest(copy) != before
+
+
+def test_every_follower_module_is_a_plug_in_and_no_shared_module_imports_one(copy: Path) -> None:
+    modules = {get_follower(n).options.__module__ for n in follower_names()}
+    files = {
+        copy.joinpath(*m.split(".")[1:]).with_suffix(".py")
+        for m in modules
+        if m.startswith("hotcold.")
+    }
+    assert len(files) == 6
+    for f in files:
+        assert "\n__hotcold_plugin__ = True" in f.read_text(), f
+    shared = set(_jit_cache.compiled_sources(copy))
+    assert not shared & files
+    assert copy / "policies" / "core.py" in shared and copy / "sim" / "kernel.py" in shared
+
+
+def test_a_followers_key_covers_the_modules_it_compiles_and_no_other(copy: Path) -> None:
+    closure = _jit_cache.dependency_closure({copy / "policies" / "adaptive.py"}, copy)
+    names = {p.relative_to(copy).as_posix() for p in closure}
+    # adaptive Hot-Cold compiles Hot-Cold's window logic and the estimators
+    assert {"policies/adaptive.py", "policies/hotcold.py", "estimators.py"} <= names
+    assert "policies/gradient.py" not in names and "policies/particle.py" not in names
+    hot = {
+        p.relative_to(copy).as_posix()
+        for p in _jit_cache.dependency_closure({copy / "policies" / "hotcold.py"}, copy)
+    }
+    assert "policies/adaptive.py" not in hot and "policies/trilateration.py" not in hot
+
+
+def test_generated_modules_name_only_their_followers_and_are_reused() -> None:
+    hot, tri = get_follower("hotcold"), get_follower("trilateration")
+    one = codegen.kernel_module([hot], {(0, True)})
+    assert codegen.kernel_module([hot], {(0, True)}) is one
+    text = Path(one.__file__).read_text()
+    assert "registered_step('hotcold')" in text and "trilateration" not in text
+    assert "_cycles_0_general" not in text  # only the loop a run needs
+    both = codegen.kernel_module([hot, tri], {(0, True), (1, False)})
+    assert Path(both.__file__).name != Path(one.__file__).name
+    assert "registered_step('trilateration')" in Path(both.__file__).read_text()
+
+
+def test_a_steps_own_code_is_not_cached_apart_from_its_entry_points() -> None:
+    # a cache=True step would be keyed by its own file alone and could keep stale code of
+    # the modules it calls; its code is cached inside the generated entry points instead
+    for name in follower_names():
+        step = get_follower(name).step
+        assert type(step._cache).__name__ == "NullCache", name
