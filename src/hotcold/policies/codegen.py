@@ -160,6 +160,8 @@ def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.
     ``settings.follower == i``), compiling the loop of follower ``i`` in the open field
     (``(i, True)`` in ``paths``: no world, one antenna, no trajectory) and/or in general
     (``(i, False)``)."""
+    from hotcold.sim.kernel import RUN_FOLLOWERS, SETTING_FOLLOWERS
+
     lines = [_HEADER.format(what="the engine, " + ", ".join(s.name for s in specs))]
     lines.append("from hotcold.sim import kernel as _k\n")
     for i, spec in enumerate(specs):
@@ -174,10 +176,8 @@ def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.
                 )
     lines.append("\n\n@njit(nogil=True, error_model='numpy')")
     lines.append(f"def _advance_run({_KERNEL_ARGS}):")
-    lines.append("    setting = setting_records[0][c]")
-    lines.append("    params = setting_records[2]")
-    lines.append("    states = run_records[1]")
-    lines.append("    open_field = _k.in_open_field(setting, run_records[0][r])")
+    lines.append("    setting = setting_records[_k.SETTING_SETTINGS][c]")
+    lines.append("    open_field = _k.in_open_field(setting, run_records[_k.RUN_TRAJ_ROWS][r])")
     lines.append("    f = setting.follower")
     first = True
     for i in range(len(specs)):
@@ -188,8 +188,11 @@ def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.
             cond = f"f == {i} and {'' if open_field else 'not '}open_field"
             lines.append(f"    {'if' if first else 'elif'} {cond}:")
             lines.append(
-                f"        _cycles_{i}_{tag}(params[{i}][c], states[{i}][r], c, r, k0, nk, targets, "
-                "fading, ikey, segments, setting_records, run_records, aux, no_trace)"
+                # literal positions: a tuple of records of several types is indexed by
+                # constants only
+                f"        _cycles_{i}_{tag}(setting_records[{SETTING_FOLLOWERS + i}][c], "
+                f"run_records[{RUN_FOLLOWERS + i}][r], c, r, k0, nk, targets, fading, "
+                "ikey, segments, setting_records, run_records, aux, no_trace)"
             )
             first = False
     lines.append(

@@ -352,15 +352,17 @@ class _World:
             segment = segment // chunk * chunk
         world = (self.mobility, self.script, self.segments)
         seed_records = (mobility_keys, fading_keys, interference_keys, target_state)
+        # flat tuples (kernel.SETTING_*, kernel.RUN_*): the fixed records, then the block's
+        # followers' parameter and state arrays
         setting_records = (
             self.settings,
             self.radio,
-            tuple(self.policy),
             self.safety,
             self.drive,
             self.metrics,
+            *self.policy,
         )
-        run_records = (traj_rows, tuple(states), buf, robot, metrics, traj)
+        run_records = (traj_rows, buf, robot, metrics, traj, *states)
         for k_start in range(0, w.cycles, segment):
             end = min(k_start + segment, w.cycles)
             block(k_start, end, chunk, world, seed_records, setting_records, run_records)

@@ -109,6 +109,15 @@ TRAJ_FIELDS = (
 ) = range(len(TRAJ_FIELDS))
 
 
+#: the records of ``setting_records`` (one entry per setting), by position: then one
+#: parameter array per follower of the block (``SETTING_FOLLOWERS + i``: follower ``i``). A
+#: flat tuple: numba's parallel loop does not take a tuple of arrays nested in its arguments
+SETTING_SETTINGS, SETTING_RADIO, SETTING_SAFETY, SETTING_DRIVE, SETTING_METRICS = range(5)
+SETTING_FOLLOWERS = 5
+#: the records of ``run_records`` (one entry per run): then one state array per follower
+RUN_TRAJ_ROWS, RUN_BUF, RUN_ROBOT, RUN_METRICS, RUN_TRAJ = range(5)
+RUN_FOLLOWERS = 5
+
 #: bound by ``hotcold.policies.codegen``: False in the loop of the runs in the open field,
 #: True in the general one (a constant of each compiled copy)
 GENERAL = True
@@ -155,8 +164,16 @@ def run_cycles(
     ``simulate_block``. A template (module docstring): ``GENERAL`` false says that the run
     has no world, one antenna and no trajectory, and the loop is specialised to it. ``aux`` (6
     values) and ``no_trace`` (0 × 2) are scratch arrays."""
-    settings, radio, policy, safety, drive_params, metrics_params = setting_records
-    traj_rows, states, buf, robot, metrics, traj = run_records
+    settings = setting_records[SETTING_SETTINGS]
+    radio = setting_records[SETTING_RADIO]
+    safety = setting_records[SETTING_SAFETY]
+    drive_params = setting_records[SETTING_DRIVE]
+    metrics_params = setting_records[SETTING_METRICS]
+    traj_rows = run_records[RUN_TRAJ_ROWS]
+    buf = run_records[RUN_BUF]
+    robot = run_records[RUN_ROBOT]
+    metrics = run_records[RUN_METRICS]
+    traj = run_records[RUN_TRAJ]
     setting = settings[c]
     target_first = setting.cycle_order == TARGET_MOVES_FIRST
     rad = radio[c]
