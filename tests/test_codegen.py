@@ -68,11 +68,15 @@ def test_generated_modules_name_only_their_followers_and_are_reused() -> None:
     one = codegen.kernel_module([hot], {(0, True)})
     assert codegen.kernel_module([hot], {(0, True)}) is one
     text = Path(one.__file__).read_text()
-    assert "registered_step('hotcold')" in text and "trilateration" not in text
+    assert "loop_function('hotcold', False)" in text and "trilateration" not in text
     assert "_cycles_0_general" not in text  # only the loop a run needs
     both = codegen.kernel_module([hot, tri], {(0, True), (1, False)})
     assert Path(both.__file__).name != Path(one.__file__).name
-    assert "registered_step('trilateration')" in Path(both.__file__).read_text()
+    assert "loop_function('trilateration', True)" in Path(both.__file__).read_text()
+    # each follower's loop is a module of its own, shared by every block that uses it
+    loop = codegen.loop_module(hot, False)
+    assert "registered_step('hotcold')" in Path(loop.__file__).read_text()
+    assert codegen.loop_module(hot, False) is loop
 
 
 def test_a_steps_own_code_is_not_cached_apart_from_its_entry_points() -> None:

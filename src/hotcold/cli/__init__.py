@@ -64,7 +64,7 @@ app.command("sweep", short_help="Run a parameter grid to a resumable table (Dask
 app.add_typer(
     policies_app,
     name="policies",
-    short_help="List the followers and show each one's options (built-in or a user's).",
+    short_help="List the followers; show a follower's options.",
 )
 app.command("tune", short_help="Find the best (SWS, φ) for each condition by simulation.")(tune)
 app.command(

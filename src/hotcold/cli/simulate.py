@@ -161,6 +161,14 @@ def simulate(
         overrides["policy"]["variant"] = variant.value
     load_modules(policy_module)
     own = parse_policy_options(policy_option)
+    if policy not in follower_names():
+        from hotcold.errors import ConfigError
+        from hotcold.policies.follower import get_follower
+
+        try:
+            get_follower(policy)
+        except ConfigError as exc:
+            raise typer.BadParameter(str(exc), param_hint="--policy") from None
     if turn_cycles is not None:
         overrides["robot"]["turn_cycles"] = turn_cycles
     import numpy as np

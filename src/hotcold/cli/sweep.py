@@ -137,7 +137,7 @@ def sweep(
     from hotcold.errors import ConfigError
     from hotcold.experiments.grid import Grid
     from hotcold.experiments.sweep import run_sweep
-    from hotcold.sim.config import explain_validation, read_json_or_toml
+    from hotcold.sim.config import error_keys, explain_validation, read_json_or_toml
 
     output_file(out, "--out", (".parquet", ".csv"))
     scheduler = check_scheduler(scheduler)
@@ -175,7 +175,7 @@ def sweep(
     try:  # every setting is validated before anything runs or is written
         grid.points()
     except ValidationError as exc:
-        keys = {".".join(map(str, e["loc"])) for e in exc.errors()}
+        keys = set(error_keys(exc))
         names = sorted({_name(_GRID_KEY_OF[k], given) for k in keys if k in _GRID_KEY_OF})
         hint = ", ".join(names) or "grid key 'overrides'"
         raise typer.BadParameter(explain_validation(exc), param_hint=hint) from exc

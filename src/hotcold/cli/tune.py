@@ -33,9 +33,10 @@ _OPTION_OF_FIELD = {
 def _option_of(exc) -> str:
     """The options whose values the validation error ``exc`` names (every grid option for
     a rule that spans fields)."""
+    from hotcold.sim.config import error_keys
+
     options = []
-    for err in exc.errors():
-        field = ".".join(str(p) for p in err["loc"])
+    for field in error_keys(exc):
         option = _OPTION_OF_FIELD.get(field, "--sigma/--robot-speed/--target-speed/--sws/--phi")
         if option not in options:
             options.append(option)

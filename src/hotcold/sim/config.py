@@ -25,7 +25,7 @@ from pydantic_core import PydanticCustomError
 
 from hotcold.errors import ConfigError
 from hotcold.mobility import Coordinate, MobilityConfig, start_position
-from hotcold.policies.follower import PolicyConfig, get_follower
+from hotcold.policies.follower import PolicyConfig, explain_options, get_follower
 from hotcold.radio import RadioConfig
 from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
 from hotcold.world.config import RobotGeometry, WorldConfig
@@ -35,6 +35,7 @@ __all__ = [
     "MetricsConfig",
     "RobotConfig",
     "SimConfig",
+    "error_keys",
     "load_config",
     "read_json_or_toml",
 ]
@@ -105,9 +106,21 @@ def _follower_options(value: Any) -> Any:
     if isinstance(value, PolicyConfig) or not isinstance(value, dict):
         return value
     try:
-        return PolicyConfig.parse(value)
+        spec = get_follower(value.get("name", "hotcold"))
     except ConfigError as exc:
-        raise PydanticCustomError("policy_options", "{text}", {"text": str(exc)}) from None
+        raise PydanticCustomError(
+            "policy_options", "{text}", {"text": str(exc), "keys": ["policy.name"]}
+        ) from None
+    try:
+        return spec.options.model_validate(value)
+    except ValidationError as exc:
+        # one error that says it all, and the keys it names (for callers that map keys to
+        # their options)
+        keys = [".".join(["policy", *map(str, e["loc"])]) for e in exc.errors()]
+        text = explain_options(exc, spec.options, "policy")
+        raise PydanticCustomError(
+            "policy_options", "{text}", {"text": text, "keys": keys}
+        ) from None
 
 
 #: a follower's options: a mapping is validated by the model of the follower it names
@@ -276,6 +289,19 @@ def _merge_policy(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
             fields = {}  # an unknown name: validation says so
         base = {k: v for k, v in base.items() if k in fields}
     return {**base, **over}
+
+
+def error_keys(exc: ValidationError) -> list[str]:
+    """The dotted configuration keys that the errors of ``exc`` name (a follower's options
+    included: ``policy.sws``)."""
+    keys: list[str] = []
+    for err in exc.errors():
+        if err["type"] == "policy_options":
+            prefix = [str(p) for p in err["loc"][:-1]]
+            keys.extend(".".join([*prefix, k]) for k in err["ctx"]["keys"])
+        else:
+            keys.append(".".join(str(p) for p in err["loc"]))
+    return keys
 
 
 def explain_validation(exc: ValidationError, model: type[BaseModel] | None = None) -> str:

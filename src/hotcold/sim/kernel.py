@@ -152,28 +152,28 @@ def run_cycles(
     fading: np.ndarray,
     ikey: np.uint64,
     segments: np.ndarray,
-    setting_records: tuple,
-    run_records: tuple,
+    settings: np.ndarray,
+    radio: np.ndarray,
+    safety: np.ndarray,
+    drive_params: np.ndarray,
+    metrics_params: np.ndarray,
+    traj_rows: np.ndarray,
+    buf: np.ndarray,
+    robot: np.ndarray,
+    metrics: np.ndarray,
+    traj: np.ndarray,
     aux: np.ndarray,
     no_trace: np.ndarray,
 ) -> None:
     """Advance run ``r`` of setting ``c`` by ``nk`` cycles from cycle ``k0`` (the pipeline
     above), its follower's parameter record ``pol`` and state record ``st``, its seed's
     target positions in ``targets[nk+1, 2]``, its fading draws in ``fading[antenna, nk]``
-    and its interference stream's key ``ikey``; the records are those of
-    ``simulate_block``. A template (module docstring): ``GENERAL`` false says that the run
-    has no world, one antenna and no trajectory, and the loop is specialised to it. ``aux`` (6
-    values) and ``no_trace`` (0 × 2) are scratch arrays."""
-    settings = setting_records[SETTING_SETTINGS]
-    radio = setting_records[SETTING_RADIO]
-    safety = setting_records[SETTING_SAFETY]
-    drive_params = setting_records[SETTING_DRIVE]
-    metrics_params = setting_records[SETTING_METRICS]
-    traj_rows = run_records[RUN_TRAJ_ROWS]
-    buf = run_records[RUN_BUF]
-    robot = run_records[RUN_ROBOT]
-    metrics = run_records[RUN_METRICS]
-    traj = run_records[RUN_TRAJ]
+    and its interference stream's key ``ikey``; the other records are the fixed ones of
+    ``setting_records`` and ``run_records`` (``SETTING_*``, ``RUN_*``), passed one by one so
+    that the loop's compiled code depends on its own follower's records only (and so serves
+    every block in which that follower runs). A template (module docstring): ``GENERAL``
+    false says that the run has no world, one antenna and no trajectory, and the loop is
+    specialised to it. ``aux`` (6 values) and ``no_trace`` (0 × 2) are scratch arrays."""
     setting = settings[c]
     target_first = setting.cycle_order == TARGET_MOVES_FIRST
     rad = radio[c]
