@@ -134,7 +134,7 @@ def test_bad_options_are_refused_with_the_options_name(name: str) -> None:
     ]
     assert bounded, name  # every follower has the shared, bounded options
     for key, m in bounded:
-        limit = next(iter(vars(m).values()))
+        limit = getattr(m, type(m).__name__.lower())
         with pytest.raises(ConfigError, match=rf"policy\.{key}: "):
             PolicyConfig.parse({"name": name, key: limit * 2 + 1})
     with pytest.raises(ConfigError, match="unknown follower"):

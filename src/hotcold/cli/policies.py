@@ -89,9 +89,10 @@ def describe_field(info) -> tuple[str, str, str]:
         kind = "|".join(args)
     bounds = []
     for m in info.metadata:
-        for cls, sym in ((at.Ge, ">="), (at.Gt, ">"), (at.Le, "<="), (at.Lt, "<")):
+        for cls, attr, sym in ((at.Ge, "ge", ">="), (at.Gt, "gt", ">"), (at.Le, "le", "<="),
+                               (at.Lt, "lt", "<")):  # fmt: skip
             if isinstance(m, cls):
-                bounds.append(f"{sym} {next(iter(vars(m).values()))}")
+                bounds.append(f"{sym} {getattr(m, attr)}")
     default = info.default
     return kind, "—" if default is None else repr(default), ", ".join(bounds)
 

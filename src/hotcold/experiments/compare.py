@@ -155,7 +155,6 @@ def compare_grids(
     """Every setting of the comparison (both radio models)."""
     common = {"preset": list(MODELS), "seeds": list(seeds), "cycles": cycles}
     others = [v["name"] for v in FOLLOWERS.values()]
-    over = {"policy": {"particles": particles}} if particles else {}
     sig, spd = list(SIGMAS), list(SPEEDS)
     adaptive = has_adaptive()
     if adaptive:
@@ -169,9 +168,22 @@ def compare_grids(
             robot_speed_kmh=spd,
             **common,
         ),
-        Grid(policy=others, sigma_db=sig, overrides=over, **common),
-        Grid(policy=others, sigma_db=[SPEED_SIGMA], robot_speed_kmh=spd, overrides=over, **common),
     ]
+    # the particle count is the particle filter's own option: its grids apart
+    rest = [n for n in others if n != "particle_filter"]
+    pf = {"policy": {"particles": particles}} if particles else {}
+    for names, over in ((rest, {}), ([n for n in others if n not in rest], pf)):
+        if names:
+            grids.append(Grid(policy=names, sigma_db=sig, overrides=over, **common))
+            grids.append(
+                Grid(
+                    policy=names,
+                    sigma_db=[SPEED_SIGMA],
+                    robot_speed_kmh=spd,
+                    overrides=over,
+                    **common,
+                )
+            )
     if not adaptive:
         return grids
     conditions = [(s, DEFAULT_SPEED) for s in SIGMAS] + [(SPEED_SIGMA, v) for v in SPEEDS]
