@@ -29,6 +29,7 @@ SLOW = "slow"  # in-process but takes seconds of compute or waiting (timed warm,
 HEAVY: dict[str, tuple[str, ...]] = {
     # --- whole modules
     "test_cli_errors.py": (SUBPROCESS,),  # every test runs `python -m hotcold ...`
+    "test_cli_signals.py": (SUBPROCESS,),  # signals sent to `python -m hotcold ...`
     "test_iot_crash.py": (SUBPROCESS,),  # kills node processes
     "test_iot_dashboard.py": (BROWSER,),
     "test_iot_fuzz.py": (FUZZ,),
@@ -42,6 +43,9 @@ HEAVY: dict[str, tuple[str, ...]] = {
     # --- single tests
     "test_cli_errors.py::test_ctrl_c_stops_reproduce": (REPRODUCE,),
     "test_cli_errors.py::test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it[1]": (DASK,),
+    "test_cli_signals.py::test_sigterm_stops_a_sweep_as_ctrl_c_does_and_a_rerun_resumes[1]": (
+        DASK,
+    ),
     "test_compare.py::test_command_line_rejects_quick_with_seeds_and_help_stays_light": (
         SUBPROCESS,
     ),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import gc
 from typing import Annotated
 
@@ -102,7 +103,8 @@ def main(argv: list[str] | None = None) -> None:
     """Console entry point: the one error boundary of the command line.
 
     Exit status 0 on success; 2 with one line naming the input for every bad input (an
-    option, a config or grid key, an output path); 130 with one line on Ctrl-C; 1 with a
+    option, a config or grid key, an output path); 130 with one line on Ctrl-C (143 on
+    SIGTERM, 129 on SIGHUP, with the same clean-up and message); 1 with a
     traceback and a request for a bug report only for a genuine internal error.
     """
     # The command line's process: imports and numba's typing registries make about a million
@@ -117,21 +119,56 @@ def main(argv: list[str] | None = None) -> None:
         status = run(argv)
     finally:
         gc.freeze()
+    if status > 128:
+        _forget_unhandled_interrupt()
     raise SystemExit(status)
 
 
+def _forget_unhandled_interrupt() -> None:
+    """Keep the exit status of a handled interrupt under ``python -m hotcold``.
+
+    CPython remembers a ``KeyboardInterrupt`` that left any code run by ``PyRun_*`` (a flag
+    set in ``run_eval_code_obj``, even when the interrupt was later caught); ``python -m``
+    consults it after the module's ``SystemExit`` and then kills itself with SIGINT (status
+    -2) instead of exiting with 143 or 130. Running an empty string through ``PyRun`` resets
+    that flag. (The console script ``hotcold`` exits at once on ``SystemExit``.)"""
+    import ctypes
+
+    with contextlib.suppress(Exception):  # another interpreter: nothing to forget
+        ctypes.pythonapi.PyRun_SimpleString(b"")
+
+
 def run(argv: list[str] | None = None) -> int:
-    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); return the exit status.
+
+    SIGTERM and SIGHUP stop a command as Ctrl-C does (:mod:`hotcold.cli.signals`): the same
+    clean-up and message, exit status 128 + the signal's number."""
+    from hotcold.cli.signals import stop_signals
+
+    with stop_signals() as caught:
+        return _run(argv, caught)
+
+
+def _interrupted(signum: int | None, detail: str = "") -> int:
+    """Say that the command was stopped (by which signal, when not Ctrl-C) and what it kept;
+    return the exit status."""
+    from hotcold.cli.signals import exit_status, signal_name
+
+    head = "hotcold: interrupted" + (f" by {signal_name(signum)}" if signum else "")
+    with contextlib.suppress(OSError):  # SIGHUP: the terminal may be gone
+        typer.echo(head + (f": {detail}" if detail else ""), err=True)
+    return exit_status(signum)
+
+
+def _run(argv: list[str] | None, caught) -> int:
     try:
         status = app(args=argv, prog_name="hotcold", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except (KeyboardInterrupt, typer.Abort):
-        typer.echo("hotcold: interrupted", err=True)
-        return 130
+        return _interrupted(caught.signum)
     except Interrupted as exc:  # a command that says what was kept and how to go on
-        typer.echo(f"hotcold: interrupted: {exc}", err=True)
-        return 130
+        return _interrupted(caught.signum, str(exc))
     except typer.TyperException as exc:  # usage errors: one line, with where to find help
         ctx = getattr(exc, "ctx", None)
         where = ctx.command_path if ctx is not None else "hotcold"
@@ -153,7 +190,7 @@ def run(argv: list[str] | None = None) -> int:
         return 2
     status = int(status or 0) if isinstance(status, int) else 0
     if status == 130:  # typer turns Ctrl-C into a quiet exit status 130
-        typer.echo("hotcold: interrupted", err=True)
+        return _interrupted(caught.signum)
     return status
 
 

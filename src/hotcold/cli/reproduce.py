@@ -46,7 +46,12 @@ def reproduce(
     ctx: typer.Context,
     out: Annotated[
         Path,
-        typer.Option("--out", parser=nonempty_path, help="Output directory (created if needed)."),
+        typer.Option(
+            "--out",
+            parser=nonempty_path,
+            metavar="<path>",
+            help="Output directory (created if needed).",
+        ),
     ] = Path("out/reproduce"),
     seeds: Annotated[
         int, typer.Option("--seeds", min=1, max=100_000, help="Runs per setting: seeds 1..N.")
@@ -93,19 +98,22 @@ def reproduce(
     out = output_dir(out, "--out")
     scheduler = check_scheduler(scheduler)
     cmd = "hotcold reproduce" + (" --quick" if quick else f" --seeds {seeds}")
-    announce_compile()
-    result = run(
-        out,
-        seeds=seeds,
-        quick=quick,
-        scheduler=scheduler,
-        workers=workers,
-        progress=progress,
-        cycles=cycles,
-        command=cmd,
-        phi_whole_range=phi_whole_range,
-        figures=figure,
-    )
+    from hotcold.experiments.lock import output_lock
+
+    with output_lock(out, "reproduce folder"):  # a second run on --out stops in one line
+        announce_compile()
+        result = run(
+            out,
+            seeds=seeds,
+            quick=quick,
+            scheduler=scheduler,
+            workers=workers,
+            progress=progress,
+            cycles=cycles,
+            command=cmd,
+            phi_whole_range=phi_whole_range,
+            figures=figure,
+        )
     from hotcold.experiments.claims import verdict_counts
 
     ref = [c for c in result.claims if c.preset == "reference"]

@@ -48,7 +48,9 @@ def testbed(
     out: Annotated[
         Path,
         typer.Option(
-            parser=nonempty_path, help="Folder for the figures, samples.csv, summary.json."
+            parser=nonempty_path,
+            metavar="<path>",
+            help="Folder for the figures, samples.csv, summary.json.",
         ),
     ] = Path("out/testbed"),
     as_json: Annotated[
@@ -70,26 +72,33 @@ def testbed(
     import json
     import time
 
+    from hotcold.errors import Interrupted
     from hotcold.provenance import provenance
     from hotcold.testbed import run_scenario
     from hotcold.testbed.outputs import summary, write_outputs
 
     announce_compile()
     t0 = time.perf_counter()
-    runs = [
-        run_scenario(
-            n,
-            lvl,
-            iterations=iterations,
-            seed=seed,
-            statistics_iterations=statistics,
-            preset=preset.value,
-        )
-        for n in scenarios
-        for lvl in noises
-    ]
-    summary_obj = summary(runs, provenance(seconds=time.perf_counter() - t0))
-    written = write_outputs(runs, out, summary_obj)
+    try:
+        runs = [
+            run_scenario(
+                n,
+                lvl,
+                iterations=iterations,
+                seed=seed,
+                statistics_iterations=statistics,
+                preset=preset.value,
+            )
+            for n in scenarios
+            for lvl in noises
+        ]
+        summary_obj = summary(runs, provenance(seconds=time.perf_counter() - t0))
+        written = write_outputs(runs, out, summary_obj)  # all files or none
+    except KeyboardInterrupt:
+        raise Interrupted(
+            f"no file was written to {out} (the outputs are written together once every "
+            "scenario has run); run the same command again"
+        ) from None
     if as_json:
         typer.echo(json.dumps(summary_obj, allow_nan=False))
         return

@@ -295,6 +295,35 @@ def run_sweep(
     if scheduler is not None:
         probe_scheduler(check_scheduler_address(scheduler))
     out = Path(out)
+    from hotcold.experiments.lock import output_lock
+
+    with output_lock(out, "sweep table"):  # a second run on ``out`` stops here, in one line
+        return _run_locked(
+            points,
+            out,
+            scheduler,
+            workers,
+            seed_block,
+            max_configs,
+            progress,
+            description,
+            crash_after,
+            on_task,
+        )
+
+
+def _run_locked(
+    points: Sequence[Point],
+    out: Path,
+    scheduler: str | None,
+    workers: int,
+    seed_block: int,
+    max_configs: int,
+    progress: bool,
+    description: str,
+    crash_after: int | None,
+    on_task: Callable[[Task], None] | None,
+) -> pd.DataFrame:
     folder = parts_dir(out)
     folder.mkdir(parents=True, exist_ok=True)
     for stale in folder.glob(".*.tmp"):
@@ -338,6 +367,15 @@ def run_sweep(
     except KeyboardInterrupt:
         bar.close()
         saved = initial + sum(t.rows for t in tasks if (folder / f"part-{t.key}.parquet").exists())
+        if saved == 0:  # nothing to resume from: leave no empty folder behind
+            for stale in folder.glob(".*.tmp"):
+                stale.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):  # not empty: someone else's files
+                folder.rmdir()
+            raise Interrupted(
+                f"no run of {total:,} was finished, nothing was saved; run the same command "
+                "again to start over"
+            ) from None
         raise Interrupted(
             f"{saved:,} of {total:,} runs are saved in {folder}; run the same command again "
             "to resume"

@@ -44,27 +44,49 @@ def summary(runs: list[ScenarioRun], provenance: dict[str, Any] | None = None) -
 
 
 def write_outputs(runs: list[ScenarioRun], out: Path, summary_obj: dict) -> list[Path]:
-    """Write every output of ``runs`` into ``out``; return the paths written."""
+    """Write every output of ``runs`` into ``out``; return the paths written.
+
+    All or nothing: the files are written into a staging folder inside ``out`` and moved
+    into ``out`` together once every one is complete, so that an interruption (Ctrl-C,
+    SIGTERM) leaves the folder as it was (an ``out`` this call created is removed again)."""
+    import os
+    import shutil
+    import tempfile
+
     import matplotlib
 
     matplotlib.use("Agg")
     import pandas as pd
 
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    written = []
-    csv = out / "samples.csv"
-    pd.concat([r.samples for r in runs], ignore_index=True).to_csv(csv, index=False)
-    written.append(csv)
-    js = out / "summary.json"
-    js.write_text(json.dumps(summary_obj, indent=2, allow_nan=False) + "\n")
-    written.append(js)
-    for number in sorted({r.scenario for r in runs}):
-        mine = [r for r in runs if r.scenario == number]
-        written.append(_distance_figure(mine, out / f"distance_s{number}.png"))
-        written.append(_trajectory_figure(mine, out / f"trajectory_s{number}.png"))
-    if any(r.statistics for r in runs):
-        written.append(_statistics_figure(runs, out / "reach_statistics.png"))
-    return written
+    staging = Path(tempfile.mkdtemp(prefix=".testbed-", suffix=".partial", dir=out))
+    try:
+        staged = []
+        csv = staging / "samples.csv"
+        pd.concat([r.samples for r in runs], ignore_index=True).to_csv(csv, index=False)
+        staged.append(csv)
+        js = staging / "summary.json"
+        js.write_text(json.dumps(summary_obj, indent=2, allow_nan=False) + "\n")
+        staged.append(js)
+        for number in sorted({r.scenario for r in runs}):
+            mine = [r for r in runs if r.scenario == number]
+            staged.append(_distance_figure(mine, staging / f"distance_s{number}.png"))
+            staged.append(_trajectory_figure(mine, staging / f"trajectory_s{number}.png"))
+        if any(r.statistics for r in runs):
+            staged.append(_statistics_figure(runs, staging / "reach_statistics.png"))
+        written = []
+        for path in staged:
+            os.replace(path, out / path.name)
+            written.append(out / path.name)
+        return written
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _target_path(run: ScenarioRun) -> np.ndarray:
