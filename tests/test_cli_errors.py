@@ -50,6 +50,20 @@ BAD_INPUTS = [
     (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/grid_sws.json"], "'sws'"),
     (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/grid_typo.json"], "sigm"),
     (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/list.json"], "--grid"),
+    # one list grammar (hotcold.cli.lists): empty items and lists named, ranges accepted
+    (
+        ["sweep", "--out", "{tmp}/o/s.csv", "--sigma", "1,,2"],
+        "--sigma: '1,,2': item 2 of 3 is empty",
+    ),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--sws", "1,"], "--sws: '1,': item 2 of 2 is empty"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--sws", "3:1"], "a range needs start <= stop"),
+    (["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/grid_empty.json"], "grid key 'sigma_db'"),
+    (
+        ["sweep", "--out", "{tmp}/o/s.csv", "--grid", "{tmp}/grid_twice.json"],
+        "'sigma_db' and 'sigma'",
+    ),
+    (["tune", "--out", "{tmp}/o/t.csv", "--sws", "1,,2"], "--sws: '1,,2': item 2 of 3 is empty"),
+    (["tune", "--out", "{tmp}/o/t.csv", "--sigma", "1e3x"], "'1e3x' is not a finite number"),
     (["sweep", "--out", "{tmp}/o/s.txt"], "--out"),
     (["sweep", "--out", "{tmp}"], "--out"),
     (["sweep", "--out", "{tmp}/afile/s.csv"], "--out"),
@@ -87,6 +101,8 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (tmp / "typo.toml").write_text("[radio]\nsigma_d = 2\n")
     (tmp / "grid_sws.json").write_text(json.dumps({"sws": [0]}))
     (tmp / "grid_typo.json").write_text(json.dumps({"overrides": {"radio": {"sigm": 3}}}))
+    (tmp / "grid_empty.json").write_text(json.dumps({"sigma_db": []}))
+    (tmp / "grid_twice.json").write_text(json.dumps({"sigma_db": [1], "sigma": [2]}))
     (tmp / "afile").write_text("not a folder")
     return tmp
 
@@ -118,6 +134,17 @@ def test_help_shows_every_unit_and_default(tmp_path: Path) -> None:
         assert text in flat, text
     version = run_cli(["--version"], cwd=tmp_path)
     assert version.returncode == 0 and version.stdout.startswith("hotcold ")
+
+
+def test_sweep_help_names_the_grid_keys_and_every_follower(tmp_path: Path) -> None:
+    from hotcold.policies.follower import follower_names
+
+    flat = " ".join(run_cli(["sweep", "--help"], cwd=tmp_path).stdout.split())
+    for key in ("sigma_db (--sigma)", "robot_speed_kmh (--robot-speed)", "sws (--sws)"):
+        assert key.replace(" ", "") in flat.replace(" ", ""), key
+    for name in follower_names():
+        assert name in flat.split("--policy-module")[0].split("--policy ")[-1], name
+    assert "(default: reference)" in flat and "(default: the preset's, 2000)" in flat
 
 
 @pytest.mark.parametrize("group", [[], ["analyze"], ["client"], ["keys"], ["tokens"]])

@@ -27,6 +27,7 @@ OutOpt = Annotated[
     typer.Option(
         "--out",
         parser=nonempty_path,
+        metavar="<path>",
         help="Output folder for PNG and CSV files (default: out/analysis/NAME; with --json "
         "and no --out no files are written).",
     ),

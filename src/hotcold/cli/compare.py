@@ -23,7 +23,12 @@ def compare(
     ctx: typer.Context,
     out: Annotated[
         Path,
-        typer.Option("--out", parser=nonempty_path, help="Output directory (created if needed)."),
+        typer.Option(
+            "--out",
+            parser=nonempty_path,
+            metavar="<path>",
+            help="Output directory (created if needed).",
+        ),
     ] = Path("out/compare"),
     seeds: Annotated[
         int,

@@ -10,7 +10,14 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["announce_compile", "finite_float", "nonempty_path", "output_dir", "output_file"]
+__all__ = [
+    "announce_compile",
+    "finite_float",
+    "invalid_fields",
+    "nonempty_path",
+    "output_dir",
+    "output_file",
+]
 
 
 def finite_float(
@@ -40,6 +47,22 @@ def finite_float(
         return value
 
     return check
+
+
+def invalid_fields(exc) -> list[str]:
+    """The dotted configuration keys a pydantic ``ValidationError`` names, a follower's own
+    options included (those come as one ``policy_options`` error on ``policy`` whose text
+    names each key: ``policy.sws: ...``)."""
+    import re
+
+    fields: list[str] = []
+    for err in exc.errors():
+        if err["type"] == "policy_options":
+            named = re.findall(r"(?:^|; )([\w.]+):", str(err["msg"]))
+        else:
+            named = [".".join(str(p) for p in err["loc"])]
+        fields += [f for f in named if f not in fields]
+    return fields
 
 
 def nonempty_path(text: str) -> Path:

@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from hotcold.cli.lists import parse_numbers, parse_words, plural
 from hotcold.cli.options import (
     SchedulerOption,
     WorkersOption,
     announce_compile,
+    invalid_fields,
     nonempty_path,
     output_file,
 )
@@ -21,32 +22,6 @@ from hotcold.cli.reproduce import check_scheduler
 from hotcold.policies.follower import follower_names
 
 __all__ = ["sweep"]
-
-
-def _floats(text: str | None, option: str) -> list[float] | None:
-    if text is None:
-        return None
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError as exc:
-        raise typer.BadParameter(
-            f"{text!r} is not a comma-separated list of numbers", param_hint=option
-        ) from exc
-    if not values:
-        raise typer.BadParameter("empty list", param_hint=option)
-    bad = [v for v in values if not math.isfinite(v)]
-    if bad:
-        raise typer.BadParameter(f"{bad[0]!r} is not a finite number", param_hint=option)
-    return values
-
-
-def _ints(text: str | None, option: str) -> list[int] | None:
-    values = _floats(text, option)
-    if values is None:
-        return None
-    if any(v != int(v) for v in values):
-        raise typer.BadParameter(f"{text!r} must list integers", param_hint=option)
-    return [int(v) for v in values]
 
 
 #: grid key -> the option that sets it (for messages that name what the user typed)
@@ -80,15 +55,36 @@ def _name(key: str, given: dict[str, Any]) -> str:
     return f"grid key {key!r}"
 
 
-def _words(text: str | None) -> list[str] | None:
-    return None if text is None else [v.strip() for v in text.split(",") if v.strip()]
+#: the grid keys (a --grid file's) and the option that sets each, for --help
+_GRID_HELP = ", ".join(f"{k} ({o})" for k, o in _OPTION_OF.items() if k != "cycles")
+
+
+def _grid_keys(spec: dict[str, Any]) -> dict[str, Any]:
+    """A grid file's keys, its options' names accepted too (``sigma`` for ``sigma_db``)."""
+    alias = {o.removeprefix("--"): k for k, o in _OPTION_OF.items()}
+    alias |= {a.replace("-", "_"): k for a, k in list(alias.items())}
+    out: dict[str, Any] = {}
+    given_as: dict[str, str] = {}
+    for key, value in spec.items():
+        name = alias.get(key, key) if key not in _OPTION_OF else key
+        if name in out:
+            raise typer.BadParameter(
+                f"grid keys {given_as[name]!r} and {key!r} set the same thing; give one",
+                param_hint="--grid",
+            )
+        out[name] = value
+        given_as[name] = key
+    return out
 
 
 def sweep(
     out: Annotated[
         Path,
         typer.Option(
-            "--out", parser=nonempty_path, help="Results table: .parquet or .csv (parts beside)."
+            "--out",
+            parser=nonempty_path,
+            metavar="<path>",
+            help="Results table: .parquet or .csv (parts beside).",
         ),
     ],
     grid_file: Annotated[
@@ -97,10 +93,15 @@ def sweep(
             "--grid",
             exists=True,
             dir_okay=False,
-            help="TOML/JSON grid (keys as the options below); options given win.",
+            help="TOML/JSON grid: an object of lists under the keys " + _GRID_HELP + ", "
+            "seeds, cycles and overrides (nested settings for every run); an option's name "
+            "is accepted as its key; options given win.",
         ),
     ] = None,
-    preset: Annotated[str | None, typer.Option(help="reference,paper")] = None,
+    preset: Annotated[
+        str | None,
+        typer.Option(help="Presets, e.g. reference,paper (default: reference)."),
+    ] = None,
     policy: Annotated[
         str | None,
         typer.Option(
@@ -110,18 +111,33 @@ def sweep(
         ),
     ] = None,
     policy_module: PolicyModuleOption = None,
-    sws: Annotated[str | None, typer.Option(help="Samples window sizes, e.g. 1,2,3")] = None,
-    sigma: Annotated[str | None, typer.Option(help="Shadowing σ values [dB], e.g. 0,2,4")] = None,
-    robot_speed: Annotated[str | None, typer.Option(help="Robot speeds [km/h]")] = None,
-    estimator: Annotated[str | None, typer.Option(help="mean,median,kalman")] = None,
-    kalman_r: Annotated[str | None, typer.Option(help="Kalman R values [dB²]")] = None,
+    sws: Annotated[
+        str | None,
+        typer.Option(help="Samples window sizes, e.g. 1,2,3 or 1:10 (default: the preset's)."),
+    ] = None,
+    sigma: Annotated[
+        str | None,
+        typer.Option(help="Shadowing σ values [dB], e.g. 0,2,4 or 0:6:2 (default: the preset's)."),
+    ] = None,
+    robot_speed: Annotated[
+        str | None,
+        typer.Option(help="Robot speeds [km/h], a list or range (default: the preset's)."),
+    ] = None,
+    estimator: Annotated[
+        str | None, typer.Option(help="Estimators: mean,median,kalman (default: the preset's).")
+    ] = None,
+    kalman_r: Annotated[
+        str | None,
+        typer.Option(help="Kalman R values [dB²], a list or range (default: the preset's)."),
+    ] = None,
     radio_model: Annotated[
         str | None, typer.Option(help="paper,reference (default: the preset's)")
     ] = None,
     seeds: Annotated[int, typer.Option(min=1, max=1_000_000, help="Seeds per setting.")] = 5,
     first_seed: Annotated[int, typer.Option(min=0, help="Seeds are first..first+N-1.")] = 1,
     cycles: Annotated[
-        int | None, typer.Option(min=1, max=100_000_000, help="Cycles per run.")
+        int | None,
+        typer.Option(min=1, max=100_000_000, help="Cycles per run (default: the preset's, 2000)."),
     ] = None,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = 2,
@@ -153,15 +169,16 @@ def sweep(
                 f"the top level must be an object of grid keys, got {type(spec).__name__}",
                 param_hint="--grid",
             )
+        spec = _grid_keys(spec)
     given = {
-        "preset": _words(preset),
-        "policy": _words(policy),
-        "sws": _ints(sws, "--sws"),
-        "sigma_db": _floats(sigma, "--sigma"),
-        "robot_speed_kmh": _floats(robot_speed, "--robot-speed"),
-        "estimator": _words(estimator),
-        "kalman_r": _floats(kalman_r, "--kalman-r"),
-        "radio_model": _words(radio_model),
+        "preset": parse_words(preset, "--preset"),
+        "policy": parse_words(policy, "--policy"),
+        "sws": parse_numbers(sws, "--sws", integer=True),
+        "sigma_db": parse_numbers(sigma, "--sigma"),
+        "robot_speed_kmh": parse_numbers(robot_speed, "--robot-speed"),
+        "estimator": parse_words(estimator, "--estimator"),
+        "kalman_r": parse_numbers(kalman_r, "--kalman-r"),
+        "radio_model": parse_words(radio_model, "--radio-model"),
         "cycles": cycles,
     }
     spec.update({k: v for k, v in given.items() if v is not None})
@@ -175,7 +192,7 @@ def sweep(
     try:  # every setting is validated before anything runs or is written
         grid.points()
     except ValidationError as exc:
-        keys = {".".join(map(str, e["loc"])) for e in exc.errors()}
+        keys = set(invalid_fields(exc))
         names = sorted({_name(_GRID_KEY_OF[k], given) for k in keys if k in _GRID_KEY_OF})
         hint = ", ".join(names) or "grid key 'overrides'"
         raise typer.BadParameter(explain_validation(exc), param_hint=hint) from exc
@@ -205,6 +222,6 @@ def sweep(
     side = out.with_name(out.name + ".provenance.json")
     side.write_text(json.dumps(record, indent=2) + "\n")
     typer.echo(
-        f"{len(table)} runs -> {out} ({record['runs_computed']} computed, "
+        f"{plural(len(table), 'run')} -> {out} ({record['runs_computed']} computed, "
         f"{record['runs_reused']} reused, {seconds:.1f} s; provenance: {side})"
     )

@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from hotcold.cli.options import announce_compile, nonempty_path, output_file
+from hotcold.cli.lists import parse_numbers
+from hotcold.cli.options import announce_compile, invalid_fields, nonempty_path, output_file
 
 __all__ = ["parse_values", "tune"]
-
-#: most values one list or range option may expand to
-MAX_VALUES = 10_000
 
 
 #: the option that sets each configuration field the grid options write
@@ -34,8 +31,7 @@ def _option_of(exc) -> str:
     """The options whose values the validation error ``exc`` names (every grid option for
     a rule that spans fields)."""
     options = []
-    for err in exc.errors():
-        field = ".".join(str(p) for p in err["loc"])
+    for field in invalid_fields(exc):
         option = _OPTION_OF_FIELD.get(field, "--sigma/--robot-speed/--target-speed/--sws/--phi")
         if option not in options:
             options.append(option)
@@ -43,45 +39,10 @@ def _option_of(exc) -> str:
 
 
 def parse_values(text: str, option: str, *, integer: bool = False) -> list[float]:
-    """A comma-separated list (``0,2,4``) or an inclusive range ``start:stop[:step]``
-    (``90:180:5``; step 1 by default) of finite numbers; ``typer.BadParameter`` otherwise."""
-    text = text.strip()
-    if not text:
-        raise typer.BadParameter("empty list", param_hint=option)
-    try:
-        if ":" in text:
-            parts = [float(v) for v in text.split(":")]
-            if len(parts) not in (2, 3):
-                raise ValueError
-            start, stop = parts[0], parts[1]
-            step = parts[2] if len(parts) == 3 else 1.0
-            if not all(math.isfinite(v) for v in parts):
-                raise ValueError
-            if step <= 0 or stop < start:
-                raise typer.BadParameter(
-                    f"{text!r}: a range needs start <= stop and a positive step",
-                    param_hint=option,
-                )
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            if n > MAX_VALUES:
-                raise typer.BadParameter(
-                    f"{text!r} expands to {n} values; at most {MAX_VALUES}", param_hint=option
-                )
-            values = [round(start + i * step, 10) for i in range(n)]
-        else:
-            values = [float(v) for v in text.split(",") if v.strip()]
-            if not values or not all(math.isfinite(v) for v in values):
-                raise ValueError
-    except ValueError:
-        raise typer.BadParameter(
-            f"{text!r} is not a list (a,b,c) or range (start:stop[:step]) of finite numbers",
-            param_hint=option,
-        ) from None
-    if integer:
-        if any(v != int(v) for v in values):
-            raise typer.BadParameter(f"{text!r} must give integers", param_hint=option)
-        values = [int(v) for v in values]
-    return sorted(set(values))
+    """The sorted distinct values of a list or range option (:mod:`hotcold.cli.lists`:
+    ``0,2,4``, ``90:180:5``, ``1:10``); ``typer.BadParameter`` otherwise."""
+    values = parse_numbers(text, option, integer=integer)
+    return sorted(set(values or []))
 
 
 def tune(
@@ -90,6 +51,7 @@ def tune(
         typer.Option(
             "--out",
             parser=nonempty_path,
+            metavar="<path>",
             help="The tuned table: .csv or .parquet, one row per condition.",
         ),
     ],

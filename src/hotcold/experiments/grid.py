@@ -23,6 +23,7 @@ from itertools import product
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic_core import PydanticCustomError
 
 from hotcold.policies.follower import follower_names
 from hotcold.registry import ESTIMATORS, RADIO_MODELS
@@ -73,6 +74,25 @@ class Grid(BaseModel):
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="nested overrides applied to every setting"
     )
+
+    @field_validator(
+        "preset",
+        "policy",
+        "sws",
+        "sigma_db",
+        "robot_speed_kmh",
+        "estimator",
+        "kalman_r",
+        "radio_model",
+        mode="before",
+    )
+    @classmethod
+    def _not_empty(cls, v: Any) -> Any:
+        if isinstance(v, (list, tuple)) and len(v) == 0:
+            raise PydanticCustomError(
+                "empty_list", "an empty list runs nothing; give at least one value or leave it out"
+            )
+        return v
 
     @field_validator("seeds")
     @classmethod
