@@ -46,6 +46,7 @@ HEAVY: dict[str, tuple[str, ...]] = {
     "test_cli_signals.py::test_sigterm_stops_a_sweep_as_ctrl_c_does_and_a_rerun_resumes[1]": (
         DASK,
     ),
+    "test_cli_signals.py::test_no_dashboard_port_warning_when_another_cluster_holds_8787": (DASK,),
     "test_compare.py::test_command_line_rejects_quick_with_seeds_and_help_stays_light": (
         SUBPROCESS,
     ),

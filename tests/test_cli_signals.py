@@ -278,3 +278,21 @@ def test_reproduce_on_a_folder_in_use_exits_2_at_once(tmp_path: Path, capsys) ->
     err = capsys.readouterr().err
     assert status == 2 and "in use by another hotcold run" in err, err
     assert f"pid {os.getpid()}" in err and not out.exists()
+
+
+def test_no_dashboard_port_warning_when_another_cluster_holds_8787(tmp_path: Path) -> None:
+    import socket
+
+    holder = socket.socket()
+    try:
+        try:  # as another Dask cluster's dashboard would (if none holds it already)
+            holder.bind(("127.0.0.1", 8787))
+            holder.listen()
+        except OSError:
+            pass
+        args = ["sweep", "--out", str(tmp_path / "s.csv"), "--seeds", "2", "--cycles", "50"]
+        res = run_cli([*args, "--workers", "1", "--no-progress"], tmp_path, timeout=300)
+    finally:
+        holder.close()
+    assert res.returncode == 0, res.stderr
+    assert "8787" not in res.stderr and "UserWarning" not in res.stderr, res.stderr

@@ -238,6 +238,10 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # the scheduler serves its health routes over HTTP even without a dashboard, by
+            # default on port 8787, and warns in four lines when another cluster holds it: a
+            # free loopback port instead (the dashboard is not used)
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
             silence_logs=40,
         )
     except BaseException:
