@@ -10,7 +10,13 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["announce_compile", "finite_float", "nonempty_path", "output_dir", "output_file"]
+__all__ = [
+    "announce_compile",
+    "finite_float",
+    "nonempty_path",
+    "output_dir",
+    "output_file",
+]
 
 
 def finite_float(
