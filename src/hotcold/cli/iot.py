@@ -108,7 +108,6 @@ def node(
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
-    import os
     import signal
 
     from hotcold.errors import ConfigError
@@ -147,9 +146,9 @@ def node(
         bound = started.result()
         if bound.admin_token is not None:
             if admin_token_file is not None:
-                fd = os.open(admin_token_file, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-                with os.fdopen(fd, "w") as fh:
-                    fh.write(bound.admin_token + "\n")
+                from hotcold.iot.files import write_private
+
+                write_private(admin_token_file, bound.admin_token + "\n", exclusive=True)
                 typer.echo(f"admin token written to {admin_token_file}")
             else:
                 typer.echo(f"admin token (shown once, keep it): {bound.admin_token}")

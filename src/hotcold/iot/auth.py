@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hotcold.errors import ConfigError
+from hotcold.iot.files import secure_sqlite
 
 __all__ = ["SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
 
@@ -72,10 +73,12 @@ class TokenStore:
 
     def __init__(self, path: str | Path) -> None:
         self._lock = threading.Lock()
+        path = secure_sqlite(path, "token database")  # 0600, and so its WAL and SHM files
         self._db = sqlite3.connect(
             str(path), isolation_level=None, check_same_thread=False, timeout=30.0
         )
         self._db.execute("PRAGMA journal_mode=WAL")
+        secure_sqlite(path, "token database")
         self._db.execute(
             "CREATE TABLE IF NOT EXISTS tokens (name TEXT PRIMARY KEY, digest BLOB NOT NULL "
             "UNIQUE, scopes TEXT NOT NULL, created REAL NOT NULL, revoked REAL)"

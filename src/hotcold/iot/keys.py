@@ -19,6 +19,7 @@ import stat
 from pathlib import Path
 
 from hotcold.iot.errors import KeyFileError
+from hotcold.iot.files import write_private
 
 __all__ = ["KEY_BYTES", "PLATFORM_ID_RE", "add_platform", "check_platform_id", "load_keys"]
 
@@ -92,11 +93,7 @@ def add_platform(path: str | os.PathLike, platform_id: str, key: bytes | None = 
     keys[platform_id] = key
     doc = {"format": FORMAT, "platforms": {pid: k.hex() for pid, k in sorted(keys.items())}}
     tmp = path.with_name(path.name + ".tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=2)
-        fh.write("\n")
-        fh.flush()
-        os.fsync(fh.fileno())
+    # 0600 whatever the umask, and whatever mode a .tmp left over by a crash had
+    write_private(tmp, json.dumps(doc, indent=2) + "\n")
     os.replace(tmp, path)
     return key

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
+from hotcold.iot.files import secure_sqlite
 from hotcold.iot.packet import VITALS
 
 __all__ = ["Observation", "ObservationStore", "SqliteStore", "ThingSummary"]
@@ -175,12 +176,13 @@ class SqliteStore:
     def __init__(self, path: str | Path, *, synchronous: str = "FULL") -> None:
         if synchronous not in ("FULL", "NORMAL"):
             raise ValueError("synchronous must be 'FULL' or 'NORMAL'")
-        self.path = Path(path)
+        self.path = secure_sqlite(path)  # created 0600 (the WAL and SHM files inherit it)
         self._lock = threading.Lock()
         self._db = sqlite3.connect(
             str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
         )
         self._db.execute("PRAGMA journal_mode=WAL")
+        secure_sqlite(self.path)  # the WAL and SHM files exist now
         self._db.execute(f"PRAGMA synchronous={synchronous}")
         # the WAL is copied back into the database by a thread of its own (a PASSIVE
         # checkpoint never blocks a writer), not by whichever commit crosses 1000 pages:
