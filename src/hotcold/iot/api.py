@@ -7,17 +7,27 @@ token check runs before any parameter is looked at (``auth.require``).
 from __future__ import annotations
 
 import asyncio
+import json
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
-from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.responses import JSONResponse, Response, StreamingResponse
 
 from hotcold.iot.auth import require
 from hotcold.iot.hub import sse_frame
+from hotcold.iot.limits import (
+    DEFAULT_MAX_BODY,
+    INGEST_MAX_BODY,
+    BodyLimit,
+    IngestInvalid,
+    parse_ingest,
+)
 from hotcold.iot.models import (
+    MAX_INGEST_BATCH,
     Datastream,
     Health,
     IngestBatch,
+    IngestedObservation,
     IngestResult,
     ObservationModel,
     ObservationPage,
@@ -114,13 +124,16 @@ def build_app(node) -> FastAPI:
         limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 100,
     ) -> ObservationPage:
         await known(thing)
-        rows = await node.read(
-            node.store.query, thing, since=since, until=until, after_id=after_id, limit=limit
-        )
-        return ObservationPage(
-            items=[r.to_json() for r in rows],
-            next_after_id=rows[-1].id if len(rows) == limit else None,
-        )
+
+        def page() -> bytes:  # on a worker thread: a page of 1000 is 100 ms of CPU
+            rows = node.store.query(thing, since=since, until=until, after_id=after_id, limit=limit)
+            # item by item: one json.dumps of the whole page would hold the interpreter (and
+            # so the event loop) for its whole length
+            items = b",".join(_dumps(r.to_json()) for r in rows)
+            nxt = _dumps(rows[-1].id if len(rows) == limit else None)
+            return b'{"items":[' + items + b'],"next_after_id":' + nxt + b"}"
+
+        return Response(await node.read(page), media_type="application/json")
 
     @router.get(
         "/v1/things/{thing}/latest",
@@ -162,9 +175,29 @@ def build_app(node) -> FastAPI:
             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
         )
 
-    @router.post("/v1/ingest", response_model=IngestResult, dependencies=[ingest])
-    async def ingest_batch(batch: IngestBatch) -> IngestResult:
-        obs = [Observation.from_json(o.model_dump()) for o in batch.observations]
+    @router.post(
+        "/v1/ingest",
+        response_model=IngestResult,
+        dependencies=[ingest],
+        openapi_extra={
+            "requestBody": {
+                "required": True,
+                "content": {"application/json": {"schema": {"$ref": INGEST_SCHEMA_REF}}},
+            }
+        },
+        responses={
+            413: {"description": f"a body of more than {INGEST_MAX_BODY} bytes"},
+            422: {"description": "an invalid body (nothing of it is stored)"},
+        },
+    )
+    async def ingest_batch(request: Request) -> IngestResult:
+        # the body (at most INGEST_MAX_BODY: BodyLimit) is validated on a worker thread, item
+        # by item, never on the event loop: a full batch would hold the loop for 150 ms
+        body = await request.body()
+        try:
+            obs = await node.validate(parse_ingest, body, MAX_INGEST_BATCH, _ingested)
+        except IngestInvalid as exc:
+            return JSONResponse({"detail": exc.errors}, 422)
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
 
@@ -173,7 +206,43 @@ def build_app(node) -> FastAPI:
         return JSONResponse(app.openapi())
 
     app.include_router(router)
+    _document_ingest_body(app)
+    app.add_middleware(BodyLimit, default=DEFAULT_MAX_BODY, limits={"/v1/ingest": INGEST_MAX_BODY})
     return app
+
+
+INGEST_SCHEMA_REF = "#/components/schemas/IngestBatch"
+
+
+def _dumps(value) -> bytes:
+    return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _ingested(item) -> Observation:
+    """One observation of an ingest body, validated (``IngestedObservation``)."""
+    return Observation.from_json(IngestedObservation.model_validate(item).model_dump())
+
+
+def _document_ingest_body(app: FastAPI) -> None:
+    """Put ``IngestBatch`` (and the models it uses) into the schema's components: the ingest
+    route reads its body itself (off the loop), so FastAPI does not know the model."""
+    generate = app.openapi
+
+    def openapi() -> dict:
+        if app.openapi_schema is not None:
+            return app.openapi_schema
+        schema = generate()
+        components = schema.setdefault("components", {}).setdefault("schemas", {})
+        body = IngestBatch.model_json_schema(
+            ref_template="#/components/schemas/{model}", mode="validation"
+        )
+        for name, sub in body.pop("$defs", {}).items():
+            components.setdefault(name, sub)
+        components["IngestBatch"] = body
+        app.openapi_schema = schema
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 async def _events(node, thing: str | None, last_event_id: int | None, token: str):
@@ -223,9 +292,15 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
 
 
 async def _backlog(node, thing: str | None, last: int):
-    while True:
-        rows = await node.read(node.store.after, last, thing=thing, limit=BACKLOG_PAGE)
+    def page(after: int) -> tuple[bytes, int | None]:  # on a worker thread: 60 ms of CPU
+        rows = node.store.after(after, thing=thing, limit=BACKLOG_PAGE)
         if not rows:
+            return b"", None
+        return b"".join(sse_frame(ob).data for ob in rows), rows[-1].id
+
+    while True:
+        chunk, upto = await node.read(page, last)
+        if upto is None:
             return
-        last = rows[-1].id
-        yield b"".join(sse_frame(ob).data for ob in rows), last
+        last = upto
+        yield chunk, last

@@ -22,9 +22,31 @@ import httpx
 
 from hotcold.iot.sse import aparse_lines
 
-__all__ = ["Biobot"]
+__all__ = ["Biobot", "NodeRefused"]
 
 _NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
+NODE_PAGE = 1000  # the most a node returns per page (api.MAX_PAGE)
+
+
+class NodeRefused(Exception):
+    """The node refused a client's request (a 4xx other than 404): passed on as it is."""
+
+    def __init__(self, status: int, detail) -> None:
+        super().__init__(f"{status}: {detail}")
+        self.status, self.detail = status, detail
+
+
+def _check(r: httpx.Response) -> None:
+    """Raise ``NodeRefused`` for a 4xx, ``httpx.HTTPStatusError`` for a 5xx."""
+    if 400 <= r.status_code < 500:
+        try:
+            detail = r.json().get("detail")
+        except (ValueError, AttributeError):
+            detail = None
+        if r.status_code in (401, 403):  # the Biospace's own token: not the client's doing
+            raise NodeRefused(502, f"the node refused this Biospace's token ({r.status_code})")
+        raise NodeRefused(r.status_code, detail or f"the node answered {r.status_code}")
+    r.raise_for_status()
 
 
 class Biobot:
@@ -205,46 +227,57 @@ class Biobot:
         limit: int = 500,
     ) -> dict | None:
         """Observations of one platform, from the node (live) or the cache (``stale``); None
-        for a platform that neither the node nor the cache knows."""
-        params = {
-            k: v
-            for k, v in {
-                "since": since,
-                "until": until,
-                "after_id": after_id,
-                "limit": limit,
-            }.items()
-            if v is not None
-        }
+        for a platform that neither the node nor the cache knows.
+
+        ``limit`` may exceed the node's page (``NODE_PAGE``): the node is read page by page
+        until ``limit`` observations or its last page. A read on behalf of a client never
+        changes the service's stale flag (only the health check does): an answer the node
+        refuses (4xx) is passed on as ``NodeRefused``, and a node that fails to answer gets
+        this one request served from the cache, marked stale."""
         if not self.stale:
             try:
-                r = await self._client.get(
-                    f"/v1/things/{quote(thing, safe='')}/observations",
-                    params=params,
-                    timeout=self._timeout_s,
-                )
-                if r.status_code == 404:
-                    return None
-                r.raise_for_status()
-                body = r.json()
-                return {
-                    "items": body.get("items", []),
-                    "next_after_id": body.get("next_after_id"),
-                    "stale": False,
-                }
+                return await self._read_pages(thing, since, until, after_id, limit)
             except _NET_ERRORS:
-                self._set_stale(True)
+                pass  # answered from the cache below; the health check decides for everybody
         if thing not in self._cache:
             return None
         items = [
             o
             for o in self._cache.get(thing, ())
             if (since is None or o.get("time", 0) >= since)
-            and (until is None or o.get("time", 0) < until)
+            and (until is None or o.get("time", 0) <= until)
             and (after_id is None or o.get("id", 0) > after_id)
         ][:limit]
         nxt = items[-1]["id"] if len(items) == limit and items else None
         return {"items": items, "next_after_id": nxt, "stale": True}
+
+    async def _read_pages(self, thing, since, until, after_id, limit) -> dict | None:
+        path = f"/v1/things/{quote(thing, safe='')}/observations"
+        items: list = []
+        after, nxt = after_id, None
+        for _ in range(-(-limit // NODE_PAGE)):  # bounded: ceil(limit / NODE_PAGE) pages
+            want = min(NODE_PAGE, limit - len(items))
+            params = {"since": since, "until": until, "after_id": after, "limit": want}
+            r = await self._client.get(
+                path,
+                params={k: v for k, v in params.items() if v is not None},
+                timeout=self._timeout_s,
+            )
+            if r.status_code == 404:
+                return None
+            _check(r)
+            body = r.json()
+            page = body.get("items", [])
+            items += page
+            nxt = body.get("next_after_id")
+            if nxt is None or not page or len(items) >= limit:
+                break
+            after = nxt
+        return {
+            "items": items,
+            "next_after_id": nxt if len(items) >= limit else None,
+            "stale": False,
+        }
 
     async def latest(self, thing: str) -> dict | None:
         """The platform's newest observation, with ``stale`` saying where it came from."""
@@ -256,10 +289,10 @@ class Biobot:
                 )
                 if r.status_code == 404:
                     return None
-                r.raise_for_status()
+                _check(r)
                 return {**r.json(), "stale": False}
             except _NET_ERRORS:
-                self._set_stale(True)
+                pass  # from the cache; the health check decides for everybody
         return {**cache[-1], "stale": True} if cache else None
 
     async def stream(

@@ -32,17 +32,18 @@ import contextlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
 from urllib.parse import quote
 
 import httpx
-from fastapi import APIRouter, Depends, FastAPI, Query, Request
+from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from hotcold.errors import ConfigError
 from hotcold.iot import sse
 from hotcold.iot.auth import TokenStore, require
-from hotcold.iot.biobot import Biobot
+from hotcold.iot.biobot import Biobot, NodeRefused
 from hotcold.iot.discovery import (
     BIOSPACE_SERVICE,
     DEFAULT_REALM,
@@ -52,12 +53,15 @@ from hotcold.iot.discovery import (
     check_name,
     parse_peer_url,
 )
+from hotcold.iot.limits import BodyLimit
 from hotcold.iot.services import ServiceRegistry, UnknownService
 
 __all__ = ["Biospace", "BiospaceConfig", "create_app", "serve", "service_id"]
 
 WEB_DIR = Path(__file__).with_name("web")
 _NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
+MAX_ID = 2**63 - 1  # observation ids are SQLite integers
+MAX_PAGE = 5000  # observations per page of a Biospace (the Biobot reads the node's pages)
 
 
 def service_id(node_id: str, biospace: str) -> str:
@@ -477,22 +481,27 @@ def create_app(biospace: Biospace):
                 return s
         return not_found(f"service {sid!r}")
 
+    # the node's own bounds, checked here: a Biospace answers an invalid request with 422
+    # itself, and never passes it on to a node or a peer
     @api.get("/v1/services/{sid}/things/{thing}/observations")
     async def observations(
         sid: str,
         thing: str,
         request: Request,
-        since: float | None = None,
-        until: float | None = None,
-        after_id: int | None = None,
-        limit: int = Query(500, ge=1, le=5000),
+        since: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+        until: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+        after_id: Annotated[int | None, Query(ge=0, le=MAX_ID)] = None,
+        limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 500,
     ):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/observations")
-        body = await bot.observations(
-            thing, since=since, until=until, after_id=after_id, limit=limit
-        )
+        try:
+            body = await bot.observations(
+                thing, since=since, until=until, after_id=after_id, limit=limit
+            )
+        except NodeRefused as exc:
+            return JSONResponse({"detail": exc.detail}, exc.status)
         if body is None:
             return not_found(f"platform {thing!r} of service {sid!r}")
         return {"service": sid, "thing": thing, **body}
@@ -502,22 +511,25 @@ def create_app(biospace: Biospace):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/latest")
-        obs = await bot.latest(thing)
+        try:
+            obs = await bot.latest(thing)
+        except NodeRefused as exc:
+            return JSONResponse({"detail": exc.detail}, exc.status)
         return obs if obs is not None else not_found(f"platform {thing!r} of service {sid!r}")
 
     @api.get("/v1/services/{sid}/stream")
     async def stream(
-        sid: str, request: Request, thing: str | None = None, after_id: int | None = None
+        sid: str,
+        request: Request,
+        thing: str | None = None,
+        after_id: Annotated[int | None, Query(ge=0, le=MAX_ID)] = None,
+        last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0, le=MAX_ID)] = None,
     ):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, "/stream")
-        last = request.headers.get("last-event-id")
-        if after_id is None and last:
-            try:
-                after_id = int(last)
-            except ValueError:
-                return bad(f"Last-Event-ID: {last!r} is not an observation id")
+        if after_id is None:
+            after_id = last_event_id
 
         async def events():
             async for kind, data in bot.stream(thing, after_id):
@@ -533,6 +545,7 @@ def create_app(biospace: Biospace):
         )
 
     app.include_router(api)
+    app.add_middleware(BodyLimit)  # no endpoint takes a body: 16 KiB at most, else 413
 
     @app.get("/", include_in_schema=False)
     async def index():

@@ -74,10 +74,13 @@ class Hub:
     def subscribers(self) -> int:
         return len(self._subs)
 
-    def publish(self, observations: list[Observation]) -> None:
+    def publish(self, observations: list[Observation], frames: list[Frame] | None = None) -> None:
+        """Queue ``observations`` for every subscriber; ``frames``: their SSE frames, if the
+        caller made them already (off the loop)."""
         if not observations:
             return
-        frames = [sse_frame(ob) for ob in observations]
+        if frames is None:
+            frames = [sse_frame(ob) for ob in observations]
         for sub in self._subs:
             if sub.overflowed:
                 continue

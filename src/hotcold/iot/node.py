@@ -36,7 +36,7 @@ from pathlib import Path
 from hotcold.iot import packet as pk
 from hotcold.iot.auth import TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
-from hotcold.iot.hub import Hub
+from hotcold.iot.hub import Hub, sse_frame
 from hotcold.iot.keys import load_keys
 from hotcold.iot.rssi import NoRssi, RssiProvider
 from hotcold.iot.store import Observation, ObservationStore, SqliteStore
@@ -98,6 +98,7 @@ class SensorNode:
         self._pending: list[Observation] = []
         self._flushing = False
         self._writer = ThreadPoolExecutor(1, thread_name_prefix="hotcold-store")
+        self._validator = ThreadPoolExecutor(1, thread_name_prefix="hotcold-validate")
         self._loop: asyncio.AbstractEventLoop | None = None
         self._idle = asyncio.Event()
 
@@ -161,7 +162,9 @@ class SensorNode:
                 items, self._pending = self._pending, []
                 batch = [ob for obs, _ in items for ob in obs]
                 try:
-                    stored = await loop.run_in_executor(self._writer, self.store.insert, batch)
+                    stored, frames = await loop.run_in_executor(
+                        self._writer, self._insert_and_frame, batch
+                    )
                 except Exception as exc:  # noqa: BLE001 - e.g. a full disk: not accepted
                     log.exception("could not store a batch of %d observations", len(batch))
                     self.store_failures += len(batch)
@@ -169,7 +172,7 @@ class SensorNode:
                         if done is not None and not done.done():
                             done.set_exception(exc)
                     continue
-                self._published(stored)
+                self._published(stored, frames)
                 by_key = {(ob.thing, ob.seq): ob for ob in stored}
                 for obs, done in items:
                     if done is None or done.done():
@@ -189,13 +192,19 @@ class SensorNode:
         self.submit(list(observations), done)
         return await done
 
-    def _published(self, stored: list[Observation]) -> None:
+    def _insert_and_frame(self, batch: list[Observation]) -> tuple[list, list]:
+        """Store a batch and serialise its SSE frames, on the writer thread: 1000 frames cost
+        120 ms of CPU, which the event loop must not spend in one piece."""
+        stored = self.store.insert(batch)
+        return stored, [sse_frame(ob) for ob in stored]
+
+    def _published(self, stored: list[Observation], frames: list | None = None) -> None:
         self.accepted += len(stored)
         self.stored += len(stored)
         for ob in stored:
             if ob.received > self.last_seen.get(ob.thing, float("-inf")):
                 self.last_seen[ob.thing] = ob.received
-        self.hub.publish(stored)
+        self.hub.publish(stored, frames)
 
     async def drain(self) -> None:
         """Wait until every queued observation is committed and published."""
@@ -207,6 +216,12 @@ class SensorNode:
         loop = asyncio.get_running_loop()
         return await loop.run_in_executor(None, lambda: fn(*args, **kwargs))
 
+    async def validate(self, fn, *args):
+        """Run a request's heavy validation off the loop, one request at a time (so that
+        several large requests share one worker, and the loop keeps its share of the CPU)."""
+        loop = asyncio.get_running_loop()
+        return await loop.run_in_executor(self._validator, fn, *args)
+
     def start(self) -> None:
         self._loop = asyncio.get_running_loop()
         self.hub = Hub()
@@ -215,6 +230,7 @@ class SensorNode:
 
     def close(self) -> None:
         self._writer.shutdown(wait=True)
+        self._validator.shutdown(wait=True)
 
 
 class _Datagrams(asyncio.DatagramProtocol):
