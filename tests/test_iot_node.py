@@ -19,6 +19,8 @@ from hotcold.iot.vitals import parse_events
 from hotcold.runtime.protocols import RssiSource, SourceLost
 from iot_helpers import KEY1, KEYS, Sender, SSEReader, auth, health, wait_until
 
+#: seqs above every seq sent earlier in this module, within the node's window (a day ahead)
+AHEAD = int(time.time() * 1000) + 1_000_000
 POSITIONS = StaticPositions(robot=(0.0, 0.0), targets={"P1": (10.0, 0.0)})
 
 
@@ -152,12 +154,12 @@ def _signed(body) -> bytes:
 
 
 def test_bad_datagrams_are_rejected_counted_and_harmless(node, token) -> None:
-    s = Sender("P1", KEY1, node.udp_address, seq=5_000_000_000_000)
+    s = Sender("P1", KEY1, node.udp_address, seq=AHEAD)
     before = health(node.url, token)
     stored_before = node.node.store.count()
-    good = s.datagram()  # seq 5_000_000_000_000
+    good = s.datagram()  # seq AHEAD
     s.raw(good)
-    wait_until(lambda: node.node.store.has_seq("P1", 5_000_000_000_000), what="the good packet")
+    wait_until(lambda: node.node.store.has_seq("P1", AHEAD), what="the good packet")
     forged = bytearray(s.datagram())
     forged[10] ^= 0xFF
     s.raw(bytes(forged))  # unauthenticated
@@ -167,7 +169,8 @@ def test_bad_datagrams_are_rejected_counted_and_harmless(node, token) -> None:
     s.raw(b"\x02garbage" + b"\0" * 40)  # malformed version
     s.raw(_signed([1, 2, 3]))  # malformed (authentic but wrong shape)
     s.raw(good)  # replayed
-    s.raw(s.datagram(seq=4_999_999_999_990))  # out of order (never seen, below the newest)
+    s.raw(s.datagram(seq=AHEAD - 10))  # out of order (never seen, below the newest)
+    s.raw(s.datagram(seq=2**63 - 1))  # authentic, but beyond the node's clock
     last = s.seq
     s.raw(s.datagram())  # a good one after all that
     wait_until(lambda: node.node.store.has_seq("P1", last), what="the last good packet")
@@ -179,6 +182,7 @@ def test_bad_datagrams_are_rejected_counted_and_harmless(node, token) -> None:
         "malformed": 3,
         "replayed": 1,
         "out_of_order": 1,
+        "seq_ahead": 1,
     }
     assert node.node.store.count() == stored_before + 2
     assert after["stored"] == before["stored"] + 2
@@ -220,7 +224,7 @@ def test_node_rssi_source_follows_the_stream(node, token) -> None:
     src = NodeRssiSource(node.url, token, thing="P1")
     assert isinstance(src, RssiSource)
     assert src.connected.wait(5)
-    s = Sender("P1", KEY1, node.udp_address, seq=6_000_000_000_000)
+    s = Sender("P1", KEY1, node.udp_address, seq=AHEAD + 1_000_000)
     s.send(2)
     s.seq += 3  # three packets lost on the air
     s.send(1)
@@ -230,7 +234,7 @@ def test_node_rssi_source_follows_the_stream(node, token) -> None:
         readings += src.poll(time.monotonic())
         time.sleep(0.02)
     src.close()
-    assert [r.seq for r in readings] == [6_000_000_000_000 + i for i in range(6)]
+    assert [r.seq for r in readings] == [AHEAD + 1_000_000 + i for i in range(6)]
     link = node.node.rssi.radio.link_budget()
     expected = link.intercept_dbm - link.slope_db  # 10 m
     assert [r.rssi_dbm is None for r in readings] == [False, False, True, True, True, False]
@@ -287,7 +291,7 @@ def test_bad_command_lines_exit_2_with_one_line(argv, message, tmp_path, capsys)
 def test_ingest_is_served_while_packets_stream_in(node, token) -> None:
     import threading
 
-    s = Sender("P2", KEYS["P2"], node.udp_address, seq=2 * 10**13)
+    s = Sender("P2", KEYS["P2"], node.udp_address, seq=AHEAD + 2_000_000)
     stop = threading.Event()
 
     def flood() -> None:  # ~500 packets/s, bounded to 5 s

@@ -17,10 +17,10 @@ def pairs(store) -> list[tuple[str, int]]:
 def test_relay_chain_survives_a_cut_link(tmp_path) -> None:
     c = start_node(NodeConfig(db=tmp_path / "c.db", keys={}, node_id="C", heartbeat_s=1.0))
     c_port, c_admin = c.http_address[1], c.admin_token
-    b_token = c.node.tokens.create("node-B", ["ingest"])
+    b_token = c.node.tokens.create("node-B", ["ingest"], things=["P1", "P2"])
     b = start_node(NodeConfig(db=tmp_path / "b.db", keys={"P2": KEYS["P2"]}, node_id="B",
                               relays=[RelayConfig(c.url, b_token, batch=50)]))  # fmt: skip
-    a_token = b.node.tokens.create("node-A", ["ingest"])
+    a_token = b.node.tokens.create("node-A", ["ingest"], things=["P1"])
     a = start_node(NodeConfig(db=tmp_path / "a.db", keys={"P1": KEYS["P1"]}, node_id="A",
                               relays=[RelayConfig(b.url, a_token, batch=50)]))  # fmt: skip
     try:

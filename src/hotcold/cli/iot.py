@@ -185,12 +185,43 @@ def tokens_create(
     scope: Annotated[
         list[str] | None, typer.Option(help="read, ingest or admin (repeatable).")
     ] = None,
+    thing: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A platform an ingest token may write (repeatable; required for an ingest "
+            "token; '*' for any)."
+        ),
+    ] = None,
+    expires: Annotated[
+        str | None,
+        typer.Option(help="Expire after this long: 90s, 10m, 12h, 30d (default: never)."),
+    ] = None,
 ) -> None:
     """Create a token and print it once (only its hash is stored)."""
+    import time
+
     from hotcold.iot.auth import TokenStore
 
-    token = TokenStore(db).create(name, tuple(scope or ["read"]))
+    until = None if expires is None else time.time() + parse_duration(expires, "--expires")
+    token = TokenStore(db).create(
+        name, tuple(scope or ["read"]), things=thing or None, expires=until
+    )
     typer.echo(token)
+
+
+def parse_duration(text: str, option: str) -> float:
+    """``90s``, ``10m``, ``12h``, ``30d`` (or plain seconds) -> seconds (> 0)."""
+    units = {"s": 1, "m": 60, "h": 3600, "d": 86400}
+    number, unit = (text[:-1], text[-1]) if text[-1:] in units else (text, "s")
+    try:
+        seconds = float(number) * units[unit]
+        if not 0 < seconds < 1e10:
+            raise ValueError
+    except ValueError:
+        raise typer.BadParameter(
+            f"{text!r} is not a duration such as 90s, 10m, 12h, 30d", param_hint=option
+        ) from None
+    return seconds
 
 
 @tokens_app.command("list")
@@ -198,11 +229,18 @@ def tokens_list(
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
 ) -> None:
     """List tokens (names, scopes, state; never the tokens)."""
+    import time
+
     from hotcold.iot.auth import TokenStore
 
     for t in TokenStore(db).list():
-        state = "revoked" if t.revoked else "live"
-        typer.echo(f"{t.name}\t{','.join(t.scopes)}\t{state}")
+        things = "" if "ingest" not in t.scopes else "\tthings=" + ",".join(t.things or ["*"])
+        expires = (
+            ""
+            if t.expires is None
+            else "\texpires=" + time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t.expires))
+        )
+        typer.echo(f"{t.name}\t{','.join(t.scopes)}\t{t.state()}{things}{expires}")
 
 
 @tokens_app.command("revoke", short_help="Revoke a token at once.")

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 
-from hotcold.iot.auth import require
+from hotcold.iot.auth import Principal, require
 from hotcold.iot.hub import sse_frame
 from hotcold.iot.limits import (
     DEFAULT_MAX_BODY,
@@ -178,7 +179,6 @@ def build_app(node) -> FastAPI:
     @router.post(
         "/v1/ingest",
         response_model=IngestResult,
-        dependencies=[ingest],
         openapi_extra={
             "requestBody": {
                 "required": True,
@@ -190,14 +190,24 @@ def build_app(node) -> FastAPI:
             422: {"description": "an invalid body (nothing of it is stored)"},
         },
     )
-    async def ingest_batch(request: Request) -> IngestResult:
+    async def ingest_batch(
+        request: Request,
+        principal: Principal = ingest,  # noqa: B008 - FastAPI's dependency
+    ) -> IngestResult:
         # the body (at most INGEST_MAX_BODY: BodyLimit) is validated on a worker thread, item
         # by item, never on the event loop: a full batch would hold the loop for 150 ms
         body = await request.body()
         try:
-            obs = await node.validate(parse_ingest, body, MAX_INGEST_BATCH, _ingested)
+            obs = await node.validate(
+                parse_ingest, body, MAX_INGEST_BATCH, _ingested_at(time.time())
+            )
         except IngestInvalid as exc:
             return JSONResponse({"detail": exc.errors}, 422)
+        foreign = sorted({ob.thing for ob in obs if not principal.may_write(ob.thing)})
+        if foreign:  # the whole batch, before anything of it is stored
+            return JSONResponse(
+                {"detail": f"forbidden: this token may not write platform {foreign[0]!r}"}, 403
+            )
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
 
@@ -218,9 +228,22 @@ def _dumps(value) -> bytes:
     return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
 
 
-def _ingested(item) -> Observation:
-    """One observation of an ingest body, validated (``IngestedObservation``)."""
-    return Observation.from_json(IngestedObservation.model_validate(item).model_dump())
+def _ingested_at(now: float):
+    """The validation of one observation of an ingest body at the node's time ``now``: the
+    model (``IngestedObservation``), then its seq and time no further ahead of the node's
+    clock than a packet's may be (``node.SEQ_AHEAD_MS``)."""
+    from hotcold.iot.node import SEQ_AHEAD_MS, seq_limit
+
+    def validate(item) -> Observation:
+        ob = Observation.from_json(IngestedObservation.model_validate(item).model_dump())
+        ahead = f"more than {SEQ_AHEAD_MS // 3_600_000} h ahead of this node's clock"
+        if ob.seq > seq_limit(now):
+            raise IngestInvalid([{"type": "seq_ahead", "loc": ["seq"], "msg": ahead}])
+        if ob.time > now + SEQ_AHEAD_MS / 1000:
+            raise IngestInvalid([{"type": "time_ahead", "loc": ["time"], "msg": ahead}])
+        return ob
+
+    return validate
 
 
 def _document_ingest_body(app: FastAPI) -> None:
@@ -262,7 +285,11 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
         loop = asyncio.get_running_loop()
         sent_at = 0.0
         while True:
-            await sub.wake.wait()
+            # an overflow while the backlog was read sets no wake-up that is still pending (the
+            # take below clears it, and the hub skips an overflowed subscriber): without this
+            # check the stream slept until the next heartbeat (15 s)
+            if not sub.overflowed:
+                await sub.wake.wait()
             linger = sent_at + COALESCE_S - loop.time()
             if linger > 0:  # gather what arrives meanwhile into one write
                 await asyncio.sleep(linger)

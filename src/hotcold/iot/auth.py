@@ -24,6 +24,7 @@ a missing platform; a valid token without the scope gets ``403 {"detail": "forbi
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import hmac
 import re
@@ -37,7 +38,7 @@ from pathlib import Path
 from hotcold.errors import ConfigError
 from hotcold.iot.files import secure_sqlite
 
-__all__ = ["SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
+__all__ = ["ALL_THINGS", "SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
 
 SCOPES = ("read", "ingest", "admin")
 TOKEN_PREFIX = "hct_"
@@ -45,15 +46,26 @@ _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._@-]{0,63}")
 _TOKEN_RE = re.compile(r"hct_[A-Za-z0-9_-]{43}")
 
 
+ALL_THINGS = "*"
+
+
 @dataclass(frozen=True, slots=True)
 class Principal:
-    """Who made a request: the token's name and scopes."""
+    """Who made a request: the token's name, scopes and the platforms it may write (None:
+    any, for an admin token or an ingest token bound to ``*``)."""
 
     name: str
     scopes: frozenset[str]
+    things: frozenset[str] | None = None
 
     def allows(self, scope: str) -> bool:
         return "admin" in self.scopes or scope in self.scopes
+
+    def may_write(self, thing: str) -> bool:
+        """Whether this token may store observations of platform ``thing``."""
+        if "admin" in self.scopes:
+            return True
+        return "ingest" in self.scopes and (self.things is None or thing in self.things)
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +74,15 @@ class TokenInfo:
     scopes: tuple[str, ...]
     created: float
     revoked: float | None
+    things: tuple[str, ...] | None = None  # None: any platform
+    expires: float | None = None
+
+    def state(self, now: float | None = None) -> str:
+        if self.revoked:
+            return "revoked"
+        if self.expires is not None and self.expires <= (time.time() if now is None else now):
+            return "expired"
+        return "live"
 
 
 def _digest(token: str) -> bytes:
@@ -83,10 +104,29 @@ class TokenStore:
             "CREATE TABLE IF NOT EXISTS tokens (name TEXT PRIMARY KEY, digest BLOB NOT NULL "
             "UNIQUE, scopes TEXT NOT NULL, created REAL NOT NULL, revoked REAL)"
         )
+        # added columns (a database of an earlier version gains them, NULL: its tokens stay
+        # unbound and never expire): the platforms an ingest token may write, the expiry
+        columns = {row[1] for row in self._db.execute("PRAGMA table_info(tokens)")}
+        for column in ("things TEXT", "expires REAL"):
+            if column.split()[0] not in columns:
+                with contextlib.suppress(sqlite3.OperationalError):  # added by a neighbour
+                    self._db.execute(f"ALTER TABLE tokens ADD COLUMN {column}")
 
-    def create(self, name: str, scopes: tuple[str, ...] | list[str] = ("read",)) -> str:
+    def create(
+        self,
+        name: str,
+        scopes: tuple[str, ...] | list[str] = ("read",),
+        *,
+        things: tuple[str, ...] | list[str] | None = None,
+        expires: float | None = None,
+    ) -> str:
         """A new token named ``name`` with ``scopes``; returns the token (the only time it is
-        seen: only its hash is kept). A name in use (even revoked) is refused."""
+        seen: only its hash is kept). A name in use (even revoked) is refused.
+
+        ``things``: the platform ids an ``ingest`` token may write (required for one, ``["*"]``
+        for any); ``expires``: the Unix time at which the token stops being valid."""
+        from hotcold.iot.keys import PLATFORM_ID_RE
+
         if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
             raise ConfigError(
                 f"token name {name!r} is invalid: 1-64 of A-Z a-z 0-9 . _ @ -, "
@@ -96,12 +136,30 @@ class TokenStore:
         bad = [s for s in scopes if s not in SCOPES]
         if bad or not scopes:
             raise ConfigError(f"token scopes {list(scopes)!r} invalid: choose from {SCOPES}")
+        if things is not None:
+            things = tuple(dict.fromkeys(things))
+            wrong = [t for t in things if t != ALL_THINGS and not PLATFORM_ID_RE.fullmatch(t)]
+            if wrong or not things:
+                raise ConfigError(f"--thing {wrong[0] if wrong else ''!r}: not a platform id")
+            if "ingest" not in scopes:
+                raise ConfigError("--thing: only an ingest token is bound to platforms")
+        elif "ingest" in scopes and "admin" not in scopes:
+            raise ConfigError(
+                "an ingest token must name the platforms it may write: --thing ID "
+                "(repeatable), or --thing '*' for any"
+            )
+        if expires is not None and not expires > time.time():
+            raise ConfigError("--expires: the token would be expired already")
+        stored_things = (
+            None if things is None else ALL_THINGS if ALL_THINGS in things else " ".join(things)
+        )
         token = TOKEN_PREFIX + secrets.token_urlsafe(32)
         with self._lock:
             try:
                 self._db.execute(
-                    "INSERT INTO tokens (name, digest, scopes, created) VALUES (?, ?, ?, ?)",
-                    (name, _digest(token), " ".join(scopes), time.time()),
+                    "INSERT INTO tokens (name, digest, scopes, created, things, expires) "
+                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    (name, _digest(token), " ".join(scopes), time.time(), stored_things, expires),
                 )
             except sqlite3.IntegrityError:
                 raise ConfigError(f"a token named {name!r} exists already") from None
@@ -127,27 +185,37 @@ class TokenStore:
     def list(self) -> list[TokenInfo]:
         with self._lock:
             rows = self._db.execute(
-                "SELECT name, scopes, created, revoked FROM tokens ORDER BY created"
+                "SELECT name, scopes, created, revoked, things, expires FROM tokens "
+                "ORDER BY created"
             ).fetchall()
-        return [TokenInfo(n, tuple(s.split()), c, r) for n, s, c, r in rows]
+        return [TokenInfo(n, tuple(s.split()), c, r, _things(t), e) for n, s, c, r, t, e in rows]
 
     def verify(self, token: str | None) -> Principal | None:
-        """The principal of a live token, or None."""
+        """The principal of a live (not revoked, not expired) token, or None."""
         if not token or not _TOKEN_RE.fullmatch(token):
             return None
         digest = _digest(token)
         with self._lock:
             row = self._db.execute(
-                "SELECT name, digest, scopes FROM tokens WHERE digest = ? AND revoked IS NULL",
+                "SELECT name, digest, scopes, things, expires FROM tokens "
+                "WHERE digest = ? AND revoked IS NULL",
                 (digest,),
             ).fetchone()
         if row is None or not hmac.compare_digest(row[1], digest):
             return None
-        return Principal(row[0], frozenset(row[2].split()))
+        if row[4] is not None and row[4] <= time.time():
+            return None
+        things = _things(row[3])
+        return Principal(row[0], frozenset(row[2].split()), None if things is None else
+                         frozenset(things))  # fmt: skip
 
     def close(self) -> None:
         with self._lock:
             self._db.close()
+
+
+def _things(text: str | None) -> tuple[str, ...] | None:
+    return None if text is None or text == ALL_THINGS else tuple(text.split())
 
 
 def require(tokens: TokenStore, scope: str):

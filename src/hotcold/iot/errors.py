@@ -7,7 +7,14 @@ from hotcold.errors import ConfigError, ReadingError
 __all__ = ["KeyFileError", "PacketError"]
 
 #: the reasons a sensor node rejects a datagram, the keys of ``/health``'s ``rejected``
-REJECT_REASONS = ("malformed", "oversized", "unauthenticated", "replayed", "out_of_order")
+REJECT_REASONS = (
+    "malformed",
+    "oversized",
+    "unauthenticated",
+    "replayed",
+    "out_of_order",
+    "seq_ahead",
+)
 
 
 class PacketError(ReadingError):

@@ -155,6 +155,11 @@ def parse_ingest(
     for i, item in enumerate(items):
         try:
             out.append(validate_one(item))
+        except IngestInvalid as exc:
+            for e in exc.errors:
+                errors.append({**e, "loc": ["body", "observations", i, *e["loc"]]})
+            if len(errors) >= 20:
+                break
         except ValueError as exc:  # pydantic.ValidationError is a ValueError
             for e in _pydantic_errors(exc):
                 errors.append({**e, "loc": ["body", "observations", i, *e["loc"]]})

@@ -45,6 +45,19 @@ __all__ = ["NodeConfig", "RunningNode", "SensorNode", "serve", "start_node"]
 
 log = logging.getLogger("hotcold.iot.node")
 RECENT_SEQS = 256  # per platform: recently accepted seqs, to tell a replay from reordering
+#: a seq may be at most this far ahead of the node's clock in ms (a platform's seq starts at
+#: its Unix time in ms and grows slower than the clock; a day allows for a wrong clock)
+SEQ_AHEAD_MS = 86_400_000
+#: a restarted counter: this many consecutive, authenticated, never-seen seqs, more than
+#: RECENT_SEQS below the newest accepted one, start a new epoch of the platform
+RESTART_CONFIRM = 3
+
+
+def seq_limit(now: float) -> int:
+    """The highest seq a node accepts at Unix time ``now`` (``SEQ_AHEAD_MS`` ahead)."""
+    return int(now * 1000) + SEQ_AHEAD_MS
+
+
 UDP_RCVBUF = 4 << 20  # receive buffer [bytes]: absorbs bursts while a batch is committed
 
 
@@ -91,10 +104,13 @@ class SensorNode:
         self.store_failures = 0  # observations whose batch could not be committed
         self.relays: list = []
         self.hub: Hub | None = None  # made on the loop in start()
-        self._last_seq: dict[str, int] = store.max_seqs()
+        self._last_seq: dict[str, int] = store.max_seqs()  # the newest epoch's newest seq
+        self._max_seq: dict[str, int] = dict(self._last_seq)  # the highest ever stored
         self.last_seen: dict[str, float] = {t.thing: t.last_seen for t in store.things()}
         self.stored = store.count()
         self._recent: dict[str, deque] = {}
+        self._restarts: dict[str, tuple[int, int]] = {}  # platform -> (first seq, count)
+        self.restarts = 0  # counters restarted (new epochs accepted)
         self._pending: list[Observation] = []
         self._flushing = False
         self._writer = ThreadPoolExecutor(1, thread_name_prefix="hotcold-store")
@@ -108,7 +124,7 @@ class SensorNode:
         received = time.time() if received is None else received
         try:
             p = pk.decode(data, self.keys)
-            self._check_order(p)
+            self._check_order(p, received)
             rssi, robot, target = self.rssi.measure(p.platform_id, received)
         except PacketError as exc:
             self.rejected[exc.reason] += 1
@@ -130,17 +146,41 @@ class SensorNode:
         )
         self.submit([ob])
 
-    def _check_order(self, p: pk.Packet) -> None:
-        last = self._last_seq.get(p.platform_id)
+    def _check_order(self, p: pk.Packet, now: float) -> None:
+        """Refuse a replay, a late packet and a seq too far ahead; accept the restart of a
+        platform's counter (see docs/iot.md, "Sequence numbers and restarts")."""
+        pid = p.platform_id
+        if p.seq > seq_limit(now):
+            raise PacketError("seq_ahead", f"seq {p.seq} of {pid} is beyond the node's clock")
+        last = self._last_seq.get(pid)
         if last is None or p.seq > last:
+            # after a restart of its counter, a platform's older epoch lies above: a replay
+            # from there must not lift the newest seq back into it
+            if p.seq <= self._max_seq.get(pid, -1) and self.store.has_seq(pid, p.seq):
+                raise PacketError("replayed", f"seq {p.seq} of {pid} was accepted already")
+            self._restarts.pop(pid, None)
             return
-        recent = self._recent.get(p.platform_id)
-        if (recent is not None and p.seq in recent) or self.store.has_seq(p.platform_id, p.seq):
-            raise PacketError("replayed", f"seq {p.seq} of {p.platform_id} was accepted already")
-        raise PacketError("out_of_order", f"seq {p.seq} of {p.platform_id} is below {last}")
+        recent = self._recent.get(pid)
+        if (recent is not None and p.seq in recent) or self.store.has_seq(pid, p.seq):
+            raise PacketError("replayed", f"seq {p.seq} of {pid} was accepted already")
+        if last - p.seq > RECENT_SEQS:  # not a late packet: perhaps a restarted counter
+            start, n = self._restarts.get(pid, (p.seq, 0))
+            n = n + 1 if p.seq == start + n else 1
+            start = start if n > 1 else p.seq
+            if n >= RESTART_CONFIRM:  # a new epoch: this packet is its first accepted one
+                del self._restarts[pid]
+                self._recent.pop(pid, None)
+                self.restarts += 1
+                log.warning("platform %s restarted its counter: seq %d after %d", pid, p.seq,
+                            last)  # fmt: skip
+                return
+            self._restarts[pid] = (start, n)
+        raise PacketError("out_of_order", f"seq {p.seq} of {pid} is below {last}")
 
     def _accept_seq(self, p: pk.Packet) -> None:
         self._last_seq[p.platform_id] = p.seq
+        if p.seq > self._max_seq.get(p.platform_id, -1):
+            self._max_seq[p.platform_id] = p.seq
         recent = self._recent.get(p.platform_id)
         if recent is None:
             recent = self._recent[p.platform_id] = deque(maxlen=RECENT_SEQS)
