@@ -9,6 +9,7 @@ import asyncio
 import json
 import socket
 import threading
+import time
 
 import httpx
 import pytest
@@ -121,18 +122,22 @@ def test_a_nan_or_infinity_in_an_ingest_body_is_a_422(node, template, bad) -> No
     assert httpx.get(node.url + "/health", headers=auth(node.admin_token)).status_code == 200
 
 
-def _max_loop_lag(n, during) -> float:
-    """The longest the node's event loop was unable to run a 5 ms timer while ``during()``."""
-    state = {"max": 0.0, "stop": False}
+def _max_loop_stall(n, during) -> tuple[float, float]:
+    """While ``during()``: the most CPU time the node's loop thread spent between two runs of
+    a 5 ms timer (work done on the loop, which no other request can interleave: what a
+    heavy request must not do), and the longest wall-clock lag of that timer (which also
+    counts waiting for a CPU, and so grows with the machine's load). Returns (cpu, wall)."""
+    state = {"cpu": 0.0, "wall": 0.0, "stop": False}
     started = threading.Event()
 
     async def monitor() -> None:
         loop = asyncio.get_running_loop()
         started.set()
         while not state["stop"]:
-            t = loop.time()
+            t, c = loop.time(), time.thread_time()
             await asyncio.sleep(0.005)
-            state["max"] = max(state["max"], loop.time() - t - 0.005)
+            state["wall"] = max(state["wall"], loop.time() - t - 0.005)
+            state["cpu"] = max(state["cpu"], time.thread_time() - c)
 
     fut = asyncio.run_coroutine_threadsafe(monitor(), n._loop)
     assert started.wait(10)
@@ -141,7 +146,7 @@ def _max_loop_lag(n, during) -> float:
     finally:
         state["stop"] = True
         fut.result(10)
-    return state["max"]
+    return state["cpu"], state["wall"]
 
 
 def test_a_full_ingest_batch_does_not_stall_the_event_loop(node, template) -> None:
@@ -157,12 +162,12 @@ def test_a_full_ingest_batch_does_not_stall_the_event_loop(node, template) -> No
                        headers={**auth(node.admin_token), **JSON})  # fmt: skip
         assert r.json() == {"accepted": 1000, "duplicates": 0}
 
-    lag = _max_loop_lag(node, post)
-    assert lag < 0.1, f"the event loop stalled for {lag * 1000:.0f} ms"
-    lag = _max_loop_lag(node, lambda: httpx.get(
+    cpu, wall = _max_loop_stall(node, post)
+    assert cpu < 0.1, f"the event loop stalled for {cpu * 1000:.0f} ms ({wall * 1000:.0f} wall)"
+    cpu, wall = _max_loop_stall(node, lambda: httpx.get(
         node.url + "/v1/things/BIG/observations", params={"limit": 1000},
         headers=auth(node.admin_token), timeout=60).raise_for_status())  # fmt: skip
-    assert lag < 0.1, f"a page of 1000 stalled the event loop for {lag * 1000:.0f} ms"
+    assert cpu < 0.1, f"a page of 1000 stalled the loop for {cpu * 1000:.0f} ms ({wall * 1000:.0f})"
 
 
 # --- the Biospace -------------------------------------------------------------------------

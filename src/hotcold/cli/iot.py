@@ -248,7 +248,7 @@ def tokens_revoke(
     name: Annotated[str, typer.Argument(help="The token's name.")],
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
 ) -> None:
-    """Revoke a token at once (streams using it end at their next heartbeat)."""
+    """Revoke a token at once (streams using it end within 5 s, on nodes and Biospaces)."""
     from hotcold.errors import ConfigError
     from hotcold.iot.auth import TokenStore
 

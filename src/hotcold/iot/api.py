@@ -273,7 +273,7 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
     each id exactly once and in order; a comment heartbeat every ``node.heartbeat_s``, at which
     the token is checked again (a revoked token ends the stream)."""
     hub = node.hub
-    sub = hub.subscribe(thing)
+    sub = hub.subscribe(thing, token)
     try:
         yield b"retry: 1000\n: connected\n\n"
         last = 0
@@ -293,6 +293,8 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
             linger = sent_at + COALESCE_S - loop.time()
             if linger > 0:  # gather what arrives meanwhile into one write
                 await asyncio.sleep(linger)
+            if sub.revoked:  # its token was revoked or expired (Hub.run_revalidation)
+                return
             if sub.overflowed:  # fell behind: what the queue lost is in the store
                 sub.take()
                 sub.overflowed = False

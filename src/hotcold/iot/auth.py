@@ -41,6 +41,9 @@ from hotcold.iot.files import secure_sqlite
 __all__ = ["ALL_THINGS", "SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
 
 SCOPES = ("read", "ingest", "admin")
+#: how often the token of every open stream is checked again [s]: a revoked or expired
+#: token's streams end within this period plus a check (documented: within 5 s)
+REVALIDATE_S = 1.0
 TOKEN_PREFIX = "hct_"
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._@-]{0,63}")
 _TOKEN_RE = re.compile(r"hct_[A-Za-z0-9_-]{43}")
@@ -173,8 +176,8 @@ class TokenStore:
         return self.create("admin", ("admin",)) if n == 0 else None
 
     def revoke(self, name: str) -> bool:
-        """Revoke the token ``name`` (at once: it is checked on every request and every
-        heartbeat of a stream); False when there is no such live token."""
+        """Revoke the token ``name`` (at once: it is checked on every request, and every
+        ``REVALIDATE_S`` for every open stream); False when there is no such live token."""
         with self._lock:
             cur = self._db.execute(
                 "UPDATE tokens SET revoked = ? WHERE name = ? AND revoked IS NULL",
@@ -208,6 +211,10 @@ class TokenStore:
         things = _things(row[3])
         return Principal(row[0], frozenset(row[2].split()), None if things is None else
                          frozenset(things))  # fmt: skip
+
+    def invalid(self, tokens) -> set[str]:
+        """Those of ``tokens`` that are no longer valid (revoked, expired or unknown)."""
+        return {t for t in tokens if self.verify(t) is None}
 
     def close(self) -> None:
         with self._lock:

@@ -42,7 +42,7 @@ from fastapi.staticfiles import StaticFiles
 
 from hotcold.errors import ConfigError
 from hotcold.iot import sse
-from hotcold.iot.auth import TokenStore, require
+from hotcold.iot.auth import REVALIDATE_S, TokenStore, require
 from hotcold.iot.biobot import Biobot, NodeRefused
 from hotcold.iot.discovery import (
     BIOSPACE_SERVICE,
@@ -142,6 +142,8 @@ class Biospace:
         self._announcement = None
         self._http: httpx.AsyncClient | None = None
         self.closing = asyncio.Event()
+        self._streams: dict[asyncio.Event, str] = {}  # an open stream's stop -> its token
+        self.streams_revoked = 0  # streams ended because their token was revoked or expired
 
     # --- life ----------------------------------------------------------------------------
     def serve_at(self, url: str, port: int) -> None:
@@ -161,6 +163,7 @@ class Biospace:
             self.add_node(url)
         self._tasks.append(asyncio.create_task(self._federate(), name="federation"))
         self._tasks.append(asyncio.create_task(self._retire_unreachable(), name="retire"))
+        self._tasks.append(asyncio.create_task(self._revalidate(), name="revalidate"))
         if self.config.discovery:
             from hotcold.iot.discovery import Browser
 
@@ -312,6 +315,30 @@ class Biospace:
                 if bot.stale and now - seen > self.config.retire_after_s:
                     self.retire(sid)
 
+    # --- open streams and their tokens ----------------------------------------------------
+    def open_stream(self, request: Request) -> asyncio.Event:
+        """Register a client's stream (call in its body's generator, so that a response
+        never sent registers nothing); the event returned is set when its token is revoked
+        or expires (checked every ``auth.REVALIDATE_S``). Pair with :meth:`close_stream`."""
+        stop = asyncio.Event()
+        self._streams[stop] = request.headers.get("authorization", "").partition(" ")[2].strip()
+        return stop
+
+    def close_stream(self, stop: asyncio.Event) -> None:
+        self._streams.pop(stop, None)
+
+    async def _revalidate(self) -> None:
+        while True:
+            await asyncio.sleep(REVALIDATE_S)
+            live = set(self._streams.values())
+            if not live:
+                continue
+            dead = await asyncio.to_thread(self.tokens.invalid, live)
+            for stop, token in list(self._streams.items()):
+                if token in dead and not stop.is_set():
+                    stop.set()
+                    self.streams_revoked += 1
+
     # --- federation ----------------------------------------------------------------------
     async def _federate(self) -> None:
         while True:
@@ -440,12 +467,16 @@ def create_app(biospace: Biospace):
                 )
 
             async def relay():
+                stop = biospace.open_stream(request)
                 chunks = upstream.aiter_raw().__aiter__()
                 closing = asyncio.ensure_future(biospace.closing.wait())
+                revoked = asyncio.ensure_future(stop.wait())
                 try:
-                    while True:  # until the peer ends the stream or this Biospace stops
+                    while True:  # until the peer ends it, this Biospace stops, or the token goes
                         nxt = asyncio.ensure_future(chunks.__anext__())
-                        await asyncio.wait({nxt, closing}, return_when=asyncio.FIRST_COMPLETED)
+                        await asyncio.wait(
+                            {nxt, closing, revoked}, return_when=asyncio.FIRST_COMPLETED
+                        )
                         if not nxt.done():
                             nxt.cancel()
                             with contextlib.suppress(BaseException):
@@ -458,6 +489,8 @@ def create_app(biospace: Biospace):
                         yield chunk
                 finally:
                     closing.cancel()
+                    revoked.cancel()
+                    biospace.close_stream(stop)
                     await upstream.aclose()
                     await client.aclose()
 
@@ -532,11 +565,34 @@ def create_app(biospace: Biospace):
             after_id = last_event_id
 
         async def events():
-            async for kind, data in bot.stream(thing, after_id):
-                if kind == "keepalive":
-                    yield sse.COMMENT
-                else:
-                    yield sse.encode(kind, data, data.get("id") if kind == "observation" else None)
+            stop = biospace.open_stream(request)
+            items = bot.stream(thing, after_id).__aiter__()
+            revoked = asyncio.ensure_future(stop.wait())
+            nxt = None
+            try:
+                while True:  # until the Biobot ends the stream or the token is revoked
+                    nxt = asyncio.ensure_future(items.__anext__())
+                    await asyncio.wait({nxt, revoked}, return_when=asyncio.FIRST_COMPLETED)
+                    if not nxt.done():
+                        return
+                    try:
+                        kind, data = nxt.result()
+                    except StopAsyncIteration:
+                        return
+                    if kind == "keepalive":
+                        yield sse.COMMENT
+                    else:
+                        event_id = data.get("id") if kind == "observation" else None
+                        yield sse.encode(kind, data, event_id)
+            finally:
+                revoked.cancel()
+                biospace.close_stream(stop)
+                if nxt is not None and not nxt.done():  # the generator is running in it
+                    nxt.cancel()
+                    with contextlib.suppress(BaseException):
+                        await nxt
+                with contextlib.suppress(RuntimeError):
+                    await items.aclose()
 
         return StreamingResponse(
             events(),

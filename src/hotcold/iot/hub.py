@@ -40,6 +40,8 @@ class Subscription:
     overflowed: bool = False
     beat: bool = False  # a heartbeat is due
     closed: bool = False  # the hub is closing: send what is queued, then end the stream
+    token: str | None = None  # the bearer token the stream was opened with
+    revoked: bool = False  # its token was revoked or expired: end the stream now
 
     def take(self) -> list[Frame]:
         """Every queued frame, oldest first (and clear the wake-up)."""
@@ -60,8 +62,8 @@ class Hub:
         self.new_data = asyncio.Event()  # set on every publish (the relay waits on it)
         self.closed = False
 
-    def subscribe(self, thing: str | None = None) -> Subscription:
-        sub = Subscription(thing, closed=self.closed)
+    def subscribe(self, thing: str | None = None, token: str | None = None) -> Subscription:
+        sub = Subscription(thing, closed=self.closed, token=token)
         if self.closed:  # a request that raced the node's stop: its stream ends at once
             sub.wake.set()
         self._subs.add(sub)
@@ -105,6 +107,33 @@ class Hub:
         for sub in self._subs:
             sub.closed = True
             sub.wake.set()
+
+    def tokens(self) -> set[str]:
+        """The tokens of the open streams."""
+        return {sub.token for sub in self._subs if sub.token is not None}
+
+    def revoke(self, dead: set[str]) -> int:
+        """End every stream opened with a token in ``dead`` at once; the number ended."""
+        n = 0
+        for sub in self._subs:
+            if sub.token in dead and not sub.revoked:
+                sub.revoked = True
+                sub.wake.set()
+                n += 1
+        return n
+
+    async def run_revalidation(self, verify, period_s: float) -> None:
+        """Every ``period_s``, check the token of every open stream (``verify(tokens)`` -> the
+        set of those no longer valid, run off the loop) and end the streams of a revoked or
+        expired one: a stream ends within ``period_s`` plus one check of its token revoked."""
+        loop = asyncio.get_running_loop()
+        while True:
+            await asyncio.sleep(period_s)
+            live = self.tokens()
+            if live:
+                dead = await loop.run_in_executor(None, verify, live)
+                if dead:
+                    self.revoke(dead)
 
     def beat(self) -> None:
         """Mark a heartbeat due on every subscriber and wake it."""

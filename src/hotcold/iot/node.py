@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hotcold.iot import packet as pk
-from hotcold.iot.auth import TokenStore
+from hotcold.iot.auth import REVALIDATE_S, TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
 from hotcold.iot.hub import Hub, sse_frame
 from hotcold.iot.keys import load_keys
@@ -79,6 +79,7 @@ class NodeConfig:
     relays: list = field(default_factory=list)  # relay.RelayConfig: upstream nodes
     announce: bool = False  # announce the REST API by DNS-SD (hotcold.iot.discovery), loopback
     realm: str = "hotcold"  # the DNS-SD realm of the announcement
+    revalidate_s: float = REVALIDATE_S  # period of the check of every open stream's token [s]
 
 
 class SensorNode:
@@ -353,6 +354,9 @@ async def serve(
     relays = [Relay(node, rc) for rc in config.relays]
     relay_tasks = [loop.create_task(r.run()) for r in relays]
     relay_tasks.append(loop.create_task(node.hub.run_heartbeat(config.heartbeat_s)))
+    relay_tasks.append(
+        loop.create_task(node.hub.run_revalidation(tokens.invalid, config.revalidate_s))
+    )
     announcement = None
     node.relays = relays
     try:
