@@ -6,6 +6,7 @@ realm of its own, so nothing leaves 127.0.0.0/8 and no other deployment is seen.
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 import signal
@@ -95,6 +96,7 @@ def deployment(tmp_path):
     keys = tmp_path / "keys.json"
     key = add_platform(keys, "P1")
     realm = "t" + secrets.token_hex(6)
+    deployment_key = secrets.token_bytes(32)  # nodes and Biospaces prove they hold it
     started = []
 
     def node(node_id="node1", db="node.db", announce=False, port=0):
@@ -108,6 +110,7 @@ def deployment(tmp_path):
                 http_port=port,
                 announce=announce,
                 realm=realm,
+                deployment_key=deployment_key,
             )
         )
         started.append(n)
@@ -127,6 +130,7 @@ def deployment(tmp_path):
             realm=realm,
             health_s=0.2,
             federation_s=0.3,
+            deployment_key=deployment_key,
             **kw,
         )
         space, server = serve(cfg)
@@ -147,6 +151,11 @@ def deployment(tmp_path):
         tmp_path,
     )
     d.platform = Platform("P1", key)
+    d.deployment_key_file = tmp_path / "deployment.json"
+    from hotcold.iot.files import write_private
+
+    write_private(d.deployment_key_file, json.dumps({"format": "hotcold-deployment/1",
+                                                     "key": deployment_key.hex()}))  # fmt: skip
     yield d
     for s in spaces:
         s.stop()
@@ -314,6 +323,8 @@ def test_killing_a_biospace_leaves_the_other_serving_its_own_biobots(deployment)
             "--peer",
             a.url,
             "--no-discovery",
+            "--deployment-key",
+            str(d.deployment_key_file),
         ],
         env=env,
         stdout=subprocess.DEVNULL,

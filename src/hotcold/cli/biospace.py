@@ -62,6 +62,13 @@ def biospace(
     realm: Annotated[
         str, typer.Option(help="DNS-SD realm (deployments on one network).")
     ] = "hotcold",
+    deployment_key: Annotated[
+        Path | None,
+        typer.Option(
+            help="The deployment's secret (hotcold keys deployment FILE): nodes and peers must "
+            "prove they hold it before they are used; without it, discovered ones are refused."
+        ),
+    ] = None,
 ) -> None:
     """Run a Biospace until Ctrl-C: a Biobot per sensor node, the service registry,
     federation with other Biospaces, and the web dashboard at http://HOST:PORT/."""
@@ -70,7 +77,9 @@ def biospace(
     from hotcold.iot.biospace import Biospace, BiospaceConfig, create_app
     from hotcold.iot.client import read_token
     from hotcold.iot.serving import ServerThread
+    from hotcold.iot.trust import load_deployment_key
 
+    secret = None if deployment_key is None else load_deployment_key(deployment_key)
     token = read_token(token_file)
     if tokens.parent and not tokens.parent.exists():
         raise typer.BadParameter(f"{tokens.parent} does not exist", param_hint="--tokens")
@@ -88,7 +97,11 @@ def biospace(
         discovery=discovery,
         announce=discovery,
         realm=realm,
+        deployment_key=secret,
     )
+    if discovery and secret is None:
+        typer.echo("hotcold: note: no --deployment-key: nodes and Biospaces found by DNS-SD "
+                   "are refused (named ones are trusted)", err=True)  # fmt: skip
     space = Biospace(config)
     server = ServerThread(create_app(space), host, port, on_stop=space.close_streams)
     space.serve_at(server.url, server.port)

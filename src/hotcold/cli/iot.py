@@ -105,6 +105,10 @@ def node(
         bool, typer.Option(help="Announce the REST API by DNS-SD on loopback (for Biospaces).")
     ] = True,
     realm: Annotated[str, typer.Option(help="DNS-SD realm of the announcement.")] = "hotcold",
+    deployment_key: Annotated[
+        Path | None,
+        typer.Option(help="The deployment's secret, to prove to Biospaces (keys deployment)."),
+    ] = None,
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
@@ -114,7 +118,9 @@ def node(
     from hotcold.iot.keys import load_keys
     from hotcold.iot.node import NodeConfig, serve
     from hotcold.iot.relay import RelayConfig, read_token_file
+    from hotcold.iot.trust import load_deployment_key
 
+    secret = None if deployment_key is None else load_deployment_key(deployment_key)
     udp_host, udp_port = parse_address(listen_udp, "--listen-udp")
     http_host, http_port = parse_address(http, "--http")
     if synchronous not in ("FULL", "NORMAL"):
@@ -131,7 +137,7 @@ def node(
     config = NodeConfig(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
-        announce=announce, realm=realm,
+        announce=announce, realm=realm, deployment_key=secret,
     )  # fmt: skip
 
     async def main() -> None:
@@ -173,6 +179,18 @@ def keys_add(
 
     add_platform(key_file, platform_id)
     typer.echo(f"added platform {platform_id} to {key_file}")
+
+
+@keys_app.command("deployment", short_help="Create a deployment's secret (for discovery).")
+def keys_deployment(
+    key_file: Annotated[Path, typer.Argument(help="File to create (mode 0600).")],
+) -> None:
+    """Create the secret that a deployment's nodes and Biospaces prove they hold before a
+    Biospace uses what it discovers (copy it to each; --deployment-key FILE)."""
+    from hotcold.iot.trust import create_deployment_key
+
+    create_deployment_key(key_file)
+    typer.echo(f"deployment key written to {key_file}")
 
 
 tokens_app = typer.Typer(help="Bearer tokens of a node (its --db).", no_args_is_help=True)

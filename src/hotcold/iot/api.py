@@ -36,6 +36,7 @@ from hotcold.iot.models import (
 )
 from hotcold.iot.packet import ECG_RATE_HZ, VITALS
 from hotcold.iot.store import Observation
+from hotcold.iot.trust import answer
 
 __all__ = ["DATASTREAMS", "build_app"]
 
@@ -210,6 +211,14 @@ def build_app(node) -> FastAPI:
             )
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
+
+    @app.get("/v1/prove", include_in_schema=False)
+    async def prove(challenge: str = "") -> JSONResponse:
+        """No token: a Biospace asks this before it sends one (``iot/trust.py``)."""
+        body = answer(node.deployment_key, "node", node.node_id, node.prove_address, challenge)
+        if body is None:
+            return JSONResponse({"detail": "no proof here"}, 404)
+        return JSONResponse(body)
 
     @app.get("/openapi.json", include_in_schema=False, dependencies=[read])
     async def openapi() -> JSONResponse:

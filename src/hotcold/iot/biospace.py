@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,9 +56,11 @@ from hotcold.iot.discovery import (
 )
 from hotcold.iot.limits import BodyLimit
 from hotcold.iot.services import ServiceRegistry, UnknownService
+from hotcold.iot.trust import address_of, answer, verify_peer
 
 __all__ = ["Biospace", "BiospaceConfig", "create_app", "serve", "service_id"]
 
+log = logging.getLogger("hotcold.iot.biospace")
 WEB_DIR = Path(__file__).with_name("web")
 _NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
 MAX_ID = 2**63 - 1  # observation ids are SQLite integers
@@ -93,6 +96,9 @@ class BiospaceConfig:
     health_s: float = 0.5  # period of a Biobot's reachability check [s]
     retire_after_s: float = 600.0  # a node unreachable this long loses its Biobot [s]
     cache_size: int = 2000  # observations a Biobot keeps per platform
+    #: the deployment's secret (``trust``): every node and peer must prove it holds it before
+    #: it is used; without one, discovered peers are refused and static ones trusted
+    deployment_key: bytes | None = None
 
     def __post_init__(self) -> None:
         check_name("name", self.name)
@@ -120,6 +126,7 @@ class _PeerState:
     last_ok: float | None = None
     error: str | None = None
     static: bool = True
+    verified: bool = False  # proved it holds the deployment key (trust.verify_peer)
 
 
 class Biospace:
@@ -143,6 +150,9 @@ class Biospace:
         self._http: httpx.AsyncClient | None = None
         self.closing = asyncio.Event()
         self._streams: dict[asyncio.Event, str] = {}  # an open stream's stop -> its token
+        self._verifying: dict[str, asyncio.Task] = {}  # url -> its challenge in flight
+        #: peers that proved they belong to the deployment, and those refused (``/health``)
+        self.discovery = {"verified": 0, "refused": 0}
         self.streams_revoked = 0  # streams ended because their token was revoked or expired
 
     # --- life ----------------------------------------------------------------------------
@@ -223,12 +233,43 @@ class Biospace:
 
     # --- discovery -----------------------------------------------------------------------
     def _peer_added(self, peer: Peer) -> None:
-        if peer.kind == NODE_SERVICE:
-            self.add_node(peer.url, node_id=peer.name)
-        elif peer.name != self.name and peer.url not in self.peers:
-            self.peers[peer.url] = _PeerState(peer.url, name=peer.name, static=False)
+        """An announcement: used only once the peer proved it belongs to the deployment."""
+        if peer.kind == BIOSPACE_SERVICE and (peer.name == self.name or peer.url == self.url):
+            return
+        if peer.url in self._verifying:
+            return
+        if peer.kind == NODE_SERVICE and peer.url.rstrip("/") in self._node_urls:
+            return
+        if peer.kind == BIOSPACE_SERVICE and peer.url in self.peers:
+            return
+        self._verifying[peer.url] = asyncio.create_task(self._admit(peer), name=f"admit {peer}")
+
+    async def _admit(self, peer: Peer) -> None:
+        kind = "node" if peer.kind == NODE_SERVICE else "biospace"
+        try:
+            key = self.config.deployment_key
+            proved = key is not None and (
+                await verify_peer(peer.url, kind, key, name=peer.name) is not None
+            )
+            if not proved:  # not the deployment's (or no key to tell): ignored, counted
+                self.discovery["refused"] += 1
+                log.warning("discovery: %s %s at %s did not prove it belongs to the "
+                            "deployment; ignored", kind, peer.name, peer.url)  # fmt: skip
+                return
+            self.discovery["verified"] += 1
+            if peer.kind == NODE_SERVICE:
+                self.add_node(peer.url, node_id=peer.name)
+            elif peer.url not in self.peers:
+                self.peers[peer.url] = _PeerState(
+                    peer.url, name=peer.name, static=False, verified=True
+                )
+        finally:
+            self._verifying.pop(peer.url, None)
 
     def _peer_removed(self, peer: Peer) -> None:
+        task = self._verifying.pop(peer.url, None)
+        if task is not None:
+            task.cancel()
         if peer.kind == NODE_SERVICE:
             self.remove_node(peer.url)
         else:
@@ -248,8 +289,20 @@ class Biospace:
             self._pending[url] = asyncio.create_task(self._meet(url), name=f"meet {url}")
 
     async def _meet(self, url: str) -> None:
-        """Ask a node named only by URL for its id, until it answers."""
+        """Ask a node named only by URL for its id, until it answers (with a deployment
+        key: until it proves it belongs to the deployment, before the token is sent)."""
+        key = self.config.deployment_key
         while True:
+            if key is not None:
+                node_id = await verify_peer(url, "node", key)
+                if node_id is None:
+                    self.discovery["refused"] += 1
+                    await asyncio.sleep(self.config.health_s)
+                    continue
+                self.discovery["verified"] += 1
+                self._pending.pop(url, None)
+                self._create_bot(url, node_id)
+                return
             try:
                 r = await self._http.get(f"{url}/health")
                 r.raise_for_status()
@@ -348,6 +401,14 @@ class Biospace:
             await asyncio.sleep(self.config.federation_s)
 
     async def _ask_peer(self, peer: _PeerState) -> None:
+        key = self.config.deployment_key
+        if key is not None and not peer.verified:  # no token to it before it proved itself
+            if await verify_peer(peer.url, "biospace", key) is None:
+                self.discovery["refused"] += 1
+                peer.ok, peer.services, peer.error = False, [], "unverified"
+                return
+            self.discovery["verified"] += 1
+            peer.verified = True
         try:
             r = await self._http.get(f"{peer.url}/v1/services", params={"scope": "local"})
             r.raise_for_status()
@@ -422,6 +483,11 @@ def create_app(biospace: Biospace):
             "biospace": biospace.name,
             "services": len(biospace.bots),
             "peers": sum(p.ok for p in biospace.peers.values()),
+            "discovery": {
+                **biospace.discovery,
+                "ignored": getattr(biospace._browser, "ignored", 0),
+                "dropped_datagrams": getattr(biospace._browser, "dropped", 0),
+            },
         }
 
     @api.get("/v1/services")
@@ -599,6 +665,14 @@ def create_app(biospace: Biospace):
             media_type="text/event-stream",
             headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},
         )
+
+    @app.get("/v1/prove", include_in_schema=False)
+    async def prove(challenge: str = ""):
+        """No token: a peer asks this before it sends one (``iot/trust.py``)."""
+        address = address_of(biospace.url) if biospace.url else ""
+        body = answer(biospace.config.deployment_key, "biospace", biospace.name, address,
+                      challenge)  # fmt: skip
+        return JSONResponse(body) if body is not None else not_found("proof")
 
     app.include_router(api)
     app.add_middleware(BodyLimit)  # no endpoint takes a body: 16 KiB at most, else 413

@@ -150,9 +150,10 @@ class Demo:
             return (round(pose.x, 3), round(pose.y, 3)), (round(target[0], 3), round(target[1], 3))
 
         rssi = RadioModelRssi(FunctionPositions(positions), radio=cfg.radio, seed=self.seed)
+        deployment = secrets.token_bytes(32)  # this run's: the Biospace trusts only its node
         self.node = start_node(
             NodeConfig(db=db, keys=keys, node_id="robot-node", rssi=rssi, announce=self.discovery,
-                       realm=realm, synchronous="NORMAL")
+                       realm=realm, synchronous="NORMAL", deployment_key=deployment)
         )  # fmt: skip
         self._parts.append(self.node.stop)
         store = TokenStore(db)
@@ -171,6 +172,7 @@ class Demo:
                 announce=self.discovery,
                 realm=realm,
                 health_s=0.5,
+                deployment_key=deployment,
             ),
             *self.http,
         )

@@ -89,10 +89,58 @@ def _check_interfaces(interfaces: Sequence[str]) -> list[str]:
     return out
 
 
+class LoopbackOnly:
+    """A datagram protocol in front of zeroconf's: datagrams from a source outside
+    127.0.0.0/8 are dropped (and counted) before zeroconf sees them. zeroconf's listening
+    socket is bound to 0.0.0.0:5353 (it must be, to receive multicast), so without this a
+    loopback-only deployment would still parse announcements sent from the network."""
+
+    def __init__(self, protocol) -> None:
+        self._protocol = protocol
+        self.dropped = 0
+
+    def datagram_received(self, data, addr) -> None:
+        try:
+            loopback = ipaddress.ip_address(addr[0]).is_loopback
+        except (ValueError, TypeError, IndexError):
+            loopback = False
+        if loopback:
+            self._protocol.datagram_received(data, addr)
+        else:
+            self.dropped += 1
+
+    def __getattr__(self, name):
+        return getattr(self._protocol, name)
+
+
 def _zeroconf(interfaces: Sequence[str]):
+    """A Zeroconf on ``interfaces``; on loopback only, its readers drop datagrams from
+    other sources (``LoopbackOnly``)."""
     from zeroconf import IPVersion, Zeroconf
 
-    return Zeroconf(interfaces=_check_interfaces(interfaces), ip_version=IPVersion.V4Only)
+    addresses = _check_interfaces(interfaces)
+    zc = Zeroconf(interfaces=addresses, ip_version=IPVersion.V4Only)
+    if all(ipaddress.ip_address(a).is_loopback for a in addresses):
+        filter_non_loopback(zc)
+    return zc
+
+
+def filter_non_loopback(zc) -> list[LoopbackOnly]:
+    """Put ``LoopbackOnly`` in front of the protocol of each of ``zc``'s reading sockets;
+    the filters installed (empty where zeroconf's internals differ: then only the HMAC
+    check of every discovered peer stands, see ``trust``)."""
+    filters = []
+    for reader in getattr(getattr(zc, "engine", None), "readers", []):
+        transport = getattr(reader, "transport", reader)
+        try:
+            protocol = transport.get_protocol()
+            if not isinstance(protocol, LoopbackOnly):
+                protocol = LoopbackOnly(protocol)
+                transport.set_protocol(protocol)
+            filters.append(protocol)
+        except (AttributeError, NotImplementedError):
+            continue
+    return filters
 
 
 class Announcement:
@@ -172,8 +220,15 @@ class Browser:
         self._on_added, self._on_removed = on_added, on_removed
         self._known: dict[str, Peer] = {}
         self._lock = threading.Lock()
-        self._zc = _zeroconf(interfaces)
+        self.ignored = 0  # announcements of an address outside loopback, on loopback only
+        self._zc = _zeroconf(interfaces)  # checks the interfaces
+        self._loopback = all(ipaddress.ip_address(a).is_loopback for a in interfaces)
         self._browsers = [ServiceBrowser(self._zc, kind, handlers=[self._handle]) for kind in kinds]
+
+    @property
+    def dropped(self) -> int:
+        """Datagrams from outside 127.0.0.0/8 dropped (on loopback only)."""
+        return sum(f.dropped for f in filter_non_loopback(self._zc)) if self._loopback else 0
 
     def peers(self) -> list[Peer]:
         """The services known now."""
@@ -208,6 +263,9 @@ class Browser:
         if props.get("realm") != self.realm:
             return
         address = socket.inet_ntoa(info.addresses[0])
+        if self._loopback and not ipaddress.ip_address(address).is_loopback:
+            self.ignored += 1  # on loopback only, nothing outside it is contacted
+            return
         path = (props.get("path") or "/").rstrip("/")
         peer = Peer(service_type, props.get("id") or name, f"http://{address}:{info.port}{path}")
         with self._lock:

@@ -80,6 +80,7 @@ class NodeConfig:
     announce: bool = False  # announce the REST API by DNS-SD (hotcold.iot.discovery), loopback
     realm: str = "hotcold"  # the DNS-SD realm of the announcement
     revalidate_s: float = REVALIDATE_S  # period of the check of every open stream's token [s]
+    deployment_key: bytes | None = None  # proves to a Biospace that the node is the deployment's
 
 
 class SensorNode:
@@ -104,6 +105,8 @@ class SensorNode:
         self.accepted = 0
         self.store_failures = 0  # observations whose batch could not be committed
         self.relays: list = []
+        self.deployment_key: bytes | None = None  # set by serve (trust: GET /v1/prove)
+        self.prove_address = ""
         self.hub: Hub | None = None  # made on the loop in start()
         self._last_seq: dict[str, int] = store.max_seqs()  # the newest epoch's newest seq
         self._max_seq: dict[str, int] = dict(self._last_seq)  # the highest ever stored
@@ -338,6 +341,9 @@ async def serve(
     udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port)
     tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port)
     transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)
+    node.deployment_key = config.deployment_key
+    host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
+    node.prove_address = f"{host}:{tcp.getsockname()[1]}"  # as announced (trust.proof)
     app = build_app(node)
     server = uvicorn.Server(
         uvicorn.Config(
