@@ -85,11 +85,13 @@ def test_sse_delivers_within_a_second_and_resumes_without_loss(node, token) -> N
     wait_until(lambda: node.node.store.has_seq("P2", s.seq - 1), what="stored")
     resumed = SSEReader(node.url, token, last_event_id=last, thing="P2")
     s.send(2)
-    wait_until(lambda: len(resumed.events) == 9, 5, "backlog and live events")
-    time.sleep(0.3)
+    wait_until(lambda: len(resumed.events) >= 9, 10, "backlog and live events")
+    s.send(1)  # a sentinel: once it is streamed, a repeat of any earlier one would have been
+    wait_until(lambda: resumed.events[-1][2]["seq"] == 10_012, 10, "the sentinel")
     resumed.close()
+    resumed.events.pop()  # the sentinel
     ids = resumed.ids
-    stored = [o.id for o in node.node.store.after(last, thing="P2")]
+    stored = [o.id for o in node.node.store.after(last, thing="P2") if o.seq != 10_012]
     assert ids == stored and len(set(ids)) == len(ids)  # each id once, in order, none lost
     assert [e[2]["seq"] for e in resumed.events] == list(range(10_003, 10_012))
     assert all(e[2]["id"] == e[1] for e in resumed.events)  # the SSE id is the observation id
@@ -243,7 +245,7 @@ def test_node_rssi_source_follows_the_stream(node, token) -> None:
 
 def test_node_rssi_source_reports_a_refused_token(node) -> None:
     src = NodeRssiSource(node.url, "hct_" + "B" * 43)
-    time.sleep(0.3)
+    assert src.finished.wait(10), "the reader did not give up on a refused token"
     with pytest.raises(SourceLost, match="refused"):
         src.poll(0.0)
     src.close()
@@ -324,11 +326,12 @@ def test_a_subscriber_that_falls_behind_is_caught_up_from_the_store(tmp_path, mo
         s = Sender("P1", KEY1, n.udp_address, seq=1)
         for _ in range(10):
             s.send(10)  # bursts of 10 datagrams: batches above the queue's size
-        wait_until(lambda: len(reader.events) >= 100, 10, "all 100 events")
-        time.sleep(0.2)
+        wait_until(lambda: n.node.store.has_seq("P1", 100), 30, "all 100 stored")
+        s.send(1)  # a last one, after all the others: once it is streamed, they all were
+        wait_until(lambda: any(e[2]["seq"] == 101 for e in reader.events), 30, "the last event")
         reader.close()
         assert reader.ids == [o.id for o in n.node.store.after(0, limit=1000)]
-        assert [e[2]["seq"] for e in reader.events] == list(range(1, 101))
+        assert [e[2]["seq"] for e in reader.events] == list(range(1, 102))
         assert n.node.hub.overflows > 0  # the catch-up path did run
 
 

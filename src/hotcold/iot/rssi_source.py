@@ -58,6 +58,7 @@ class NodeRssiSource:
         self._fatal: str | None = None
         self._closing = threading.Event()
         self.connected = threading.Event()
+        self.finished = threading.Event()  # the reader thread has ended (closed, or refused)
         self._thread = threading.Thread(target=self._run, name="hotcold-node-rssi", daemon=True)
         self._thread.start()
 
@@ -95,6 +96,12 @@ class NodeRssiSource:
 
     # -- the reader thread -----------------------------------------------------------------
     def _run(self) -> None:
+        try:
+            self._follow()
+        finally:
+            self.finished.set()
+
+    def _follow(self) -> None:
         import httpx
 
         backoff = 0.1
