@@ -249,7 +249,7 @@ def test_pages_of_5000_through_the_biospace_run_to_the_end(space, node) -> None:
     while pages < 10:
         params = {"limit": 5000} | ({"after_id": after} if after is not None else {})
         body = c.get(f"/v1/services/{sid}/things/PAGED/observations", params=params).json()
-        assert body["stale"] is False
+        assert body["stale"] is False, f"page {pages + 1} answered from the cache"
         seqs += [o["seq"] for o in body["items"]]
         pages += 1
         after = body["next_after_id"]

@@ -67,6 +67,7 @@ class Biobot:
         cache_size: int = 2000,
         health_s: float = 0.5,
         timeout_s: float = 2.0,
+        read_timeout_s: float = 10.0,
     ) -> None:
         self.node_url = node_url.rstrip("/")
         self.service_id = service_id
@@ -79,7 +80,10 @@ class Biobot:
             timeout=httpx.Timeout(timeout_s, read=None),
             trust_env=False,
         )
-        self._timeout_s = timeout_s
+        self._timeout_s = timeout_s  # the health check's: a node slower than this is stale
+        # a client's read may take longer (a page of 5000 is five of the node's pages); it
+        # changes nothing for anybody else, so it may wait for a busy node
+        self._read_timeout_s = read_timeout_s
         self.things: dict[str, dict] = {}
         self._cache: dict[str, deque] = {}
         self.stale = True  # until the node has answered once
@@ -261,7 +265,7 @@ class Biobot:
             r = await self._client.get(
                 path,
                 params={k: v for k, v in params.items() if v is not None},
-                timeout=self._timeout_s,
+                timeout=self._read_timeout_s,
             )
             if r.status_code == 404:
                 return None
@@ -285,7 +289,7 @@ class Biobot:
         if not self.stale:
             try:
                 r = await self._client.get(
-                    f"/v1/things/{quote(thing, safe='')}/latest", timeout=self._timeout_s
+                    f"/v1/things/{quote(thing, safe='')}/latest", timeout=self._read_timeout_s
                 )
                 if r.status_code == 404:
                     return None
