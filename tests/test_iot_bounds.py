@@ -122,7 +122,7 @@ def test_a_nan_or_infinity_in_an_ingest_body_is_a_422(node, template, bad) -> No
     assert httpx.get(node.url + "/health", headers=auth(node.admin_token)).status_code == 200
 
 
-def _max_loop_stall(n, during) -> tuple[float, float]:
+def _max_loop_stall(loop, during) -> tuple[float, float]:
     """While ``during()``: the most CPU time the node's loop thread spent between two runs of
     a 5 ms timer (work done on the loop, which no other request can interleave: what a
     heavy request must not do), and the longest wall-clock lag of that timer (which also
@@ -139,7 +139,7 @@ def _max_loop_stall(n, during) -> tuple[float, float]:
             state["wall"] = max(state["wall"], loop.time() - t - 0.005)
             state["cpu"] = max(state["cpu"], time.thread_time() - c)
 
-    fut = asyncio.run_coroutine_threadsafe(monitor(), n._loop)
+    fut = asyncio.run_coroutine_threadsafe(monitor(), loop)
     assert started.wait(10)
     try:
         during()
@@ -162,9 +162,9 @@ def test_a_full_ingest_batch_does_not_stall_the_event_loop(node, template) -> No
                        headers={**auth(node.admin_token), **JSON})  # fmt: skip
         assert r.json() == {"accepted": 1000, "duplicates": 0}
 
-    cpu, wall = _max_loop_stall(node, post)
+    cpu, wall = _max_loop_stall(node._loop, post)
     assert cpu < 0.1, f"the event loop stalled for {cpu * 1000:.0f} ms ({wall * 1000:.0f} wall)"
-    cpu, wall = _max_loop_stall(node, lambda: httpx.get(
+    cpu, wall = _max_loop_stall(node._loop, lambda: httpx.get(
         node.url + "/v1/things/BIG/observations", params={"limit": 1000},
         headers=auth(node.admin_token), timeout=60).raise_for_status())  # fmt: skip
     assert cpu < 0.1, f"a page of 1000 stalled the loop for {cpu * 1000:.0f} ms ({wall * 1000:.0f})"
@@ -246,14 +246,22 @@ def test_pages_of_5000_through_the_biospace_run_to_the_end(space, node) -> None:
     wait_until(lambda: c.get(f"/v1/services/{sid}/things/PAGED/latest").status_code == 200, 10,
                "the Biobot to know PAGED")  # fmt: skip
     seqs, after, pages = [], None, 0
-    while pages < 10:
-        params = {"limit": 5000} | ({"after_id": after} if after is not None else {})
-        body = c.get(f"/v1/services/{sid}/things/PAGED/observations", params=params).json()
-        assert body["stale"] is False, f"page {pages + 1} answered from the cache"
-        seqs += [o["seq"] for o in body["items"]]
-        pages += 1
-        after = body["next_after_id"]
-        if after is None:
-            break
+
+    def read_pages() -> None:
+        nonlocal after, pages, seqs
+        while pages < 10:
+            params = {"limit": 5000} | ({"after_id": after} if after is not None else {})
+            body = c.get(f"/v1/services/{sid}/things/PAGED/observations", params=params,
+                         timeout=60).json()  # fmt: skip
+            assert body["stale"] is False, f"page {pages + 1} answered from the cache"
+            seqs += [o["seq"] for o in body["items"]]
+            pages += 1
+            after = body["next_after_id"]
+            if after is None:
+                break
+
+    # and the Biospace's loop is not held while it reads and renders 5000 (before: 2.5 s)
+    cpu, wall = _max_loop_stall(biospace._loop, read_pages)
     assert seqs == list(range(6500)) and pages == 2
     assert True not in flips
+    assert cpu < 0.1, f"the Biospace's loop stalled for {cpu * 1000:.0f} ms ({wall * 1000:.0f})"

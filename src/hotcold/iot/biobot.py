@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import time
 from collections import deque
 from collections.abc import AsyncIterator
@@ -270,7 +271,9 @@ class Biobot:
             if r.status_code == 404:
                 return None
             _check(r)
-            body = r.json()
+            body = await asyncio.to_thread(json.loads, r.content)  # 1000 items: off the loop
+            if not isinstance(body, dict):
+                raise ValueError("the node's page is not an object")
             page = body.get("items", [])
             items += page
             nxt = body.get("next_after_id")

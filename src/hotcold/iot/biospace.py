@@ -603,7 +603,10 @@ def create_app(biospace: Biospace):
             return JSONResponse({"detail": exc.detail}, exc.status)
         if body is None:
             return not_found(f"platform {thing!r} of service {sid!r}")
-        return {"service": sid, "thing": thing, **body}
+        # rendered on a worker thread, item by item: FastAPI's encoder would hold the event
+        # loop for 2 s on a page of 5000
+        data = await asyncio.to_thread(_render_page, {"service": sid, "thing": thing, **body})
+        return Response(data, media_type="application/json")
 
     @api.get("/v1/services/{sid}/things/{thing}/latest")
     async def latest(sid: str, thing: str, request: Request):
@@ -683,6 +686,17 @@ def create_app(biospace: Biospace):
 
     app.mount("/static", StaticFiles(directory=WEB_DIR), name="static")
     return app
+
+
+def _render_page(page: dict) -> bytes:
+    """A page of observations as JSON, one ``json.dumps`` per item (so that the thread lets
+    the event loop run between them)."""
+    import json
+
+    items = page.pop("items")
+    head = json.dumps(page, separators=(",", ":"), allow_nan=False).encode()
+    body = b",".join(json.dumps(o, separators=(",", ":"), allow_nan=False).encode() for o in items)
+    return head[:-1] + (b"," if len(head) > 2 else b"") + b'"items":[' + body + b"]}"
 
 
 def serve(config: BiospaceConfig, host: str = "127.0.0.1", port: int = 0):
