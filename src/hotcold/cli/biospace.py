@@ -69,6 +69,14 @@ def biospace(
             "prove they hold it before they are used; without it, discovered ones are refused."
         ),
     ] = None,
+    tls_cert: Annotated[
+        Path | None, typer.Option(help="Serve HTTPS with this PEM certificate (keys tls).")
+    ] = None,
+    tls_key: Annotated[Path | None, typer.Option(help="The certificate's key (PEM).")] = None,
+    tls_ca: Annotated[
+        Path | None,
+        typer.Option(help="CA certificate that https nodes and peers are verified against."),
+    ] = None,
 ) -> None:
     """Run a Biospace until Ctrl-C: a Biobot per sensor node, the service registry,
     federation with other Biospaces, and the web dashboard at http://HOST:PORT/."""
@@ -76,18 +84,15 @@ def biospace(
     from hotcold.iot.auth import TokenStore
     from hotcold.iot.biospace import Biospace, BiospaceConfig, create_app
     from hotcold.iot.client import read_token
-    from hotcold.iot.serving import ServerThread
+    from hotcold.iot.serving import ServerThread, bind
+    from hotcold.iot.tls import client_verify, server_options
     from hotcold.iot.trust import load_deployment_key
 
     secret = None if deployment_key is None else load_deployment_key(deployment_key)
     token = read_token(token_file)
     if tokens.parent and not tokens.parent.exists():
         raise typer.BadParameter(f"{tokens.parent} does not exist", param_hint="--tokens")
-    store = TokenStore(tokens)
-    first = store.ensure_admin()
-    store.close()
-    if first is not None:
-        typer.echo(f"{tokens}: new token database; admin token (shown once): {first}", err=True)
+    # everything is checked (peers, TLS files, the port) before the token database is made
     config = BiospaceConfig(
         name=name,
         tokens=tokens,
@@ -98,12 +103,23 @@ def biospace(
         announce=discovery,
         realm=realm,
         deployment_key=secret,
+        tls_cert=tls_cert,
+        tls_key=tls_key,
+        tls_ca=tls_ca,
     )
+    tls = server_options(tls_cert, tls_key)
+    client_verify(tls_ca)
+    sock = bind(host, port)  # a busy port: refused before the token database is made
+    store = TokenStore(tokens)
+    first = store.ensure_admin()
+    store.close()
+    if first is not None:
+        typer.echo(f"{tokens}: new token database; admin token (shown once): {first}", err=True)
     if discovery and secret is None:
         typer.echo("hotcold: note: no --deployment-key: nodes and Biospaces found by DNS-SD "
                    "are refused (named ones are trusted)", err=True)  # fmt: skip
     space = Biospace(config)
-    server = ServerThread(create_app(space), host, port, on_stop=space.close_streams)
+    server = ServerThread(create_app(space), on_stop=space.close_streams, tls=tls, sock=sock)
     space.serve_at(server.url, server.port)
     try:
         server.start()

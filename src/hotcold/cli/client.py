@@ -37,6 +37,14 @@ TokenFileOpt = Annotated[
     ),
 ]
 RealmOpt = Annotated[str, typer.Option(help="DNS-SD realm to look for a Biospace in.")]
+TlsCaOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--tls-ca",
+        help="The deployment's CA certificate, to verify an https:// Biospace (hotcold keys "
+        "tls; default: the system's CAs).",
+    ),
+]
 
 
 class Format(StrEnum):
@@ -44,11 +52,13 @@ class Format(StrEnum):
     parquet = "parquet"
 
 
-def _client(biospace: str | None, token_file: Path | None, realm: str):
+def _client(biospace: str | None, token_file: Path | None, realm: str, tls_ca: Path | None):
     from hotcold.iot.client import BiospaceClient, find_biospace, read_token
+    from hotcold.iot.tls import client_verify
 
+    verify = client_verify(tls_ca)
     token = read_token(token_file)
-    return BiospaceClient(find_biospace(biospace, realm=realm), token)
+    return BiospaceClient(find_biospace(biospace, realm=realm), token, verify=verify)
 
 
 def parse_time(text: str, option: str, now: float | None = None) -> float:
@@ -82,12 +92,13 @@ def discover(
     biospace: BiospaceOpt = None,
     token_file: TokenFileOpt = None,
     realm: RealmOpt = "hotcold",
+    tls_ca: TlsCaOpt = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the services as JSON.")] = False,
 ) -> None:
     """List the sensor-data services of the federation, as seen from one Biospace."""
     import json
 
-    with _client(biospace, token_file, realm) as c:
+    with _client(biospace, token_file, realm, tls_ca) as c:
         services = c.services()
         if json_out:
             typer.echo(json.dumps(services, indent=2))
@@ -125,6 +136,7 @@ def watch(
     biospace: BiospaceOpt = None,
     token_file: TokenFileOpt = None,
     realm: RealmOpt = "hotcold",
+    tls_ca: TlsCaOpt = None,
     count: Annotated[
         int | None, typer.Option(min=1, help="Stop after this many observations.")
     ] = None,
@@ -133,7 +145,7 @@ def watch(
     """Follow a platform's live vital signs (Ctrl-C to stop)."""
     import json
 
-    with _client(biospace, token_file, realm) as c:
+    with _client(biospace, token_file, realm, tls_ca) as c:
         service = c.find(platform)
         typer.echo(f"# {platform} via service {service['id']} at {c.url}", err=True)
         seen = 0
@@ -167,6 +179,7 @@ def export(
     biospace: BiospaceOpt = None,
     token_file: TokenFileOpt = None,
     realm: RealmOpt = "hotcold",
+    tls_ca: TlsCaOpt = None,
 ) -> None:
     """Export a platform's observations as a tidy table (one row per observation)."""
     from hotcold.cli.options import output_file
@@ -181,7 +194,7 @@ def export(
         out = output_file(out, "--out", (f".{fmt.value}",))
     from hotcold.iot.client import COLUMNS, flatten
 
-    with _client(biospace, token_file, realm) as c:
+    with _client(biospace, token_file, realm, tls_ca) as c:
         service = c.find(platform)
         rows = [flatten(o) for o in c.observations(service["id"], platform, since=t0, until=t1)]
     if fmt is Format.parquet:

@@ -169,6 +169,14 @@ def follow(
             "command line, where other users can read it).",
         ),
     ] = None,
+    tls_ca: Annotated[
+        Path | None,
+        typer.Option(
+            "--tls-ca",
+            help="node: the deployment's CA certificate, to verify an https:// node "
+            "(hotcold keys tls; default: the system's CAs).",
+        ),
+    ] = None,
     config: Annotated[
         Path | None,
         typer.Option(
@@ -182,6 +190,12 @@ def follow(
 ) -> None:
     """Follow the target: the robot runtime on a simulated or real radio and drive."""
     kind, arg = parse_rssi(rssi)
+    if tls_ca is not None:
+        if kind != "node":
+            raise typer.BadParameter("only with --rssi node:URL", param_hint="--tls-ca")
+        from hotcold.iot.tls import client_verify
+
+        client_verify(tls_ca)  # a bad CA file is refused before the drive starts
     if kind == "sim" and drive is not DriveKind.sim:
         raise typer.BadParameter(
             "--rssi sim simulates the radio from the simulated robot's position: it needs "
@@ -218,7 +232,18 @@ def follow(
             str(exc), param_hint="--config" if config is not None else None
         ) from exc
     summary, log_path, final = _run(
-        cfg, kind, arg, drive, duration, log, seed, realtime, stale_periods, baud, token_file, quiet
+        cfg,
+        kind,
+        arg,
+        drive,
+        duration,
+        log,
+        seed,
+        realtime,
+        stale_periods,
+        baud,
+        (token_file, tls_ca),
+        quiet,
     )
     _report(summary, log_path, final)
     if summary.stop_reason == "interrupted":
@@ -240,7 +265,7 @@ def _run(
     realtime,
     stale_periods,
     baud,
-    token_file,
+    node_opts,
     quiet,
 ):
     from hotcold.policies import Controller
@@ -267,7 +292,7 @@ def _run(
             drv = Ev3Drive()
             parts.append(drv)
             rangers = Ev3Rangers()
-        source = _source(kind, arg, clock, world, cfg, baud, token_file)
+        source = _source(kind, arg, clock, world, cfg, baud, node_opts)
         parts.append(source)
         ctl = Controller(cfg.policy, cfg.radio.link_budget())
         heading = drv.pose().heading if drv.pose() is not None else 0.0
@@ -313,7 +338,7 @@ def _close_quietly(part) -> None:
         part.close()
 
 
-def _source(kind, arg, clock, world, cfg, baud, token_file):
+def _source(kind, arg, clock, world, cfg, baud, node_opts):
     from hotcold.errors import HotColdError
 
     if kind == "sim":
@@ -339,12 +364,15 @@ def _source(kind, arg, clock, world, cfg, baud, token_file):
             "--rssi node:URL needs the IoT layer (hotcold.iot.rssi_source), which is not "
             "installed in this hotcold: pip install 'hotcold[iot]'"
         ) from None
+    token_file, tls_ca = node_opts
     token = None
     if token_file is not None:
         from hotcold.iot.relay import read_token_file
 
         token = read_token_file(token_file)
-    return NodeRssiSource.from_spec(f"node:{arg}", token)
+    from hotcold.iot.tls import client_verify
+
+    return NodeRssiSource.from_spec(f"node:{arg}", token, verify=client_verify(tls_ca))
 
 
 class _StatusLine:

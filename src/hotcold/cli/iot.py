@@ -109,6 +109,14 @@ def node(
         Path | None,
         typer.Option(help="The deployment's secret, to prove to Biospaces (keys deployment)."),
     ] = None,
+    tls_cert: Annotated[
+        Path | None, typer.Option(help="Serve HTTPS with this PEM certificate (keys tls).")
+    ] = None,
+    tls_key: Annotated[Path | None, typer.Option(help="The certificate's key (PEM).")] = None,
+    tls_ca: Annotated[
+        Path | None,
+        typer.Option(help="CA certificate an https --relay is verified against (keys tls)."),
+    ] = None,
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
@@ -118,9 +126,14 @@ def node(
     from hotcold.iot.keys import load_keys
     from hotcold.iot.node import NodeConfig, serve
     from hotcold.iot.relay import RelayConfig, read_token_file
+    from hotcold.iot.tls import client_verify, server_options
     from hotcold.iot.trust import load_deployment_key
 
     secret = None if deployment_key is None else load_deployment_key(deployment_key)
+    server_options(tls_cert, tls_key)  # bad TLS files: refused before anything is written
+    if tls_ca is not None and relay is None:
+        raise typer.BadParameter("only with --relay", param_hint="--tls-ca")
+    verify = client_verify(tls_ca)
     udp_host, udp_port = parse_address(listen_udp, "--listen-udp")
     http_host, http_port = parse_address(http, "--http")
     if synchronous not in ("FULL", "NORMAL"):
@@ -131,13 +144,14 @@ def node(
     if relay is not None:
         if not relay.startswith(("http://", "https://")):
             raise typer.BadParameter("must be an http(s):// URL", param_hint="--relay")
-        relays.append(RelayConfig(relay, read_token_file(relay_token_file)))
+        relays.append(RelayConfig(relay, read_token_file(relay_token_file), verify=verify))
     _warn_if_exposed(udp_host, "the UDP receiver")
     _warn_if_exposed(http_host, "the REST API")
     config = NodeConfig(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
-        announce=announce, realm=realm, deployment_key=secret,
+        announce=announce, realm=realm, deployment_key=secret, tls_cert=tls_cert,
+        tls_key=tls_key,
     )  # fmt: skip
 
     async def main() -> None:
@@ -159,7 +173,8 @@ def node(
             else:
                 typer.echo(f"admin token (shown once, keep it): {bound.admin_token}")
         u, h = bound.udp_address, bound.http_address
-        typer.echo(f"node {node_id}: packets on udp {u[0]}:{u[1]}, REST on http://{h[0]}:{h[1]}",
+        scheme = bound.scheme
+        typer.echo(f"node {node_id}: packets on udp {u[0]}:{u[1]}, REST on {scheme}://{h[0]}:{h[1]}",
                    )  # fmt: skip
         await task
 
@@ -191,6 +206,26 @@ def keys_deployment(
 
     create_deployment_key(key_file)
     typer.echo(f"deployment key written to {key_file}")
+
+
+@keys_app.command("tls", short_help="Create a deployment CA and TLS certificates.")
+def keys_tls(
+    out: Annotated[Path, typer.Option(help="Directory to write into (created).")],
+    name: Annotated[
+        list[str],
+        typer.Option(
+            help="A service to certify, NAME or NAME=HOST,HOST (repeatable); each certificate "
+            "is for NAME, localhost, 127.0.0.1 and the HOSTs (DNS names or IP addresses)."
+        ),
+    ],
+) -> None:
+    """Create OUT/ca.crt (give it to clients: --tls-ca), OUT/ca.key (keep it offline) and
+    OUT/NAME.crt, OUT/NAME.key per name (--tls-cert, --tls-key). Keys are 0600; nothing is
+    overwritten."""
+    from hotcold.iot.tls import make_deployment
+
+    for path in make_deployment(out, name):
+        typer.echo(f"wrote {path}")
 
 
 tokens_app = typer.Typer(help="Bearer tokens of a node (its --db).", no_args_is_help=True)

@@ -69,6 +69,7 @@ class Biobot:
         health_s: float = 0.5,
         timeout_s: float = 2.0,
         read_timeout_s: float = 10.0,
+        verify=True,  # httpx's verify: an https node's CA (hotcold.iot.tls.client_verify)
     ) -> None:
         self.node_url = node_url.rstrip("/")
         self.service_id = service_id
@@ -80,6 +81,7 @@ class Biobot:
             headers={"Authorization": f"Bearer {token}"},
             timeout=httpx.Timeout(timeout_s, read=None),
             trust_env=False,
+            verify=verify,
         )
         self._timeout_s = timeout_s  # the health check's: a node slower than this is stale
         # a client's read may take longer (a page of 5000 is five of the node's pages); it

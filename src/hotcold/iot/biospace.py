@@ -56,6 +56,7 @@ from hotcold.iot.discovery import (
 )
 from hotcold.iot.limits import BodyLimit
 from hotcold.iot.services import ServiceRegistry, UnknownService
+from hotcold.iot.tls import client_verify, server_options
 from hotcold.iot.trust import address_of, answer, verify_peer
 
 __all__ = ["Biospace", "BiospaceConfig", "create_app", "serve", "service_id"]
@@ -99,6 +100,11 @@ class BiospaceConfig:
     #: the deployment's secret (``trust``): every node and peer must prove it holds it before
     #: it is used; without one, discovered peers are refused and static ones trusted
     deployment_key: bytes | None = None
+    #: HTTPS (``hotcold.iot.tls``): this Biospace's PEM certificate and key (both or neither),
+    #: and the CA that nodes' and peers' certificates are checked against (None: system CAs)
+    tls_cert: Path | None = None
+    tls_key: Path | None = None
+    tls_ca: Path | None = None
 
     def __post_init__(self) -> None:
         check_name("name", self.name)
@@ -138,6 +144,9 @@ class Biospace:
         self.url: str | None = None  # the URL peers and clients use (see serve_at)
         self.port: int | None = None
         self.registry = ServiceRegistry()
+        #: httpx's ``verify`` for every https node and peer (the deployment's CA)
+        self.verify = client_verify(config.tls_ca)
+        self.tls = server_options(config.tls_cert, config.tls_key)  # uvicorn's ssl_* options
         self.tokens = TokenStore(config.tokens)
         self.bots: dict[str, tuple[Biobot, asyncio.Task]] = {}
         self.peers: dict[str, _PeerState] = {u: _PeerState(u) for u in config.peers}
@@ -168,6 +177,7 @@ class Biospace:
             headers={"Authorization": f"Bearer {self.config.token}"},
             timeout=2.0,
             trust_env=False,
+            verify=self.verify,
         )
         for url in self.config.nodes:
             self.add_node(url)
@@ -195,6 +205,7 @@ class Biospace:
                 port,
                 realm=self.config.realm,
                 interfaces=self.config.interfaces,
+                scheme="https" if self.tls else "http",
             )
 
     def close_streams(self) -> None:
@@ -249,7 +260,8 @@ class Biospace:
         try:
             key = self.config.deployment_key
             proved = key is not None and (
-                await verify_peer(peer.url, kind, key, name=peer.name) is not None
+                await verify_peer(peer.url, kind, key, name=peer.name, verify=self.verify)
+                is not None
             )
             if not proved:  # not the deployment's (or no key to tell): ignored, counted
                 self.discovery["refused"] += 1
@@ -294,7 +306,7 @@ class Biospace:
         key = self.config.deployment_key
         while True:
             if key is not None:
-                node_id = await verify_peer(url, "node", key)
+                node_id = await verify_peer(url, "node", key, verify=self.verify)
                 if node_id is None:
                     self.discovery["refused"] += 1
                     await asyncio.sleep(self.config.health_s)
@@ -324,6 +336,7 @@ class Biospace:
             node_id=node_id,
             cache_size=self.config.cache_size,
             health_s=self.config.health_s,
+            verify=self.verify,
         )
         bot.on_change(lambda: self._update(sid))
         task = asyncio.create_task(bot.run(), name=f"biobot {sid}")
@@ -403,7 +416,7 @@ class Biospace:
     async def _ask_peer(self, peer: _PeerState) -> None:
         key = self.config.deployment_key
         if key is not None and not peer.verified:  # no token to it before it proved itself
-            if await verify_peer(peer.url, "biospace", key) is None:
+            if await verify_peer(peer.url, "biospace", key, verify=self.verify) is None:
                 self.discovery["refused"] += 1
                 peer.ok, peer.services, peer.error = False, [], "unverified"
                 return
@@ -520,7 +533,9 @@ def create_app(biospace: Biospace):
         if "last-event-id" in request.headers:
             headers["Last-Event-ID"] = request.headers["last-event-id"]
         if rest == "/stream":
-            client = httpx.AsyncClient(timeout=httpx.Timeout(5.0, read=None), trust_env=False)
+            client = httpx.AsyncClient(
+                timeout=httpx.Timeout(5.0, read=None), trust_env=False, verify=biospace.verify
+            )
             try:
                 upstream = await client.send(
                     client.build_request("GET", url, params=request.query_params, headers=headers),
@@ -705,7 +720,7 @@ def serve(config: BiospaceConfig, host: str = "127.0.0.1", port: int = 0):
     from hotcold.iot.serving import ServerThread
 
     space = Biospace(config)
-    server = ServerThread(create_app(space), host, port, on_stop=space.close_streams)
+    server = ServerThread(create_app(space), host, port, on_stop=space.close_streams, tls=space.tls)
     space.serve_at(server.url, server.port)
     server.start()
     return space, server

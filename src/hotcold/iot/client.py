@@ -98,13 +98,14 @@ def find_biospace(
 class BiospaceClient:
     """A Biospace's REST API, synchronously."""
 
-    def __init__(self, url: str, token: str, *, timeout_s: float = 5.0) -> None:
+    def __init__(self, url: str, token: str, *, timeout_s: float = 5.0, verify=True) -> None:
         self.url = parse_peer_url(url, what="--biospace")
         self._http = httpx.Client(
             base_url=self.url,
             headers={"Authorization": f"Bearer {token}"},
             timeout=httpx.Timeout(timeout_s),
             trust_env=False,
+            verify=verify,  # an https Biospace's CA (hotcold.iot.tls.client_verify)
         )
 
     def close(self) -> None:

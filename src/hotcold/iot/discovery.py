@@ -159,6 +159,7 @@ class Announcement:
         path: str = "/",
         realm: str = DEFAULT_REALM,
         interfaces: Sequence[str] = LOOPBACK,
+        scheme: str = "http",
     ) -> None:
         from zeroconf import ServiceInfo
 
@@ -166,6 +167,8 @@ class Announcement:
             raise ConfigError(f"kind: {kind!r} is not one of {NODE_SERVICE}, {BIOSPACE_SERVICE}")
         check_name("name", name)
         check_name("realm", realm)
+        if scheme not in ("http", "https"):
+            raise ConfigError(f"scheme: {scheme!r} is not http or https")
         if not 0 < int(port) < 65536:
             raise ConfigError(f"port: {port} is outside 1..65535")
         self.kind, self.name, self.port = kind, name, int(port)
@@ -175,7 +178,7 @@ class Announcement:
             f"{name}.{realm}.{kind}",
             addresses=[socket.inet_aton(host)],
             port=self.port,
-            properties={"id": name, "path": path, "realm": realm},
+            properties={"id": name, "path": path, "realm": realm, "scheme": scheme},
             server=f"{name}-{realm}.local.",
         )
         self._zc.register_service(self._info, allow_name_change=False)
@@ -267,7 +270,9 @@ class Browser:
             self.ignored += 1  # on loopback only, nothing outside it is contacted
             return
         path = (props.get("path") or "/").rstrip("/")
-        peer = Peer(service_type, props.get("id") or name, f"http://{address}:{info.port}{path}")
+        scheme = "https" if props.get("scheme") == "https" else "http"  # TLS (iot.tls)
+        url = f"{scheme}://{address}:{info.port}{path}"
+        peer = Peer(service_type, props.get("id") or name, url)
         with self._lock:
             old = self._known.get(name)
             self._known[name] = peer

@@ -33,6 +33,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hotcold.errors import ConfigError
 from hotcold.iot import packet as pk
 from hotcold.iot.auth import REVALIDATE_S, TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
@@ -81,6 +82,8 @@ class NodeConfig:
     realm: str = "hotcold"  # the DNS-SD realm of the announcement
     revalidate_s: float = REVALIDATE_S  # period of the check of every open stream's token [s]
     deployment_key: bytes | None = None  # proves to a Biospace that the node is the deployment's
+    tls_cert: Path | None = None  # serve HTTPS with this PEM certificate (iot.tls) ...
+    tls_key: Path | None = None  # ... and its key; both or neither
 
 
 class SensorNode:
@@ -288,7 +291,7 @@ class _Datagrams(asyncio.DatagramProtocol):
         log.debug("UDP error: %s", exc)
 
 
-def _bind(kind: int, host: str, port: int) -> socket.socket:
+def _bind(kind: int, host: str, port: int, option: str = "--http") -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     # proto given: asyncio sets TCP_NODELAY only on sockets whose proto is IPPROTO_TCP (an
     # accepted socket inherits it), and without it every response waits ~40 ms (Nagle and
@@ -298,7 +301,13 @@ def _bind(kind: int, host: str, port: int) -> socket.socket:
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     if kind == socket.SOCK_DGRAM:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF)
-    sock.bind((host, port))
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise ConfigError(
+            f"{option}: cannot listen on {host}:{port}: {exc.strerror or exc}"
+        ) from None
     sock.setblocking(False)
     return sock
 
@@ -309,6 +318,7 @@ class _Bound:
     udp_address: tuple[str, int]
     http_address: tuple[str, int]
     admin_token: str | None
+    scheme: str = "http"
 
 
 async def serve(
@@ -326,20 +336,34 @@ async def serve(
 
     from hotcold.iot.api import build_app
     from hotcold.iot.relay import Relay
+    from hotcold.iot.tls import server_options
 
+    tls = server_options(config.tls_cert, config.tls_key)  # a bad file: before anything is made
+    scheme = "https" if tls else "http"
     keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
     if config.announce:
         from hotcold.iot.discovery import check_name
 
         check_name("realm", config.realm)
-    store = SqliteStore(config.db, synchronous=config.synchronous)
+    # the sockets first: a busy port is refused before the database (and an admin token that
+    # would never be shown) is created
+    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp")
+    try:
+        tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port, "--http")
+    except BaseException:
+        udp.close()
+        raise
+    try:
+        store = SqliteStore(config.db, synchronous=config.synchronous)
+    except BaseException:
+        udp.close()
+        tcp.close()
+        raise
     tokens = TokenStore(config.db)
     admin = tokens.ensure_admin()
     node = SensorNode(config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s)
     node.start()
     loop = asyncio.get_running_loop()
-    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port)
-    tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port)
     transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)
     node.deployment_key = config.deployment_key
     host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
@@ -347,7 +371,12 @@ async def serve(
     app = build_app(node)
     server = uvicorn.Server(
         uvicorn.Config(
-            app, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1
+            app,
+            log_level="warning",
+            access_log=False,
+            lifespan="off",
+            timeout_graceful_shutdown=1,
+            **tls,
         )
     )
     # the node's shutdown is this function's: drain, end the open streams, then the server.
@@ -371,7 +400,9 @@ async def serve(
                 serving.result()
             await asyncio.sleep(0.01)
         if started is not None and not started.done():
-            started.set_result(_Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin))
+            started.set_result(
+                _Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin, scheme)
+            )
         if config.announce:  # serving already; DNS-SD probing takes about 2 s
             announcement = await _announce(config, tcp.getsockname()[1])
         if stop is None:
@@ -403,7 +434,13 @@ async def _announce(config: NodeConfig, port: int):
     host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
     try:
         return await asyncio.to_thread(
-            Announcement, NODE_SERVICE, config.node_id, port, host=host, realm=config.realm
+            Announcement,
+            NODE_SERVICE,
+            config.node_id,
+            port,
+            host=host,
+            realm=config.realm,
+            scheme="https" if config.tls_cert is not None else "http",
         )
     except Exception as exc:  # noqa: BLE001 - the node serves on without being announced
         log.warning("DNS-SD announcement of node %s failed: %s", config.node_id, exc)
@@ -460,7 +497,7 @@ class RunningNode:
     @property
     def url(self) -> str:
         host, port = self._bound.http_address
-        return f"http://{host}:{port}"
+        return f"{self._bound.scheme}://{host}:{port}"
 
     @property
     def admin_token(self) -> str | None:

@@ -49,6 +49,7 @@ class RelayConfig:
     batch: int = 500  # observations per POST (<= models.MAX_INGEST_BATCH)
     max_backoff_s: float = 2.0
     timeout_s: float = 10.0
+    verify: object = True  # httpx's verify: an https upstream's CA (tls.client_verify)
 
 
 class Relay:
@@ -70,7 +71,11 @@ class Relay:
         headers = {"Authorization": f"Bearer {cfg.token}"}
         backoff = 0.1
         async with httpx.AsyncClient(
-            base_url=cfg.upstream, headers=headers, timeout=cfg.timeout_s
+            base_url=cfg.upstream,
+            headers=headers,
+            timeout=cfg.timeout_s,
+            verify=cfg.verify,
+            trust_env=False,
         ) as client:
             while True:
                 wake = self.node.hub.new_data

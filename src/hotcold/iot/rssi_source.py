@@ -40,6 +40,7 @@ class NodeRssiSource:
         thing: str | None = None,
         clock: Callable[[], float] = time.monotonic,
         lost_after_s: float = 5.0,
+        verify=True,  # httpx's verify: an https node's CA (hotcold.iot.tls.client_verify)
     ) -> None:
         if not url.startswith(("http://", "https://")):
             raise ConfigError(f"node URL {url!r} must start with http:// or https://")
@@ -48,6 +49,7 @@ class NodeRssiSource:
         self.url = url.rstrip("/")
         self.thing = thing
         self._token = token
+        self._verify = verify
         self._clock = clock
         self._lost_after = lost_after_s
         self._lock = threading.Lock()
@@ -105,7 +107,9 @@ class NodeRssiSource:
         import httpx
 
         backoff = 0.1
-        with httpx.Client(timeout=httpx.Timeout(10.0, read=30.0)) as client:
+        with httpx.Client(
+            timeout=httpx.Timeout(10.0, read=30.0), verify=self._verify, trust_env=False
+        ) as client:
             while not self._closing.is_set():
                 headers = {"Authorization": f"Bearer {self._token}"}
                 if self._last_id is not None:

@@ -28,11 +28,20 @@ def bind(host: str, port: int) -> socket.socket:
 class ServerThread:
     """``ServerThread(app).start()`` serves ``app`` on 127.0.0.1 until :meth:`stop`."""
 
-    def __init__(self, app, host: str = "127.0.0.1", port: int = 0, *, on_stop=None) -> None:
+    def __init__(
+        self,
+        app,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        *,
+        on_stop=None,
+        tls: dict | None = None,
+        sock: socket.socket | None = None,  # bound already (bind()): host and port unused
+    ) -> None:
         import uvicorn
 
         self._on_stop = on_stop  # called first in stop(), e.g. to end open streams
-        self._sock = bind(host, port)
+        self._sock = sock if sock is not None else bind(host, port)
         self.host, self.port = self._sock.getsockname()[:2]
         config = uvicorn.Config(
             app,
@@ -40,7 +49,9 @@ class ServerThread:
             access_log=False,
             lifespan="on",
             timeout_graceful_shutdown=1,
+            **(tls or {}),  # ssl_certfile/ssl_keyfile (hotcold.iot.tls.server_options)
         )
+        self.scheme = "https" if tls else "http"
         self.server = uvicorn.Server(config)
         self._thread = threading.Thread(
             target=self.server.run, kwargs={"sockets": [self._sock]}, daemon=True, name="uvicorn"
@@ -48,7 +59,7 @@ class ServerThread:
 
     @property
     def url(self) -> str:
-        return f"http://{self.host}:{self.port}"
+        return f"{self.scheme}://{self.host}:{self.port}"
 
     @property
     def alive(self) -> bool:

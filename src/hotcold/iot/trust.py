@@ -62,14 +62,14 @@ def address_of(url: str) -> str:
 
 
 async def verify_peer(url: str, kind: str, key: bytes, name: str | None = None, *,
-                      timeout_s: float = 2.0) -> str | None:  # fmt: skip
+                      timeout_s: float = 2.0, verify=True) -> str | None:  # fmt: skip
     """Challenge the ``kind`` peer at ``url``; its id if it proved it holds ``key`` (and, if
     ``name`` is given, that it is ``name``), else None. Sends no credential."""
     import httpx
 
     challenge = secrets.token_bytes(32)
     try:
-        async with httpx.AsyncClient(timeout=timeout_s, trust_env=False) as client:
+        async with httpx.AsyncClient(timeout=timeout_s, trust_env=False, verify=verify) as client:
             r = await client.get(
                 url.rstrip("/") + PROVE_PATH, params={"challenge": challenge.hex()}
             )
