@@ -76,6 +76,34 @@ BAD_INPUTS = [
     (["testbed", "--out", "{tmp}/afile"], "--out"),
 ]
 
+# the IoT commands (issue 18, item 7); {busy} is a port something listens on already
+IOT_BAD_INPUTS = [
+    (["node", "--keys", "{tmp}/binary.json", "--no-announce"], "key file"),
+    (
+        [
+            "node",
+            "--keys",
+            "{tmp}/keys.json",
+            "--http",
+            "127.0.0.1:{busy}",
+            "--no-announce",
+            "--listen-udp",
+            "127.0.0.1:0",
+        ],
+        "--http",
+    ),  # fmt: skip
+    (["tokens", "create", "x", "--db", "{tmp}/notdb.db"], "notdb.db is not an SQLite database"),
+    (["biospace", "--peer", "ftp://x", "--token-file", "{tmp}/token", "--no-discovery"], "--peer"),
+    (
+        ["biospace", "--http", "127.0.0.1:{busy}", "--token-file", "{tmp}/token", "--no-discovery"],
+        "--http",
+    ),  # fmt: skip
+    (["follow", "--rssi", "node:http://127.0.0.1:99999/"], "--rssi"),
+    (["follow", "--rssi", "node:http://127.0.0.1:0/"], "--rssi"),
+    (["demo", "--http", "127.0.0.1:{busy}"], "--http"),
+]
+BAD_INPUTS += IOT_BAD_INPUTS
+
 
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
@@ -88,16 +116,36 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (tmp / "grid_sws.json").write_text(json.dumps({"sws": [0]}))
     (tmp / "grid_typo.json").write_text(json.dumps({"overrides": {"radio": {"sigm": 3}}}))
     (tmp / "afile").write_text("not a folder")
+    (tmp / "binary.json").write_bytes(bytes(range(256)))
+    (tmp / "binary.json").chmod(0o600)
+    (tmp / "notdb.db").write_text("a text file, not an SQLite database\n")
+    (tmp / "token").write_text("hct_not_a_real_token\n")
+    from hotcold.iot.keys import add_platform
+
+    add_platform(tmp / "keys.json", "P1")
     return tmp
+
+
+@pytest.fixture(scope="module")
+def busy_port():
+    """A TCP port on 127.0.0.1 that something listens on for the whole module."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.listen()
+        yield str(sock.getsockname()[1])
 
 
 @pytest.mark.parametrize(("args", "names"), BAD_INPUTS, ids=lambda v: " ".join(v)[:60])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(
-    args: list[str], names: str, scratch: Path, tmp_path: Path
+    args: list[str], names: str, scratch: Path, tmp_path: Path, busy_port: str
 ) -> None:
     before = files_under(scratch)
-    argv = [a.replace("{tmp}", str(scratch)) for a in args]
+    argv = [a.replace("{tmp}", str(scratch)).replace("{busy}", busy_port) for a in args]
+    started = time.monotonic()
     res = run_cli(argv, cwd=tmp_path)
+    assert time.monotonic() - started < 60  # refused at once, not after a start (demo)
     lines = [
         ln
         for ln in res.stderr.splitlines()
@@ -105,10 +153,27 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(
     ]
     assert res.returncode == 2, res.stderr
     assert "Traceback" not in res.stderr + res.stdout
+    assert "starting" not in res.stdout  # refused before anything starts (demo)
     assert len(lines) == 1, res.stderr
     assert "error" in lines[0] and names in lines[0]
     assert files_under(scratch) == before  # no output folder, no parts, no figures
     assert files_under(tmp_path) == []  # nothing in the working directory either
+
+
+def test_follow_says_when_its_node_never_answered(tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket() as closed:  # bound, not listening: connections are refused
+        closed.bind(("127.0.0.1", 0))
+        url = f"http://127.0.0.1:{closed.getsockname()[1]}/"
+        res = subprocess.run(
+            [*CLI, "follow", "--rssi", f"node:{url}", "--duration", "1.5", "--quiet"],
+            cwd=tmp_path, capture_output=True, text=True, timeout=120,
+            env={**os.environ, "HOTCOLD_NODE_TOKEN": "hct_x"},
+        )  # fmt: skip
+    assert "Traceback" not in res.stderr
+    assert f"warning: --rssi: node {url} never answered" in res.stderr, res.stderr
+    assert "Connection refused" in res.stderr
 
 
 def test_help_shows_every_unit_and_default(tmp_path: Path) -> None:

@@ -45,6 +45,10 @@ def demo(
     from hotcold.cli.biospace import parse_http
 
     host, port = parse_http(http)
+    if port:  # a busy port is refused at once, before anything starts (and is printed)
+        from hotcold.iot.serving import bind
+
+        bind(host, port).close()
     typer.echo("starting: sensor node, Biospace, robot (the first start compiles for a while)")
     from hotcold.iot.demo import Demo
 

@@ -60,6 +60,17 @@ def parse_rssi(text: str) -> tuple[str, str]:
         raise typer.BadParameter(
             f"node: {arg!r} is not an http:// or https:// URL", param_hint="--rssi"
         )
+    elif kind == "node":
+        from urllib.parse import urlsplit
+
+        try:
+            port = urlsplit(arg.partition("#")[0]).port
+        except ValueError:
+            port = -1
+        if port is not None and not 0 < port < 65536:
+            raise typer.BadParameter(
+                f"node: {arg!r} has an invalid port (1-65535)", param_hint="--rssi"
+            )
     return kind, arg
 
 
@@ -330,6 +341,9 @@ def _run(
     except KeyboardInterrupt:
         pass  # the loop has stopped the drive; the summary says "interrupted"
     final = world.distance() if kind == "sim" else None
+    if kind == "node" and not source.ever_connected:  # say why there were no readings
+        why = getattr(source, "last_error", None) or "no answer"
+        typer.echo(f"hotcold: warning: --rssi: node {arg} never answered ({why})", err=True)
     return loop.summary, log_path, final
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hotcold.errors import ConfigError
-from hotcold.iot.files import secure_sqlite
+from hotcold.iot.files import not_a_database, secure_sqlite
 
 __all__ = ["ALL_THINGS", "SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
 
@@ -101,7 +101,7 @@ class TokenStore:
         self._db = sqlite3.connect(
             str(path), isolation_level=None, check_same_thread=False, timeout=30.0
         )
-        self._db.execute("PRAGMA journal_mode=WAL")
+        not_a_database(self._db, path, "token database")
         secure_sqlite(path, "token database")
         self._db.execute(
             "CREATE TABLE IF NOT EXISTS tokens (name TEXT PRIMARY KEY, digest BLOB NOT NULL "

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from hotcold.errors import ConfigError
 
-__all__ = ["PRIVATE", "secure_sqlite", "tighten", "write_private"]
+__all__ = ["PRIVATE", "not_a_database", "secure_sqlite", "tighten", "write_private"]
 
 PRIVATE = 0o600
 SQLITE_SIDE_FILES = ("-wal", "-shm", "-journal")
@@ -74,3 +74,15 @@ def write_private(path: str | os.PathLike, text: str, *, exclusive: bool = False
         fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def not_a_database(db, path, what: str = "database") -> None:
+    """Put the just-opened SQLite connection ``db`` in WAL mode; a file that is not an SQLite
+    database (``file is not a database``) closes it and is one ConfigError naming the file."""
+    import sqlite3
+
+    try:
+        db.execute("PRAGMA journal_mode=WAL")
+    except sqlite3.DatabaseError as exc:
+        db.close()
+        raise ConfigError(f"{what} {path} is not an SQLite database ({exc})") from None

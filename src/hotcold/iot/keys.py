@@ -47,6 +47,8 @@ def load_keys(path: str | os.PathLike) -> dict[str, bytes]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise KeyFileError(f"key file {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise KeyFileError(f"key file {path} is not a text (JSON) file") from None
     if os.name == "posix" and mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise KeyFileError(
             f"key file {path} is accessible by other users (mode {stat.S_IMODE(mode):04o}); "

@@ -60,6 +60,8 @@ class NodeRssiSource:
         self._fatal: str | None = None
         self._closing = threading.Event()
         self.connected = threading.Event()
+        self.ever_connected = False  # the node's stream opened at least once
+        self.last_error: str | None = None  # why the last attempt failed (for the report)
         self.finished = threading.Event()  # the reader thread has ended (closed, or refused)
         self._thread = threading.Thread(target=self._run, name="hotcold-node-rssi", daemon=True)
         self._thread.start()
@@ -128,10 +130,11 @@ class NodeRssiSource:
                         with self._lock:
                             self._down_since = None
                         self.connected.set()
+                        self.ever_connected = True
                         backoff = 0.1
                         self._read_events(r)
-                except httpx.HTTPError:
-                    pass
+                except httpx.HTTPError as exc:
+                    self.last_error = f"{type(exc).__name__}: {exc}" if str(exc) else repr(exc)
                 self.connected.clear()
                 with self._lock:
                     if self._down_since is None:

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-from hotcold.iot.files import secure_sqlite
+from hotcold.iot.files import not_a_database, secure_sqlite
 from hotcold.iot.packet import VITALS
 
 __all__ = ["Observation", "ObservationStore", "SqliteStore", "ThingSummary"]
@@ -181,7 +181,7 @@ class SqliteStore:
         self._db = sqlite3.connect(
             str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
         )
-        self._db.execute("PRAGMA journal_mode=WAL")
+        not_a_database(self._db, self.path, "database")
         secure_sqlite(self.path)  # the WAL and SHM files exist now
         self._db.execute(f"PRAGMA synchronous={synchronous}")
         # the WAL is copied back into the database by a thread of its own (a PASSIVE
