@@ -19,6 +19,8 @@ from hotcold.iot.vitals import parse_events
 from hotcold.runtime.protocols import RssiSource, SourceLost
 from iot_helpers import KEY1, KEYS, Sender, SSEReader, auth, health, wait_until
 
+#: seqs above every seq sent earlier in this module, within the node's window (a day ahead)
+AHEAD = int(time.time() * 1000) + 1_000_000
 POSITIONS = StaticPositions(robot=(0.0, 0.0), targets={"P1": (10.0, 0.0)})
 
 
@@ -83,11 +85,13 @@ def test_sse_delivers_within_a_second_and_resumes_without_loss(node, token) -> N
     wait_until(lambda: node.node.store.has_seq("P2", s.seq - 1), what="stored")
     resumed = SSEReader(node.url, token, last_event_id=last, thing="P2")
     s.send(2)
-    wait_until(lambda: len(resumed.events) == 9, 5, "backlog and live events")
-    time.sleep(0.3)
+    wait_until(lambda: len(resumed.events) >= 9, 10, "backlog and live events")
+    s.send(1)  # a sentinel: once it is streamed, a repeat of any earlier one would have been
+    wait_until(lambda: resumed.events[-1][2]["seq"] == 10_012, 10, "the sentinel")
     resumed.close()
+    resumed.events.pop()  # the sentinel
     ids = resumed.ids
-    stored = [o.id for o in node.node.store.after(last, thing="P2")]
+    stored = [o.id for o in node.node.store.after(last, thing="P2") if o.seq != 10_012]
     assert ids == stored and len(set(ids)) == len(ids)  # each id once, in order, none lost
     assert [e[2]["seq"] for e in resumed.events] == list(range(10_003, 10_012))
     assert all(e[2]["id"] == e[1] for e in resumed.events)  # the SSE id is the observation id
@@ -152,12 +156,12 @@ def _signed(body) -> bytes:
 
 
 def test_bad_datagrams_are_rejected_counted_and_harmless(node, token) -> None:
-    s = Sender("P1", KEY1, node.udp_address, seq=5_000_000_000_000)
+    s = Sender("P1", KEY1, node.udp_address, seq=AHEAD)
     before = health(node.url, token)
     stored_before = node.node.store.count()
-    good = s.datagram()  # seq 5_000_000_000_000
+    good = s.datagram()  # seq AHEAD
     s.raw(good)
-    wait_until(lambda: node.node.store.has_seq("P1", 5_000_000_000_000), what="the good packet")
+    wait_until(lambda: node.node.store.has_seq("P1", AHEAD), what="the good packet")
     forged = bytearray(s.datagram())
     forged[10] ^= 0xFF
     s.raw(bytes(forged))  # unauthenticated
@@ -167,7 +171,8 @@ def test_bad_datagrams_are_rejected_counted_and_harmless(node, token) -> None:
     s.raw(b"\x02garbage" + b"\0" * 40)  # malformed version
     s.raw(_signed([1, 2, 3]))  # malformed (authentic but wrong shape)
     s.raw(good)  # replayed
-    s.raw(s.datagram(seq=4_999_999_999_990))  # out of order (never seen, below the newest)
+    s.raw(s.datagram(seq=AHEAD - 10))  # out of order (never seen, below the newest)
+    s.raw(s.datagram(seq=2**63 - 1))  # authentic, but beyond the node's clock
     last = s.seq
     s.raw(s.datagram())  # a good one after all that
     wait_until(lambda: node.node.store.has_seq("P1", last), what="the last good packet")
@@ -179,6 +184,7 @@ def test_bad_datagrams_are_rejected_counted_and_harmless(node, token) -> None:
         "malformed": 3,
         "replayed": 1,
         "out_of_order": 1,
+        "seq_ahead": 1,
     }
     assert node.node.store.count() == stored_before + 2
     assert after["stored"] == before["stored"] + 2
@@ -220,7 +226,7 @@ def test_node_rssi_source_follows_the_stream(node, token) -> None:
     src = NodeRssiSource(node.url, token, thing="P1")
     assert isinstance(src, RssiSource)
     assert src.connected.wait(5)
-    s = Sender("P1", KEY1, node.udp_address, seq=6_000_000_000_000)
+    s = Sender("P1", KEY1, node.udp_address, seq=AHEAD + 1_000_000)
     s.send(2)
     s.seq += 3  # three packets lost on the air
     s.send(1)
@@ -230,7 +236,7 @@ def test_node_rssi_source_follows_the_stream(node, token) -> None:
         readings += src.poll(time.monotonic())
         time.sleep(0.02)
     src.close()
-    assert [r.seq for r in readings] == [6_000_000_000_000 + i for i in range(6)]
+    assert [r.seq for r in readings] == [AHEAD + 1_000_000 + i for i in range(6)]
     link = node.node.rssi.radio.link_budget()
     expected = link.intercept_dbm - link.slope_db  # 10 m
     assert [r.rssi_dbm is None for r in readings] == [False, False, True, True, True, False]
@@ -239,7 +245,7 @@ def test_node_rssi_source_follows_the_stream(node, token) -> None:
 
 def test_node_rssi_source_reports_a_refused_token(node) -> None:
     src = NodeRssiSource(node.url, "hct_" + "B" * 43)
-    time.sleep(0.3)
+    assert src.finished.wait(10), "the reader did not give up on a refused token"
     with pytest.raises(SourceLost, match="refused"):
         src.poll(0.0)
     src.close()
@@ -287,7 +293,7 @@ def test_bad_command_lines_exit_2_with_one_line(argv, message, tmp_path, capsys)
 def test_ingest_is_served_while_packets_stream_in(node, token) -> None:
     import threading
 
-    s = Sender("P2", KEYS["P2"], node.udp_address, seq=2 * 10**13)
+    s = Sender("P2", KEYS["P2"], node.udp_address, seq=AHEAD + 2_000_000)
     stop = threading.Event()
 
     def flood() -> None:  # ~500 packets/s, bounded to 5 s
@@ -320,11 +326,12 @@ def test_a_subscriber_that_falls_behind_is_caught_up_from_the_store(tmp_path, mo
         s = Sender("P1", KEY1, n.udp_address, seq=1)
         for _ in range(10):
             s.send(10)  # bursts of 10 datagrams: batches above the queue's size
-        wait_until(lambda: len(reader.events) >= 100, 10, "all 100 events")
-        time.sleep(0.2)
+        wait_until(lambda: n.node.store.has_seq("P1", 100), 30, "all 100 stored")
+        s.send(1)  # a last one, after all the others: once it is streamed, they all were
+        wait_until(lambda: any(e[2]["seq"] == 101 for e in reader.events), 30, "the last event")
         reader.close()
         assert reader.ids == [o.id for o in n.node.store.after(0, limit=1000)]
-        assert [e[2]["seq"] for e in reader.events] == list(range(1, 101))
+        assert [e[2]["seq"] for e in reader.events] == list(range(1, 102))
         assert n.node.hub.overflows > 0  # the catch-up path did run
 
 

@@ -66,6 +66,17 @@ def parse_rssi(text: str) -> tuple[str, str]:
         raise typer.BadParameter(
             f"node: {arg!r} is not an http:// or https:// URL", param_hint="--rssi"
         )
+    elif kind == "node":
+        from urllib.parse import urlsplit
+
+        try:
+            port = urlsplit(arg.partition("#")[0]).port
+        except ValueError:
+            port = -1
+        if port is not None and not 0 < port < 65536:
+            raise typer.BadParameter(
+                f"node: {arg!r} has an invalid port (1-65535)", param_hint="--rssi"
+            )
     return kind, arg
 
 
@@ -184,6 +195,14 @@ def follow(
             "command line, where other users can read it).",
         ),
     ] = None,
+    tls_ca: Annotated[
+        Path | None,
+        typer.Option(
+            "--tls-ca",
+            help="node: the deployment's CA certificate, to verify an https:// node "
+            "(hotcold keys tls; default: the system's CAs).",
+        ),
+    ] = None,
     config: Annotated[
         Path | None,
         typer.Option(
@@ -197,6 +216,12 @@ def follow(
 ) -> None:
     """Follow the target: the robot runtime on a simulated or real radio and drive."""
     kind, arg = parse_rssi(rssi)
+    if tls_ca is not None:
+        if kind != "node":
+            raise typer.BadParameter("only with --rssi node:URL", param_hint="--tls-ca")
+        from hotcold.iot.tls import client_verify
+
+        client_verify(tls_ca)  # a bad CA file is refused before the drive starts
     if kind == "sim" and drive is not DriveKind.sim:
         raise typer.BadParameter(
             "--rssi sim simulates the radio from the simulated robot's position: it needs "
@@ -237,7 +262,18 @@ def follow(
             str(exc), param_hint="--config" if config is not None else None
         ) from exc
     summary, log_path, final = _run(
-        cfg, kind, arg, drive, duration, log, seed, realtime, stale_periods, baud, token_file, quiet
+        cfg,
+        kind,
+        arg,
+        drive,
+        duration,
+        log,
+        seed,
+        realtime,
+        stale_periods,
+        baud,
+        (token_file, tls_ca),
+        quiet,
     )
     _report(summary, log_path, final)
     if summary.stop_reason == "interrupted":
@@ -259,7 +295,7 @@ def _run(
     realtime,
     stale_periods,
     baud,
-    token_file,
+    node_opts,
     quiet,
 ):
     from hotcold.policies import Controller
@@ -286,7 +322,7 @@ def _run(
             drv = Ev3Drive()
             parts.append(drv)
             rangers = Ev3Rangers()
-        source = _source(kind, arg, clock, world, cfg, baud, token_file)
+        source = _source(kind, arg, clock, world, cfg, baud, node_opts)
         parts.append(source)
         ctl = Controller(cfg.policy, cfg.radio.link_budget())
         heading = drv.pose().heading if drv.pose() is not None else 0.0
@@ -324,6 +360,9 @@ def _run(
     except KeyboardInterrupt:
         pass  # the loop has stopped the drive; the summary says "interrupted"
     final = world.distance() if kind == "sim" else None
+    if kind == "node" and not source.ever_connected:  # say why there were no readings
+        why = getattr(source, "last_error", None) or "no answer"
+        typer.echo(f"hotcold: warning: --rssi: node {arg} never answered ({why})", err=True)
     return loop.summary, log_path, final
 
 
@@ -332,7 +371,7 @@ def _close_quietly(part) -> None:
         part.close()
 
 
-def _source(kind, arg, clock, world, cfg, baud, token_file):
+def _source(kind, arg, clock, world, cfg, baud, node_opts):
     from hotcold.errors import HotColdError
 
     if kind == "sim":
@@ -358,12 +397,15 @@ def _source(kind, arg, clock, world, cfg, baud, token_file):
             "--rssi node:URL needs the IoT layer (hotcold.iot.rssi_source), which is not "
             "installed in this hotcold: pip install 'hotcold[iot]'"
         ) from None
+    token_file, tls_ca = node_opts
     token = None
     if token_file is not None:
         from hotcold.iot.relay import read_token_file
 
         token = read_token_file(token_file)
-    return NodeRssiSource.from_spec(f"node:{arg}", token)
+    from hotcold.iot.tls import client_verify
+
+    return NodeRssiSource.from_spec(f"node:{arg}", token, verify=client_verify(tls_ca))
 
 
 class _StatusLine:

@@ -105,17 +105,35 @@ def node(
         bool, typer.Option(help="Announce the REST API by DNS-SD on loopback (for Biospaces).")
     ] = True,
     realm: Annotated[str, typer.Option(help="DNS-SD realm of the announcement.")] = "hotcold",
+    deployment_key: Annotated[
+        Path | None,
+        typer.Option(help="The deployment's secret, to prove to Biospaces (keys deployment)."),
+    ] = None,
+    tls_cert: Annotated[
+        Path | None, typer.Option(help="Serve HTTPS with this PEM certificate (keys tls).")
+    ] = None,
+    tls_key: Annotated[Path | None, typer.Option(help="The certificate's key (PEM).")] = None,
+    tls_ca: Annotated[
+        Path | None,
+        typer.Option(help="CA certificate an https --relay is verified against (keys tls)."),
+    ] = None,
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
-    import os
     import signal
 
     from hotcold.errors import ConfigError
     from hotcold.iot.keys import load_keys
     from hotcold.iot.node import NodeConfig, serve
     from hotcold.iot.relay import RelayConfig, read_token_file
+    from hotcold.iot.tls import client_verify, server_options
+    from hotcold.iot.trust import load_deployment_key
 
+    secret = None if deployment_key is None else load_deployment_key(deployment_key)
+    server_options(tls_cert, tls_key)  # bad TLS files: refused before anything is written
+    if tls_ca is not None and relay is None:
+        raise typer.BadParameter("only with --relay", param_hint="--tls-ca")
+    verify = client_verify(tls_ca)
     udp_host, udp_port = parse_address(listen_udp, "--listen-udp")
     http_host, http_port = parse_address(http, "--http")
     if synchronous not in ("FULL", "NORMAL"):
@@ -126,13 +144,14 @@ def node(
     if relay is not None:
         if not relay.startswith(("http://", "https://")):
             raise typer.BadParameter("must be an http(s):// URL", param_hint="--relay")
-        relays.append(RelayConfig(relay, read_token_file(relay_token_file)))
+        relays.append(RelayConfig(relay, read_token_file(relay_token_file), verify=verify))
     _warn_if_exposed(udp_host, "the UDP receiver")
     _warn_if_exposed(http_host, "the REST API")
     config = NodeConfig(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
-        announce=announce, realm=realm,
+        announce=announce, realm=realm, deployment_key=secret, tls_cert=tls_cert,
+        tls_key=tls_key,
     )  # fmt: skip
 
     async def main() -> None:
@@ -147,14 +166,15 @@ def node(
         bound = started.result()
         if bound.admin_token is not None:
             if admin_token_file is not None:
-                fd = os.open(admin_token_file, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-                with os.fdopen(fd, "w") as fh:
-                    fh.write(bound.admin_token + "\n")
+                from hotcold.iot.files import write_private
+
+                write_private(admin_token_file, bound.admin_token + "\n", exclusive=True)
                 typer.echo(f"admin token written to {admin_token_file}")
             else:
                 typer.echo(f"admin token (shown once, keep it): {bound.admin_token}")
         u, h = bound.udp_address, bound.http_address
-        typer.echo(f"node {node_id}: packets on udp {u[0]}:{u[1]}, REST on http://{h[0]}:{h[1]}",
+        scheme = bound.scheme
+        typer.echo(f"node {node_id}: packets on udp {u[0]}:{u[1]}, REST on {scheme}://{h[0]}:{h[1]}",
                    )  # fmt: skip
         await task
 
@@ -176,6 +196,38 @@ def keys_add(
     typer.echo(f"added platform {platform_id} to {key_file}")
 
 
+@keys_app.command("deployment", short_help="Create a deployment's secret (for discovery).")
+def keys_deployment(
+    key_file: Annotated[Path, typer.Argument(help="File to create (mode 0600).")],
+) -> None:
+    """Create the secret that a deployment's nodes and Biospaces prove they hold before a
+    Biospace uses what it discovers (copy it to each; --deployment-key FILE)."""
+    from hotcold.iot.trust import create_deployment_key
+
+    create_deployment_key(key_file)
+    typer.echo(f"deployment key written to {key_file}")
+
+
+@keys_app.command("tls", short_help="Create a deployment CA and TLS certificates.")
+def keys_tls(
+    out: Annotated[Path, typer.Option(help="Directory to write into (created).")],
+    name: Annotated[
+        list[str],
+        typer.Option(
+            help="A service to certify, NAME or NAME=HOST,HOST (repeatable); each certificate "
+            "is for NAME, localhost, 127.0.0.1 and the HOSTs (DNS names or IP addresses)."
+        ),
+    ],
+) -> None:
+    """Create OUT/ca.crt (give it to clients: --tls-ca), OUT/ca.key (keep it offline) and
+    OUT/NAME.crt, OUT/NAME.key per name (--tls-cert, --tls-key). Keys are 0600; nothing is
+    overwritten."""
+    from hotcold.iot.tls import make_deployment
+
+    for path in make_deployment(out, name):
+        typer.echo(f"wrote {path}")
+
+
 tokens_app = typer.Typer(help="Bearer tokens of a node (its --db).", no_args_is_help=True)
 
 
@@ -186,12 +238,43 @@ def tokens_create(
     scope: Annotated[
         list[str] | None, typer.Option(help="read, ingest or admin (repeatable).")
     ] = None,
+    thing: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A platform an ingest token may write (repeatable; required for an ingest "
+            "token; '*' for any)."
+        ),
+    ] = None,
+    expires: Annotated[
+        str | None,
+        typer.Option(help="Expire after this long: 90s, 10m, 12h, 30d (default: never)."),
+    ] = None,
 ) -> None:
     """Create a token and print it once (only its hash is stored)."""
+    import time
+
     from hotcold.iot.auth import TokenStore
 
-    token = TokenStore(db).create(name, tuple(scope or ["read"]))
+    until = None if expires is None else time.time() + parse_duration(expires, "--expires")
+    token = TokenStore(db).create(
+        name, tuple(scope or ["read"]), things=thing or None, expires=until
+    )
     typer.echo(token)
+
+
+def parse_duration(text: str, option: str) -> float:
+    """``90s``, ``10m``, ``12h``, ``30d`` (or plain seconds) -> seconds (> 0)."""
+    units = {"s": 1, "m": 60, "h": 3600, "d": 86400}
+    number, unit = (text[:-1], text[-1]) if text[-1:] in units else (text, "s")
+    try:
+        seconds = float(number) * units[unit]
+        if not 0 < seconds < 1e10:
+            raise ValueError
+    except ValueError:
+        raise typer.BadParameter(
+            f"{text!r} is not a duration such as 90s, 10m, 12h, 30d", param_hint=option
+        ) from None
+    return seconds
 
 
 @tokens_app.command("list")
@@ -199,11 +282,18 @@ def tokens_list(
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
 ) -> None:
     """List tokens (names, scopes, state; never the tokens)."""
+    import time
+
     from hotcold.iot.auth import TokenStore
 
     for t in TokenStore(db).list():
-        state = "revoked" if t.revoked else "live"
-        typer.echo(f"{t.name}\t{','.join(t.scopes)}\t{state}")
+        things = "" if "ingest" not in t.scopes else "\tthings=" + ",".join(t.things or ["*"])
+        expires = (
+            ""
+            if t.expires is None
+            else "\texpires=" + time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t.expires))
+        )
+        typer.echo(f"{t.name}\t{','.join(t.scopes)}\t{t.state()}{things}{expires}")
 
 
 @tokens_app.command("revoke", short_help="Revoke a token at once.")
@@ -211,7 +301,7 @@ def tokens_revoke(
     name: Annotated[str, typer.Argument(help="The token's name.")],
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
 ) -> None:
-    """Revoke a token at once (streams using it end at their next heartbeat)."""
+    """Revoke a token at once (streams using it end within 5 s, on nodes and Biospaces)."""
     from hotcold.errors import ConfigError
     from hotcold.iot.auth import TokenStore
 

@@ -7,17 +7,28 @@ token check runs before any parameter is looked at (``auth.require``).
 from __future__ import annotations
 
 import asyncio
+import json
+import time
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
-from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.responses import JSONResponse, Response, StreamingResponse
 
-from hotcold.iot.auth import require
+from hotcold.iot.auth import Principal, require
 from hotcold.iot.hub import sse_frame
+from hotcold.iot.limits import (
+    DEFAULT_MAX_BODY,
+    INGEST_MAX_BODY,
+    BodyLimit,
+    IngestInvalid,
+    parse_ingest,
+)
 from hotcold.iot.models import (
+    MAX_INGEST_BATCH,
     Datastream,
     Health,
     IngestBatch,
+    IngestedObservation,
     IngestResult,
     ObservationModel,
     ObservationPage,
@@ -25,6 +36,7 @@ from hotcold.iot.models import (
 )
 from hotcold.iot.packet import ECG_RATE_HZ, VITALS
 from hotcold.iot.store import Observation
+from hotcold.iot.trust import answer
 
 __all__ = ["DATASTREAMS", "build_app"]
 
@@ -114,13 +126,16 @@ def build_app(node) -> FastAPI:
         limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 100,
     ) -> ObservationPage:
         await known(thing)
-        rows = await node.read(
-            node.store.query, thing, since=since, until=until, after_id=after_id, limit=limit
-        )
-        return ObservationPage(
-            items=[r.to_json() for r in rows],
-            next_after_id=rows[-1].id if len(rows) == limit else None,
-        )
+
+        def page() -> bytes:  # on a worker thread: a page of 1000 is 100 ms of CPU
+            rows = node.store.query(thing, since=since, until=until, after_id=after_id, limit=limit)
+            # item by item: one json.dumps of the whole page would hold the interpreter (and
+            # so the event loop) for its whole length
+            items = b",".join(_dumps(r.to_json()) for r in rows)
+            nxt = _dumps(rows[-1].id if len(rows) == limit else None)
+            return b'{"items":[' + items + b'],"next_after_id":' + nxt + b"}"
+
+        return Response(await node.read(page), media_type="application/json")
 
     @router.get(
         "/v1/things/{thing}/latest",
@@ -162,18 +177,104 @@ def build_app(node) -> FastAPI:
             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
         )
 
-    @router.post("/v1/ingest", response_model=IngestResult, dependencies=[ingest])
-    async def ingest_batch(batch: IngestBatch) -> IngestResult:
-        obs = [Observation.from_json(o.model_dump()) for o in batch.observations]
+    @router.post(
+        "/v1/ingest",
+        response_model=IngestResult,
+        openapi_extra={
+            "requestBody": {
+                "required": True,
+                "content": {"application/json": {"schema": {"$ref": INGEST_SCHEMA_REF}}},
+            }
+        },
+        responses={
+            413: {"description": f"a body of more than {INGEST_MAX_BODY} bytes"},
+            422: {"description": "an invalid body (nothing of it is stored)"},
+        },
+    )
+    async def ingest_batch(
+        request: Request,
+        principal: Principal = ingest,  # noqa: B008 - FastAPI's dependency
+    ) -> IngestResult:
+        # the body (at most INGEST_MAX_BODY: BodyLimit) is validated on a worker thread, item
+        # by item, never on the event loop: a full batch would hold the loop for 150 ms
+        body = await request.body()
+        try:
+            obs = await node.validate(
+                parse_ingest, body, MAX_INGEST_BATCH, _ingested_at(time.time())
+            )
+        except IngestInvalid as exc:
+            return JSONResponse({"detail": exc.errors}, 422)
+        foreign = sorted({ob.thing for ob in obs if not principal.may_write(ob.thing)})
+        if foreign:  # the whole batch, before anything of it is stored
+            return JSONResponse(
+                {"detail": f"forbidden: this token may not write platform {foreign[0]!r}"}, 403
+            )
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
+
+    @app.get("/v1/prove", include_in_schema=False)
+    async def prove(challenge: str = "") -> JSONResponse:
+        """No token: a Biospace asks this before it sends one (``iot/trust.py``)."""
+        body = answer(node.deployment_key, "node", node.node_id, node.prove_address, challenge)
+        if body is None:
+            return JSONResponse({"detail": "no proof here"}, 404)
+        return JSONResponse(body)
 
     @app.get("/openapi.json", include_in_schema=False, dependencies=[read])
     async def openapi() -> JSONResponse:
         return JSONResponse(app.openapi())
 
     app.include_router(router)
+    _document_ingest_body(app)
+    app.add_middleware(BodyLimit, default=DEFAULT_MAX_BODY, limits={"/v1/ingest": INGEST_MAX_BODY})
     return app
+
+
+INGEST_SCHEMA_REF = "#/components/schemas/IngestBatch"
+
+
+def _dumps(value) -> bytes:
+    return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _ingested_at(now: float):
+    """The validation of one observation of an ingest body at the node's time ``now``: the
+    model (``IngestedObservation``), then its seq and time no further ahead of the node's
+    clock than a packet's may be (``node.SEQ_AHEAD_MS``)."""
+    from hotcold.iot.node import SEQ_AHEAD_MS, seq_limit
+
+    def validate(item) -> Observation:
+        ob = Observation.from_json(IngestedObservation.model_validate(item).model_dump())
+        ahead = f"more than {SEQ_AHEAD_MS // 3_600_000} h ahead of this node's clock"
+        if ob.seq > seq_limit(now):
+            raise IngestInvalid([{"type": "seq_ahead", "loc": ["seq"], "msg": ahead}])
+        if ob.time > now + SEQ_AHEAD_MS / 1000:
+            raise IngestInvalid([{"type": "time_ahead", "loc": ["time"], "msg": ahead}])
+        return ob
+
+    return validate
+
+
+def _document_ingest_body(app: FastAPI) -> None:
+    """Put ``IngestBatch`` (and the models it uses) into the schema's components: the ingest
+    route reads its body itself (off the loop), so FastAPI does not know the model."""
+    generate = app.openapi
+
+    def openapi() -> dict:
+        if app.openapi_schema is not None:
+            return app.openapi_schema
+        schema = generate()
+        components = schema.setdefault("components", {}).setdefault("schemas", {})
+        body = IngestBatch.model_json_schema(
+            ref_template="#/components/schemas/{model}", mode="validation"
+        )
+        for name, sub in body.pop("$defs", {}).items():
+            components.setdefault(name, sub)
+        components["IngestBatch"] = body
+        app.openapi_schema = schema
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 async def _events(node, thing: str | None, last_event_id: int | None, token: str):
@@ -181,7 +282,7 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
     each id exactly once and in order; a comment heartbeat every ``node.heartbeat_s``, at which
     the token is checked again (a revoked token ends the stream)."""
     hub = node.hub
-    sub = hub.subscribe(thing)
+    sub = hub.subscribe(thing, token)
     try:
         yield b"retry: 1000\n: connected\n\n"
         last = 0
@@ -193,10 +294,16 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
         loop = asyncio.get_running_loop()
         sent_at = 0.0
         while True:
-            await sub.wake.wait()
+            # an overflow while the backlog was read sets no wake-up that is still pending (the
+            # take below clears it, and the hub skips an overflowed subscriber): without this
+            # check the stream slept until the next heartbeat (15 s)
+            if not sub.overflowed:
+                await sub.wake.wait()
             linger = sent_at + COALESCE_S - loop.time()
             if linger > 0:  # gather what arrives meanwhile into one write
                 await asyncio.sleep(linger)
+            if sub.revoked:  # its token was revoked or expired (Hub.run_revalidation)
+                return
             if sub.overflowed:  # fell behind: what the queue lost is in the store
                 sub.take()
                 sub.overflowed = False
@@ -223,9 +330,15 @@ async def _events(node, thing: str | None, last_event_id: int | None, token: str
 
 
 async def _backlog(node, thing: str | None, last: int):
-    while True:
-        rows = await node.read(node.store.after, last, thing=thing, limit=BACKLOG_PAGE)
+    def page(after: int) -> tuple[bytes, int | None]:  # on a worker thread: 60 ms of CPU
+        rows = node.store.after(after, thing=thing, limit=BACKLOG_PAGE)
         if not rows:
+            return b"", None
+        return b"".join(sse_frame(ob).data for ob in rows), rows[-1].id
+
+    while True:
+        chunk, upto = await node.read(page, last)
+        if upto is None:
             return
-        last = rows[-1].id
-        yield b"".join(sse_frame(ob).data for ob in rows), last
+        last = upto
+        yield chunk, last

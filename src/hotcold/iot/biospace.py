@@ -29,20 +29,22 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
 from urllib.parse import quote
 
 import httpx
-from fastapi import APIRouter, Depends, FastAPI, Query, Request
+from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from hotcold.errors import ConfigError
 from hotcold.iot import sse
-from hotcold.iot.auth import TokenStore, require
-from hotcold.iot.biobot import Biobot
+from hotcold.iot.auth import REVALIDATE_S, TokenStore, require
+from hotcold.iot.biobot import Biobot, NodeRefused
 from hotcold.iot.discovery import (
     BIOSPACE_SERVICE,
     DEFAULT_REALM,
@@ -52,12 +54,18 @@ from hotcold.iot.discovery import (
     check_name,
     parse_peer_url,
 )
+from hotcold.iot.limits import BodyLimit
 from hotcold.iot.services import ServiceRegistry, UnknownService
+from hotcold.iot.tls import client_verify, server_options
+from hotcold.iot.trust import address_of, answer, verify_peer
 
 __all__ = ["Biospace", "BiospaceConfig", "create_app", "serve", "service_id"]
 
+log = logging.getLogger("hotcold.iot.biospace")
 WEB_DIR = Path(__file__).with_name("web")
 _NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
+MAX_ID = 2**63 - 1  # observation ids are SQLite integers
+MAX_PAGE = 5000  # observations per page of a Biospace (the Biobot reads the node's pages)
 
 
 def service_id(node_id: str, biospace: str) -> str:
@@ -89,6 +97,14 @@ class BiospaceConfig:
     health_s: float = 0.5  # period of a Biobot's reachability check [s]
     retire_after_s: float = 600.0  # a node unreachable this long loses its Biobot [s]
     cache_size: int = 2000  # observations a Biobot keeps per platform
+    #: the deployment's secret (``trust``): every node and peer must prove it holds it before
+    #: it is used; without one, discovered peers are refused and static ones trusted
+    deployment_key: bytes | None = None
+    #: HTTPS (``hotcold.iot.tls``): this Biospace's PEM certificate and key (both or neither),
+    #: and the CA that nodes' and peers' certificates are checked against (None: system CAs)
+    tls_cert: Path | None = None
+    tls_key: Path | None = None
+    tls_ca: Path | None = None
 
     def __post_init__(self) -> None:
         check_name("name", self.name)
@@ -116,6 +132,7 @@ class _PeerState:
     last_ok: float | None = None
     error: str | None = None
     static: bool = True
+    verified: bool = False  # proved it holds the deployment key (trust.verify_peer)
 
 
 class Biospace:
@@ -127,6 +144,9 @@ class Biospace:
         self.url: str | None = None  # the URL peers and clients use (see serve_at)
         self.port: int | None = None
         self.registry = ServiceRegistry()
+        #: httpx's ``verify`` for every https node and peer (the deployment's CA)
+        self.verify = client_verify(config.tls_ca)
+        self.tls = server_options(config.tls_cert, config.tls_key)  # uvicorn's ssl_* options
         self.tokens = TokenStore(config.tokens)
         self.bots: dict[str, tuple[Biobot, asyncio.Task]] = {}
         self.peers: dict[str, _PeerState] = {u: _PeerState(u) for u in config.peers}
@@ -138,6 +158,11 @@ class Biospace:
         self._announcement = None
         self._http: httpx.AsyncClient | None = None
         self.closing = asyncio.Event()
+        self._streams: dict[asyncio.Event, str] = {}  # an open stream's stop -> its token
+        self._verifying: dict[str, asyncio.Task] = {}  # url -> its challenge in flight
+        #: peers that proved they belong to the deployment, and those refused (``/health``)
+        self.discovery = {"verified": 0, "refused": 0}
+        self.streams_revoked = 0  # streams ended because their token was revoked or expired
 
     # --- life ----------------------------------------------------------------------------
     def serve_at(self, url: str, port: int) -> None:
@@ -152,11 +177,13 @@ class Biospace:
             headers={"Authorization": f"Bearer {self.config.token}"},
             timeout=2.0,
             trust_env=False,
+            verify=self.verify,
         )
         for url in self.config.nodes:
             self.add_node(url)
         self._tasks.append(asyncio.create_task(self._federate(), name="federation"))
         self._tasks.append(asyncio.create_task(self._retire_unreachable(), name="retire"))
+        self._tasks.append(asyncio.create_task(self._revalidate(), name="revalidate"))
         if self.config.discovery:
             from hotcold.iot.discovery import Browser
 
@@ -178,6 +205,7 @@ class Biospace:
                 port,
                 realm=self.config.realm,
                 interfaces=self.config.interfaces,
+                scheme="https" if self.tls else "http",
             )
 
     def close_streams(self) -> None:
@@ -216,12 +244,44 @@ class Biospace:
 
     # --- discovery -----------------------------------------------------------------------
     def _peer_added(self, peer: Peer) -> None:
-        if peer.kind == NODE_SERVICE:
-            self.add_node(peer.url, node_id=peer.name)
-        elif peer.name != self.name and peer.url not in self.peers:
-            self.peers[peer.url] = _PeerState(peer.url, name=peer.name, static=False)
+        """An announcement: used only once the peer proved it belongs to the deployment."""
+        if peer.kind == BIOSPACE_SERVICE and (peer.name == self.name or peer.url == self.url):
+            return
+        if peer.url in self._verifying:
+            return
+        if peer.kind == NODE_SERVICE and peer.url.rstrip("/") in self._node_urls:
+            return
+        if peer.kind == BIOSPACE_SERVICE and peer.url in self.peers:
+            return
+        self._verifying[peer.url] = asyncio.create_task(self._admit(peer), name=f"admit {peer}")
+
+    async def _admit(self, peer: Peer) -> None:
+        kind = "node" if peer.kind == NODE_SERVICE else "biospace"
+        try:
+            key = self.config.deployment_key
+            proved = key is not None and (
+                await verify_peer(peer.url, kind, key, name=peer.name, verify=self.verify)
+                is not None
+            )
+            if not proved:  # not the deployment's (or no key to tell): ignored, counted
+                self.discovery["refused"] += 1
+                log.warning("discovery: %s %s at %s did not prove it belongs to the "
+                            "deployment; ignored", kind, peer.name, peer.url)  # fmt: skip
+                return
+            self.discovery["verified"] += 1
+            if peer.kind == NODE_SERVICE:
+                self.add_node(peer.url, node_id=peer.name)
+            elif peer.url not in self.peers:
+                self.peers[peer.url] = _PeerState(
+                    peer.url, name=peer.name, static=False, verified=True
+                )
+        finally:
+            self._verifying.pop(peer.url, None)
 
     def _peer_removed(self, peer: Peer) -> None:
+        task = self._verifying.pop(peer.url, None)
+        if task is not None:
+            task.cancel()
         if peer.kind == NODE_SERVICE:
             self.remove_node(peer.url)
         else:
@@ -241,8 +301,20 @@ class Biospace:
             self._pending[url] = asyncio.create_task(self._meet(url), name=f"meet {url}")
 
     async def _meet(self, url: str) -> None:
-        """Ask a node named only by URL for its id, until it answers."""
+        """Ask a node named only by URL for its id, until it answers (with a deployment
+        key: until it proves it belongs to the deployment, before the token is sent)."""
+        key = self.config.deployment_key
         while True:
+            if key is not None:
+                node_id = await verify_peer(url, "node", key, verify=self.verify)
+                if node_id is None:
+                    self.discovery["refused"] += 1
+                    await asyncio.sleep(self.config.health_s)
+                    continue
+                self.discovery["verified"] += 1
+                self._pending.pop(url, None)
+                self._create_bot(url, node_id)
+                return
             try:
                 r = await self._http.get(f"{url}/health")
                 r.raise_for_status()
@@ -264,6 +336,7 @@ class Biospace:
             node_id=node_id,
             cache_size=self.config.cache_size,
             health_s=self.config.health_s,
+            verify=self.verify,
         )
         bot.on_change(lambda: self._update(sid))
         task = asyncio.create_task(bot.run(), name=f"biobot {sid}")
@@ -308,6 +381,30 @@ class Biospace:
                 if bot.stale and now - seen > self.config.retire_after_s:
                     self.retire(sid)
 
+    # --- open streams and their tokens ----------------------------------------------------
+    def open_stream(self, request: Request) -> asyncio.Event:
+        """Register a client's stream (call in its body's generator, so that a response
+        never sent registers nothing); the event returned is set when its token is revoked
+        or expires (checked every ``auth.REVALIDATE_S``). Pair with :meth:`close_stream`."""
+        stop = asyncio.Event()
+        self._streams[stop] = request.headers.get("authorization", "").partition(" ")[2].strip()
+        return stop
+
+    def close_stream(self, stop: asyncio.Event) -> None:
+        self._streams.pop(stop, None)
+
+    async def _revalidate(self) -> None:
+        while True:
+            await asyncio.sleep(REVALIDATE_S)
+            live = set(self._streams.values())
+            if not live:
+                continue
+            dead = await asyncio.to_thread(self.tokens.invalid, live)
+            for stop, token in list(self._streams.items()):
+                if token in dead and not stop.is_set():
+                    stop.set()
+                    self.streams_revoked += 1
+
     # --- federation ----------------------------------------------------------------------
     async def _federate(self) -> None:
         while True:
@@ -317,6 +414,14 @@ class Biospace:
             await asyncio.sleep(self.config.federation_s)
 
     async def _ask_peer(self, peer: _PeerState) -> None:
+        key = self.config.deployment_key
+        if key is not None and not peer.verified:  # no token to it before it proved itself
+            if await verify_peer(peer.url, "biospace", key, verify=self.verify) is None:
+                self.discovery["refused"] += 1
+                peer.ok, peer.services, peer.error = False, [], "unverified"
+                return
+            self.discovery["verified"] += 1
+            peer.verified = True
         try:
             r = await self._http.get(f"{peer.url}/v1/services", params={"scope": "local"})
             r.raise_for_status()
@@ -391,6 +496,11 @@ def create_app(biospace: Biospace):
             "biospace": biospace.name,
             "services": len(biospace.bots),
             "peers": sum(p.ok for p in biospace.peers.values()),
+            "discovery": {
+                **biospace.discovery,
+                "ignored": getattr(biospace._browser, "ignored", 0),
+                "dropped_datagrams": getattr(biospace._browser, "dropped", 0),
+            },
         }
 
     @api.get("/v1/services")
@@ -423,7 +533,9 @@ def create_app(biospace: Biospace):
         if "last-event-id" in request.headers:
             headers["Last-Event-ID"] = request.headers["last-event-id"]
         if rest == "/stream":
-            client = httpx.AsyncClient(timeout=httpx.Timeout(5.0, read=None), trust_env=False)
+            client = httpx.AsyncClient(
+                timeout=httpx.Timeout(5.0, read=None), trust_env=False, verify=biospace.verify
+            )
             try:
                 upstream = await client.send(
                     client.build_request("GET", url, params=request.query_params, headers=headers),
@@ -436,12 +548,16 @@ def create_app(biospace: Biospace):
                 )
 
             async def relay():
+                stop = biospace.open_stream(request)
                 chunks = upstream.aiter_raw().__aiter__()
                 closing = asyncio.ensure_future(biospace.closing.wait())
+                revoked = asyncio.ensure_future(stop.wait())
                 try:
-                    while True:  # until the peer ends the stream or this Biospace stops
+                    while True:  # until the peer ends it, this Biospace stops, or the token goes
                         nxt = asyncio.ensure_future(chunks.__anext__())
-                        await asyncio.wait({nxt, closing}, return_when=asyncio.FIRST_COMPLETED)
+                        await asyncio.wait(
+                            {nxt, closing, revoked}, return_when=asyncio.FIRST_COMPLETED
+                        )
                         if not nxt.done():
                             nxt.cancel()
                             with contextlib.suppress(BaseException):
@@ -454,6 +570,8 @@ def create_app(biospace: Biospace):
                         yield chunk
                 finally:
                     closing.cancel()
+                    revoked.cancel()
+                    biospace.close_stream(stop)
                     await upstream.aclose()
                     await client.aclose()
 
@@ -477,54 +595,88 @@ def create_app(biospace: Biospace):
                 return s
         return not_found(f"service {sid!r}")
 
+    # the node's own bounds, checked here: a Biospace answers an invalid request with 422
+    # itself, and never passes it on to a node or a peer
     @api.get("/v1/services/{sid}/things/{thing}/observations")
     async def observations(
         sid: str,
         thing: str,
         request: Request,
-        since: float | None = None,
-        until: float | None = None,
-        after_id: int | None = None,
-        limit: int = Query(500, ge=1, le=5000),
+        since: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+        until: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+        after_id: Annotated[int | None, Query(ge=0, le=MAX_ID)] = None,
+        limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 500,
     ):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/observations")
-        body = await bot.observations(
-            thing, since=since, until=until, after_id=after_id, limit=limit
-        )
+        try:
+            body = await bot.observations(
+                thing, since=since, until=until, after_id=after_id, limit=limit
+            )
+        except NodeRefused as exc:
+            return JSONResponse({"detail": exc.detail}, exc.status)
         if body is None:
             return not_found(f"platform {thing!r} of service {sid!r}")
-        return {"service": sid, "thing": thing, **body}
+        # rendered on a worker thread, item by item: FastAPI's encoder would hold the event
+        # loop for 2 s on a page of 5000
+        data = await asyncio.to_thread(_render_page, {"service": sid, "thing": thing, **body})
+        return Response(data, media_type="application/json")
 
     @api.get("/v1/services/{sid}/things/{thing}/latest")
     async def latest(sid: str, thing: str, request: Request):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, f"/things/{quote(thing, safe='')}/latest")
-        obs = await bot.latest(thing)
+        try:
+            obs = await bot.latest(thing)
+        except NodeRefused as exc:
+            return JSONResponse({"detail": exc.detail}, exc.status)
         return obs if obs is not None else not_found(f"platform {thing!r} of service {sid!r}")
 
     @api.get("/v1/services/{sid}/stream")
     async def stream(
-        sid: str, request: Request, thing: str | None = None, after_id: int | None = None
+        sid: str,
+        request: Request,
+        thing: str | None = None,
+        after_id: Annotated[int | None, Query(ge=0, le=MAX_ID)] = None,
+        last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0, le=MAX_ID)] = None,
     ):
         bot = local_bot(sid)
         if bot is None:
             return await forward(request, sid, "/stream")
-        last = request.headers.get("last-event-id")
-        if after_id is None and last:
-            try:
-                after_id = int(last)
-            except ValueError:
-                return bad(f"Last-Event-ID: {last!r} is not an observation id")
+        if after_id is None:
+            after_id = last_event_id
 
         async def events():
-            async for kind, data in bot.stream(thing, after_id):
-                if kind == "keepalive":
-                    yield sse.COMMENT
-                else:
-                    yield sse.encode(kind, data, data.get("id") if kind == "observation" else None)
+            stop = biospace.open_stream(request)
+            items = bot.stream(thing, after_id).__aiter__()
+            revoked = asyncio.ensure_future(stop.wait())
+            nxt = None
+            try:
+                while True:  # until the Biobot ends the stream or the token is revoked
+                    nxt = asyncio.ensure_future(items.__anext__())
+                    await asyncio.wait({nxt, revoked}, return_when=asyncio.FIRST_COMPLETED)
+                    if not nxt.done():
+                        return
+                    try:
+                        kind, data = nxt.result()
+                    except StopAsyncIteration:
+                        return
+                    if kind == "keepalive":
+                        yield sse.COMMENT
+                    else:
+                        event_id = data.get("id") if kind == "observation" else None
+                        yield sse.encode(kind, data, event_id)
+            finally:
+                revoked.cancel()
+                biospace.close_stream(stop)
+                if nxt is not None and not nxt.done():  # the generator is running in it
+                    nxt.cancel()
+                    with contextlib.suppress(BaseException):
+                        await nxt
+                with contextlib.suppress(RuntimeError):
+                    await items.aclose()
 
         return StreamingResponse(
             events(),
@@ -532,7 +684,16 @@ def create_app(biospace: Biospace):
             headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},
         )
 
+    @app.get("/v1/prove", include_in_schema=False)
+    async def prove(challenge: str = ""):
+        """No token: a peer asks this before it sends one (``iot/trust.py``)."""
+        address = address_of(biospace.url) if biospace.url else ""
+        body = answer(biospace.config.deployment_key, "biospace", biospace.name, address,
+                      challenge)  # fmt: skip
+        return JSONResponse(body) if body is not None else not_found("proof")
+
     app.include_router(api)
+    app.add_middleware(BodyLimit)  # no endpoint takes a body: 16 KiB at most, else 413
 
     @app.get("/", include_in_schema=False)
     async def index():
@@ -542,13 +703,24 @@ def create_app(biospace: Biospace):
     return app
 
 
+def _render_page(page: dict) -> bytes:
+    """A page of observations as JSON, one ``json.dumps`` per item (so that the thread lets
+    the event loop run between them)."""
+    import json
+
+    items = page.pop("items")
+    head = json.dumps(page, separators=(",", ":"), allow_nan=False).encode()
+    body = b",".join(json.dumps(o, separators=(",", ":"), allow_nan=False).encode() for o in items)
+    return head[:-1] + (b"," if len(head) > 2 else b"") + b'"items":[' + body + b"]}"
+
+
 def serve(config: BiospaceConfig, host: str = "127.0.0.1", port: int = 0):
     """Start a Biospace on ``host:port`` in a background thread; returns ``(biospace, server)``
     (``server.stop()`` ends it)."""
     from hotcold.iot.serving import ServerThread
 
     space = Biospace(config)
-    server = ServerThread(create_app(space), host, port, on_stop=space.close_streams)
+    server = ServerThread(create_app(space), host, port, on_stop=space.close_streams, tls=space.tls)
     space.serve_at(server.url, server.port)
     server.start()
     return space, server

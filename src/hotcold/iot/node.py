@@ -33,10 +33,11 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hotcold.errors import ConfigError
 from hotcold.iot import packet as pk
-from hotcold.iot.auth import TokenStore
+from hotcold.iot.auth import REVALIDATE_S, TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
-from hotcold.iot.hub import Hub
+from hotcold.iot.hub import Hub, sse_frame
 from hotcold.iot.keys import load_keys
 from hotcold.iot.rssi import NoRssi, RssiProvider
 from hotcold.iot.store import Observation, ObservationStore, SqliteStore
@@ -45,6 +46,19 @@ __all__ = ["NodeConfig", "RunningNode", "SensorNode", "serve", "start_node"]
 
 log = logging.getLogger("hotcold.iot.node")
 RECENT_SEQS = 256  # per platform: recently accepted seqs, to tell a replay from reordering
+#: a seq may be at most this far ahead of the node's clock in ms (a platform's seq starts at
+#: its Unix time in ms and grows slower than the clock; a day allows for a wrong clock)
+SEQ_AHEAD_MS = 86_400_000
+#: a restarted counter: this many consecutive, authenticated, never-seen seqs, more than
+#: RECENT_SEQS below the newest accepted one, start a new epoch of the platform
+RESTART_CONFIRM = 3
+
+
+def seq_limit(now: float) -> int:
+    """The highest seq a node accepts at Unix time ``now`` (``SEQ_AHEAD_MS`` ahead)."""
+    return int(now * 1000) + SEQ_AHEAD_MS
+
+
 UDP_RCVBUF = 4 << 20  # receive buffer [bytes]: absorbs bursts while a batch is committed
 
 
@@ -66,6 +80,10 @@ class NodeConfig:
     relays: list = field(default_factory=list)  # relay.RelayConfig: upstream nodes
     announce: bool = False  # announce the REST API by DNS-SD (hotcold.iot.discovery), loopback
     realm: str = "hotcold"  # the DNS-SD realm of the announcement
+    revalidate_s: float = REVALIDATE_S  # period of the check of every open stream's token [s]
+    deployment_key: bytes | None = None  # proves to a Biospace that the node is the deployment's
+    tls_cert: Path | None = None  # serve HTTPS with this PEM certificate (iot.tls) ...
+    tls_key: Path | None = None  # ... and its key; both or neither
 
 
 class SensorNode:
@@ -90,14 +108,20 @@ class SensorNode:
         self.accepted = 0
         self.store_failures = 0  # observations whose batch could not be committed
         self.relays: list = []
+        self.deployment_key: bytes | None = None  # set by serve (trust: GET /v1/prove)
+        self.prove_address = ""
         self.hub: Hub | None = None  # made on the loop in start()
-        self._last_seq: dict[str, int] = store.max_seqs()
+        self._last_seq: dict[str, int] = store.max_seqs()  # the newest epoch's newest seq
+        self._max_seq: dict[str, int] = dict(self._last_seq)  # the highest ever stored
         self.last_seen: dict[str, float] = {t.thing: t.last_seen for t in store.things()}
         self.stored = store.count()
         self._recent: dict[str, deque] = {}
+        self._restarts: dict[str, tuple[int, int]] = {}  # platform -> (first seq, count)
+        self.restarts = 0  # counters restarted (new epochs accepted)
         self._pending: list[Observation] = []
         self._flushing = False
         self._writer = ThreadPoolExecutor(1, thread_name_prefix="hotcold-store")
+        self._validator = ThreadPoolExecutor(1, thread_name_prefix="hotcold-validate")
         self._loop: asyncio.AbstractEventLoop | None = None
         self._idle = asyncio.Event()
 
@@ -107,7 +131,7 @@ class SensorNode:
         received = time.time() if received is None else received
         try:
             p = pk.decode(data, self.keys)
-            self._check_order(p)
+            self._check_order(p, received)
             rssi, robot, target = self.rssi.measure(p.platform_id, received)
         except PacketError as exc:
             self.rejected[exc.reason] += 1
@@ -129,17 +153,41 @@ class SensorNode:
         )
         self.submit([ob])
 
-    def _check_order(self, p: pk.Packet) -> None:
-        last = self._last_seq.get(p.platform_id)
+    def _check_order(self, p: pk.Packet, now: float) -> None:
+        """Refuse a replay, a late packet and a seq too far ahead; accept the restart of a
+        platform's counter (see docs/iot.md, "Sequence numbers and restarts")."""
+        pid = p.platform_id
+        if p.seq > seq_limit(now):
+            raise PacketError("seq_ahead", f"seq {p.seq} of {pid} is beyond the node's clock")
+        last = self._last_seq.get(pid)
         if last is None or p.seq > last:
+            # after a restart of its counter, a platform's older epoch lies above: a replay
+            # from there must not lift the newest seq back into it
+            if p.seq <= self._max_seq.get(pid, -1) and self.store.has_seq(pid, p.seq):
+                raise PacketError("replayed", f"seq {p.seq} of {pid} was accepted already")
+            self._restarts.pop(pid, None)
             return
-        recent = self._recent.get(p.platform_id)
-        if (recent is not None and p.seq in recent) or self.store.has_seq(p.platform_id, p.seq):
-            raise PacketError("replayed", f"seq {p.seq} of {p.platform_id} was accepted already")
-        raise PacketError("out_of_order", f"seq {p.seq} of {p.platform_id} is below {last}")
+        recent = self._recent.get(pid)
+        if (recent is not None and p.seq in recent) or self.store.has_seq(pid, p.seq):
+            raise PacketError("replayed", f"seq {p.seq} of {pid} was accepted already")
+        if last - p.seq > RECENT_SEQS:  # not a late packet: perhaps a restarted counter
+            start, n = self._restarts.get(pid, (p.seq, 0))
+            n = n + 1 if p.seq == start + n else 1
+            start = start if n > 1 else p.seq
+            if n >= RESTART_CONFIRM:  # a new epoch: this packet is its first accepted one
+                del self._restarts[pid]
+                self._recent.pop(pid, None)
+                self.restarts += 1
+                log.warning("platform %s restarted its counter: seq %d after %d", pid, p.seq,
+                            last)  # fmt: skip
+                return
+            self._restarts[pid] = (start, n)
+        raise PacketError("out_of_order", f"seq {p.seq} of {pid} is below {last}")
 
     def _accept_seq(self, p: pk.Packet) -> None:
         self._last_seq[p.platform_id] = p.seq
+        if p.seq > self._max_seq.get(p.platform_id, -1):
+            self._max_seq[p.platform_id] = p.seq
         recent = self._recent.get(p.platform_id)
         if recent is None:
             recent = self._recent[p.platform_id] = deque(maxlen=RECENT_SEQS)
@@ -161,7 +209,9 @@ class SensorNode:
                 items, self._pending = self._pending, []
                 batch = [ob for obs, _ in items for ob in obs]
                 try:
-                    stored = await loop.run_in_executor(self._writer, self.store.insert, batch)
+                    stored, frames = await loop.run_in_executor(
+                        self._writer, self._insert_and_frame, batch
+                    )
                 except Exception as exc:  # noqa: BLE001 - e.g. a full disk: not accepted
                     log.exception("could not store a batch of %d observations", len(batch))
                     self.store_failures += len(batch)
@@ -169,7 +219,7 @@ class SensorNode:
                         if done is not None and not done.done():
                             done.set_exception(exc)
                     continue
-                self._published(stored)
+                self._published(stored, frames)
                 by_key = {(ob.thing, ob.seq): ob for ob in stored}
                 for obs, done in items:
                     if done is None or done.done():
@@ -189,13 +239,19 @@ class SensorNode:
         self.submit(list(observations), done)
         return await done
 
-    def _published(self, stored: list[Observation]) -> None:
+    def _insert_and_frame(self, batch: list[Observation]) -> tuple[list, list]:
+        """Store a batch and serialise its SSE frames, on the writer thread: 1000 frames cost
+        120 ms of CPU, which the event loop must not spend in one piece."""
+        stored = self.store.insert(batch)
+        return stored, [sse_frame(ob) for ob in stored]
+
+    def _published(self, stored: list[Observation], frames: list | None = None) -> None:
         self.accepted += len(stored)
         self.stored += len(stored)
         for ob in stored:
             if ob.received > self.last_seen.get(ob.thing, float("-inf")):
                 self.last_seen[ob.thing] = ob.received
-        self.hub.publish(stored)
+        self.hub.publish(stored, frames)
 
     async def drain(self) -> None:
         """Wait until every queued observation is committed and published."""
@@ -207,6 +263,12 @@ class SensorNode:
         loop = asyncio.get_running_loop()
         return await loop.run_in_executor(None, lambda: fn(*args, **kwargs))
 
+    async def validate(self, fn, *args):
+        """Run a request's heavy validation off the loop, one request at a time (so that
+        several large requests share one worker, and the loop keeps its share of the CPU)."""
+        loop = asyncio.get_running_loop()
+        return await loop.run_in_executor(self._validator, fn, *args)
+
     def start(self) -> None:
         self._loop = asyncio.get_running_loop()
         self.hub = Hub()
@@ -215,6 +277,7 @@ class SensorNode:
 
     def close(self) -> None:
         self._writer.shutdown(wait=True)
+        self._validator.shutdown(wait=True)
 
 
 class _Datagrams(asyncio.DatagramProtocol):
@@ -228,7 +291,7 @@ class _Datagrams(asyncio.DatagramProtocol):
         log.debug("UDP error: %s", exc)
 
 
-def _bind(kind: int, host: str, port: int) -> socket.socket:
+def _bind(kind: int, host: str, port: int, option: str = "--http") -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     # proto given: asyncio sets TCP_NODELAY only on sockets whose proto is IPPROTO_TCP (an
     # accepted socket inherits it), and without it every response waits ~40 ms (Nagle and
@@ -238,7 +301,13 @@ def _bind(kind: int, host: str, port: int) -> socket.socket:
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     if kind == socket.SOCK_DGRAM:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF)
-    sock.bind((host, port))
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise ConfigError(
+            f"{option}: cannot listen on {host}:{port}: {exc.strerror or exc}"
+        ) from None
     sock.setblocking(False)
     return sock
 
@@ -249,6 +318,7 @@ class _Bound:
     udp_address: tuple[str, int]
     http_address: tuple[str, int]
     admin_token: str | None
+    scheme: str = "http"
 
 
 async def serve(
@@ -266,25 +336,47 @@ async def serve(
 
     from hotcold.iot.api import build_app
     from hotcold.iot.relay import Relay
+    from hotcold.iot.tls import server_options
 
+    tls = server_options(config.tls_cert, config.tls_key)  # a bad file: before anything is made
+    scheme = "https" if tls else "http"
     keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
     if config.announce:
         from hotcold.iot.discovery import check_name
 
         check_name("realm", config.realm)
-    store = SqliteStore(config.db, synchronous=config.synchronous)
+    # the sockets first: a busy port is refused before the database (and an admin token that
+    # would never be shown) is created
+    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp")
+    try:
+        tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port, "--http")
+    except BaseException:
+        udp.close()
+        raise
+    try:
+        store = SqliteStore(config.db, synchronous=config.synchronous)
+    except BaseException:
+        udp.close()
+        tcp.close()
+        raise
     tokens = TokenStore(config.db)
     admin = tokens.ensure_admin()
     node = SensorNode(config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s)
     node.start()
     loop = asyncio.get_running_loop()
-    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port)
-    tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port)
     transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)
+    node.deployment_key = config.deployment_key
+    host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
+    node.prove_address = f"{host}:{tcp.getsockname()[1]}"  # as announced (trust.proof)
     app = build_app(node)
     server = uvicorn.Server(
         uvicorn.Config(
-            app, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1
+            app,
+            log_level="warning",
+            access_log=False,
+            lifespan="off",
+            timeout_graceful_shutdown=1,
+            **tls,
         )
     )
     # the node's shutdown is this function's: drain, end the open streams, then the server.
@@ -297,6 +389,9 @@ async def serve(
     relays = [Relay(node, rc) for rc in config.relays]
     relay_tasks = [loop.create_task(r.run()) for r in relays]
     relay_tasks.append(loop.create_task(node.hub.run_heartbeat(config.heartbeat_s)))
+    relay_tasks.append(
+        loop.create_task(node.hub.run_revalidation(tokens.invalid, config.revalidate_s))
+    )
     announcement = None
     node.relays = relays
     try:
@@ -305,7 +400,9 @@ async def serve(
                 serving.result()
             await asyncio.sleep(0.01)
         if started is not None and not started.done():
-            started.set_result(_Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin))
+            started.set_result(
+                _Bound(node, udp.getsockname()[:2], tcp.getsockname()[:2], admin, scheme)
+            )
         if config.announce:  # serving already; DNS-SD probing takes about 2 s
             announcement = await _announce(config, tcp.getsockname()[1])
         if stop is None:
@@ -337,7 +434,13 @@ async def _announce(config: NodeConfig, port: int):
     host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
     try:
         return await asyncio.to_thread(
-            Announcement, NODE_SERVICE, config.node_id, port, host=host, realm=config.realm
+            Announcement,
+            NODE_SERVICE,
+            config.node_id,
+            port,
+            host=host,
+            realm=config.realm,
+            scheme="https" if config.tls_cert is not None else "http",
         )
     except Exception as exc:  # noqa: BLE001 - the node serves on without being announced
         log.warning("DNS-SD announcement of node %s failed: %s", config.node_id, exc)
@@ -394,7 +497,7 @@ class RunningNode:
     @property
     def url(self) -> str:
         host, port = self._bound.http_address
-        return f"http://{host}:{port}"
+        return f"{self._bound.scheme}://{host}:{port}"
 
     @property
     def admin_token(self) -> str | None:

@@ -40,6 +40,7 @@ class NodeRssiSource:
         thing: str | None = None,
         clock: Callable[[], float] = time.monotonic,
         lost_after_s: float = 5.0,
+        verify=True,  # httpx's verify: an https node's CA (hotcold.iot.tls.client_verify)
     ) -> None:
         if not url.startswith(("http://", "https://")):
             raise ConfigError(f"node URL {url!r} must start with http:// or https://")
@@ -48,6 +49,7 @@ class NodeRssiSource:
         self.url = url.rstrip("/")
         self.thing = thing
         self._token = token
+        self._verify = verify
         self._clock = clock
         self._lost_after = lost_after_s
         self._lock = threading.Lock()
@@ -58,6 +60,9 @@ class NodeRssiSource:
         self._fatal: str | None = None
         self._closing = threading.Event()
         self.connected = threading.Event()
+        self.ever_connected = False  # the node's stream opened at least once
+        self.last_error: str | None = None  # why the last attempt failed (for the report)
+        self.finished = threading.Event()  # the reader thread has ended (closed, or refused)
         self._thread = threading.Thread(target=self._run, name="hotcold-node-rssi", daemon=True)
         self._thread.start()
 
@@ -95,10 +100,18 @@ class NodeRssiSource:
 
     # -- the reader thread -----------------------------------------------------------------
     def _run(self) -> None:
+        try:
+            self._follow()
+        finally:
+            self.finished.set()
+
+    def _follow(self) -> None:
         import httpx
 
         backoff = 0.1
-        with httpx.Client(timeout=httpx.Timeout(10.0, read=30.0)) as client:
+        with httpx.Client(
+            timeout=httpx.Timeout(10.0, read=30.0), verify=self._verify, trust_env=False
+        ) as client:
             while not self._closing.is_set():
                 headers = {"Authorization": f"Bearer {self._token}"}
                 if self._last_id is not None:
@@ -117,10 +130,11 @@ class NodeRssiSource:
                         with self._lock:
                             self._down_since = None
                         self.connected.set()
+                        self.ever_connected = True
                         backoff = 0.1
                         self._read_events(r)
-                except httpx.HTTPError:
-                    pass
+                except httpx.HTTPError as exc:
+                    self.last_error = f"{type(exc).__name__}: {exc}" if str(exc) else repr(exc)
                 self.connected.clear()
                 with self._lock:
                     if self._down_since is None:
