@@ -204,7 +204,11 @@ def compare_grids(
         grids.append(
             Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), overrides={"radio": radio}, **common)
         )
-        grids.append(Grid(policy=others, overrides={"radio": radio, **over}, **common))
+        for names, over in ((rest, {}), ([n for n in others if n not in rest], pf)):
+            if names:
+                policy = over.get("policy", {})
+                overrides = {"radio": radio, **({"policy": policy} if policy else {})}
+                grids.append(Grid(policy=names, overrides=overrides, **common))
     return grids
 
 
@@ -333,7 +337,7 @@ def follower_costs(
         policies[HOTCOLD_ADAPTIVE] = {"name": "adaptive"}
     policies |= {k: dict(v) for k, v in FOLLOWERS.items()}
     if particles:
-        policies["particle filter"]["pf_particles"] = particles
+        policies["particle filter"]["particles"] = particles
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
@@ -654,7 +658,7 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
             "it estimates online (`hotcold.policies.adaptive`, its defaults).",
         ]
     lines += [
-        f"- **trilateration**: the one-antenna moving-target fit `{tri.trilateration}` "
+        f"- **trilateration**: the one-antenna moving-target fit `{tri.design}` "
         f"(W = {tri.window}, assumed σ {tri.fit_sigma_db:g} dB), the project's default.",
         f"- **particle filter**: {n} particles, velocity noise {pf.accel:g} m/cycle², "
         f"position noise {pf.jitter:g} m, assumed σ {pf.sigma_db:g} dB, top speed "

@@ -190,6 +190,11 @@ def expand(grids: Iterable[Grid]) -> list[Point]:
 
 
 #: short column names for the most used parameters; the rest are ``<section>_<field>``
+#: columns a sweep's table has besides the parameters
+RESERVED_COLUMNS = frozenset(
+    {"point_key", "seed", "range_m", "avg_distance_m", "cycles_in_range", "cycles_in_halt",
+     "decisions", "correct_decisions", "preset"}
+)  # fmt: skip
 _ALIASES = {
     ("policy", "name"): "policy",
     ("radio", "model"): "radio_model",
@@ -200,14 +205,21 @@ _ALIASES = {
 def flatten(preset: str, config: SimConfig) -> dict[str, Any]:
     """Every parameter of a setting as flat columns (scalars; containers as JSON text).
 
-    Policy fields keep their names (``sws``, ``phi_deg``, ``estimator``, ``kalman_r``, ...),
-    the policy name is ``policy``, the link budget ``radio_model``, the shadowing ``sigma_db``;
+    Policy fields keep their names (``sws``, ``phi_deg``, ``estimator``, ``kalman_r``, ...;
+    each follower's own options are columns of its rows only, empty in the others', and so is
+    an option left at ``None``),
+    a follower's option named like another column is ``policy_<name>``; the policy name is
+    ``policy``, the link budget ``radio_model``, the shadowing ``sigma_db``;
     other fields are ``<section>_<field>`` (``robot_speed_kmh``, ``mobility_model``, ...).
     ``range_m`` is the resulting communication range.
     """
     row: dict[str, Any] = {"preset": preset}
     dump = config.model_dump(mode="json")
-    for section, value in dump.items():
+    # the policy's section last: a follower's option whose name another column has (the
+    # particle filter's own sigma_db beside the radio's) is policy_<name>
+    order = sorted(dump, key=lambda s: s == "policy")
+    for section in order:
+        value = dump[section]
         if not isinstance(value, dict):
             row[section] = value
             continue
@@ -215,8 +227,12 @@ def flatten(preset: str, config: SimConfig) -> dict[str, Any]:
             col = _ALIASES.get((section, name))
             if col is None:
                 col = name if section == "policy" else f"{section}_{name}"
+                if section == "policy" and col in RESERVED_COLUMNS | row.keys():
+                    col = f"policy_{name}"
             if v is None and name == "halt_dbm":
                 v = math.nan
+            elif v is None and section == "policy":
+                pass  # a follower's option left to its default: empty, like another's option
             elif v is None or isinstance(v, (list, dict)):
                 v = json.dumps(v)
             row[col] = v
