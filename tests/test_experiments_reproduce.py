@@ -119,7 +119,8 @@ def test_plotted_values_are_seed_means_at_the_papers_phi(run) -> None:
         ("control (static)", ref[ref.policy == "static"]),
         ("Hot-Cold SWS 4", ref[(ref.policy == "hotcold") & (ref.sws == 4) & (ref.phi_deg == 137)]),
     ):
-        rows = rows[(rows.sigma_db == 2.0) & (rows.estimator == "mean")]
+        # the static control has no estimator (a Hot-Cold option: empty in its rows)
+        rows = rows[(rows.sigma_db == 2.0) & (rows.estimator.isna() | (rows.estimator == "mean"))]
         v = d[(d.series == series) & (d.x == 2.0)].y.item()
         assert v == pytest.approx(rows.avg_distance_m.mean())
         assert len(rows) == 2

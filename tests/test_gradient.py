@@ -51,7 +51,7 @@ def test_plane_fit_refuses_collinear_and_too_narrow_tracks() -> None:
 
 
 def test_window_must_span_a_dither_period() -> None:
-    with pytest.raises(ValidationError, match="gr_window"):
+    with pytest.raises(ValidationError, match=r"window \(6\) must be at least 2·dither_leg"):
         PolicyConfig(name="gradient", window=6, dither_leg=4)
 
 

@@ -18,8 +18,10 @@ def test_the_key_covers_compiled_modules_and_what_they_import(tmp_path: Path) ->
     shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
     names = {str(p.relative_to(root)) for p in compiled_sources(root)}
     # modules with compiled functions, and the plain modules whose constants they freeze
-    assert {"sim/kernel.py", "policies/hotcold.py", "rng.py", "registry.py"} <= names
+    assert {"sim/kernel.py", "policies/core.py", "rng.py", "registry.py"} <= names
     assert "policies/decision.py" in names
+    # followers are plug-ins: their generated entry points are keyed by their own sources
+    assert "policies/hotcold.py" not in names and "policies/gradient.py" not in names
     assert "cli/simulate.py" not in names and "experiments/report.py" not in names
     before = sources_digest(root)
     # an edit in a module that compiled code only imports selects a new cache

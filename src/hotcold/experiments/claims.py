@@ -748,7 +748,8 @@ def evaluate_claims(
     """Test every claim (or those about ``figures``) on one preset's rows of the sweep table."""
     t = table[table["preset"] == preset] if "preset" in table else table
     if "phi_deg" in t:  # the φ study's runs at other angles are not part of the claims
-        t = t[np.isclose(t["phi_deg"].astype(float), DEFAULT_PHI)]
+        phi = t["phi_deg"].astype(float)  # (empty in the rows of followers without a φ)
+        t = t[phi.isna() | np.isclose(phi, DEFAULT_PHI)]
     specs = [s for s in CLAIMS if figures is None or s.figure in figures]
     rows = _Rows(t)
     return [_evaluate(s, rows, preset) for s in specs]

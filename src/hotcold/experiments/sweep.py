@@ -189,7 +189,14 @@ def read_parts(folder: Path) -> pd.DataFrame | None:
     if not folder.is_dir():
         return None
     frames = [pd.read_parquet(p) for p in sorted(folder.glob("part-*.parquet"))]
-    return pd.concat(frames, ignore_index=True) if frames else None
+    if not frames:
+        return None
+    table = pd.concat(frames, ignore_index=True)
+    # a follower's option is a column of its rows only: a part without that follower lacks
+    # the column (NaN after concat) where another has None; one empty value whatever the split
+    for col in table.columns[table.dtypes == object]:
+        table[col] = table[col].where(table[col].notna(), None)
+    return table
 
 
 def _forget_clusters(everything: bool = False) -> None:
