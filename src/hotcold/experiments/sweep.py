@@ -194,7 +194,7 @@ def read_parts(folder: Path) -> pd.DataFrame | None:
     table = pd.concat(frames, ignore_index=True)
     # a follower's option is a column of its rows only: a part without that follower lacks
     # the column (NaN after concat) where another has None; one empty value whatever the split
-    for col in table.columns[table.dtypes == object]:
+    for col in table.select_dtypes(include="object").columns:
         table[col] = table[col].where(table[col].notna(), None)
     return table
 
