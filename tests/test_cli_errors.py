@@ -333,8 +333,9 @@ def test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it(tmp_path: Path, workers: st
     args = ["sweep", "--out", str(out), "--sws", "1,2,3,4,5,6,7,8", "--sigma", "0,1,2,3,4,5"]
     # 115,200,000 robot-cycles: long enough that no machine finishes before the signal
     args += ["--seeds", "40", "--seed-block", "2", "--cycles", "60000", "--workers", workers]
-    # on Dask, once the workers run (a Ctrl-C while they start up reaches their imports)
-    ready = r"[1-9]\d*/1920" if workers != "0" else "run/s"
+    # once runs have been saved (a Ctrl-C before the first one saves nothing, and says so;
+    # on Dask a Ctrl-C while the workers start up reaches their imports)
+    ready = r"[1-9]\d*/1920"
     # the sweep's compiled code is loaded from the cache, not compiled under the signal
     warm = ["sweep", "--out", str(tmp_path / "warm.parquet"), "--seeds", "2", "--cycles", "50"]
     status, elapsed, err = interrupt(
