@@ -230,6 +230,8 @@ class _World:
             spec = cfg.policy.spec()
             if all(f is not spec for f in self.followers):
                 self.followers.append(spec)
+        # in a fixed order: the same followers in another order use the same entry points
+        self.followers.sort(key=lambda f: f.name)
         self.follower_index = [
             next(i for i, f in enumerate(self.followers) if f is cfg.policy.spec()) for cfg in cfgs
         ]
