@@ -25,8 +25,9 @@ SEEDS = range(3, 9)
 
 
 def _config(name: str, **over) -> SimConfig:
+    radio = {"sigma_db": 3.0, **over.pop("radio", {})}
     return SimConfig.reference(
-        cycles=240, radio={"sigma_db": 3.0}, policy={"name": name, **QUICK.get(name, {})}, **over
+        cycles=240, radio=radio, policy={"name": name, **QUICK.get(name, {})}, **over
     )
 
 
