@@ -120,6 +120,10 @@ def _load(kind: str, text: str, specs: list[Follower]) -> types.ModuleType:
     for spec in specs:
         h.update(spec.name.encode())
         h.update(source_digest(spec).encode())
+        # the modules the compiled code refers to by name (a script run as __main__ and the
+        # same file loaded by --policy-module are two modules to the cache)
+        h.update(getattr(spec.step, "py_func", spec.step).__module__.encode())
+        h.update(spec.options.__module__.encode())
     key = f"{kind}_{h.hexdigest()[:20]}"
     with _LOCK:
         mod = _MODULES.get(key)
