@@ -202,12 +202,16 @@ def test_help_shows_every_unit_and_default(tmp_path: Path) -> None:
 
 
 def test_sweep_help_names_the_grid_keys_and_every_follower(tmp_path: Path) -> None:
-    from hotcold.policies.follower import follower_names
+    from importlib.metadata import entry_points
+
+    from hotcold.policies.follower import ENTRY_POINT_GROUP
 
     flat = " ".join(run_cli(["sweep", "--help"], cwd=tmp_path).stdout.split())
     for key in ("sigma_db (--sigma)", "robot_speed_kmh (--robot-speed)", "sws (--sws)"):
         assert key.replace(" ", "") in flat.replace(" ", ""), key
-    for name in follower_names():
+    # the installed followers (a follower another test registered in this process is not
+    # known to the command's own process)
+    for name in (ep.name for ep in entry_points(group=ENTRY_POINT_GROUP)):
         assert name in flat.split("--policy-module")[0].split("--policy ")[-1], name
     assert "(default: reference)" in flat and "(default: the preset's, 2000)" in flat
 

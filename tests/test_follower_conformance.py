@@ -36,7 +36,7 @@ def test_the_example_and_every_built_in_follower_are_registered() -> None:
         set(FOLLOWERS)
     )
     assert "side_rise" in FOLLOWERS
-    assert get_follower("side_rise").options.__module__.startswith("hotcold_user_follower_")
+    assert not get_follower("side_rise").options.__module__.startswith("hotcold.")  # outside
 
 
 @pytest.mark.parametrize("name", FOLLOWERS)

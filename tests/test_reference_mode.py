@@ -126,7 +126,8 @@ def reference_run(
 )
 def test_reference_mode_matches_transcription(sws: int, sigma: float, policy: str) -> None:
     base = SimConfig.reference(cycles=CYCLES)
-    cfg = base.with_(radio={"sigma_db": sigma}, policy={"sws": sws, "name": policy})
+    own = {"sws": sws} if policy == "hotcold" else {}  # the control has no window
+    cfg = base.with_(radio={"sigma_db": sigma}, policy={"name": policy, **own})
     seeds = [1, 2, 3, 11]
     got = simulate(cfg, seeds).runs
     for row in got.itertuples():

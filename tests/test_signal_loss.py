@@ -29,7 +29,8 @@ def plain_loss_rule(mode: str, limit: int, run: int, heading: float, policy_move
 @pytest.mark.parametrize("mode", ["continue", "stop", "reverse"])
 @pytest.mark.parametrize("limit", [1, 3])
 def test_loss_rule_matches_a_plain_transcription(policy: str, mode: str, limit: int) -> None:
-    cfg = PolicyConfig(name=policy, sws=2, on_signal_loss=mode, signal_loss_cycles=limit)
+    own = {"sws": 2} if policy == "hotcold" else {}  # the control has no window
+    cfg = PolicyConfig(name=policy, on_signal_loss=mode, signal_loss_cycles=limit, **own)
     ctl = Controller(cfg, LINK)
     rng = np.random.default_rng(limit)
     # fading readings, a 10-cycle loss, readings again, a second loss

@@ -139,7 +139,7 @@ def test_three_antennas_leave_the_common_random_numbers_of_antenna_0_alone() -> 
 def default_sigma0(request):
     base = getattr(SimConfig, request.param)(radio={"sigma_db": 0.0})
     cfgs = [
-        base.with_(policy={"name": "trilateration", "trilateration": t})
+        base.with_(policy={"name": "trilateration", "design": t})
         for t in ("moving_lsq", "static_lls")
     ]
     return base, simulate(cfgs, range(1, 25)).runs

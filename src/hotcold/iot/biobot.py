@@ -21,6 +21,7 @@ from urllib.parse import quote
 
 import httpx
 
+from hotcold.errors import HotColdError
 from hotcold.iot.sse import aparse_lines
 
 __all__ = ["Biobot", "NodeRefused"]
@@ -29,7 +30,7 @@ _NET_ERRORS = (httpx.HTTPError, OSError, ValueError)
 NODE_PAGE = 1000  # the most a node returns per page (api.MAX_PAGE)
 
 
-class NodeRefused(Exception):
+class NodeRefused(HotColdError):
     """The node refused a client's request (a 4xx other than 404): passed on as it is."""
 
     def __init__(self, status: int, detail) -> None:

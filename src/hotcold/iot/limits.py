@@ -19,6 +19,8 @@ from collections.abc import Callable
 
 from fastapi import HTTPException
 
+from hotcold.errors import HotColdError, ReadingError
+
 __all__ = [
     "DEFAULT_MAX_BODY",
     "INGEST_MAX_BODY",
@@ -34,7 +36,9 @@ DEFAULT_MAX_BODY = 16 * 1024
 INGEST_MAX_BODY = 2 * 1024 * 1024
 
 
-class BodyTooLarge(HTTPException):
+class BodyTooLarge(HTTPException, HotColdError):
+    """A request body over the endpoint's limit: answered 413."""
+
     def __init__(self, limit: int) -> None:
         super().__init__(413, detail=f"request body too large: at most {limit} bytes here")
 
@@ -103,7 +107,7 @@ async def _refuse(send, limit: int) -> None:
     await send({"type": "http.response.body", "body": body})
 
 
-class IngestInvalid(ValueError):
+class IngestInvalid(ReadingError):
     """An ingest body that is refused (422); ``errors`` in FastAPI's ``detail`` shape."""
 
     def __init__(self, errors: list[dict]) -> None:
