@@ -19,8 +19,10 @@ from hotcold.iot.vitals import parse_events
 from hotcold.runtime.protocols import RssiSource, SourceLost
 from iot_helpers import KEY1, KEYS, Sender, SSEReader, auth, health, wait_until
 
-#: seqs above every seq sent earlier in this module, within the node's window (a day ahead)
-AHEAD = int(time.time() * 1000) + 1_000_000
+#: seqs above every seq sent earlier in this module (a platform's seqs are its clock in ms, so
+#: this must stay ahead of the clock for as long as the whole test run may take: 12 h), and
+#: within the node's window (``SEQ_AHEAD_MS``, a day ahead of the node's clock)
+AHEAD = int(time.time() * 1000) + 12 * 3_600_000
 POSITIONS = StaticPositions(robot=(0.0, 0.0), targets={"P1": (10.0, 0.0)})
 
 
