@@ -7,9 +7,14 @@ and the same fading sequence whatever the policy or parameters (common random nu
 policies are compared under identical conditions), and a run's result never depends on the
 batch, the other runs, the block or chunk sizes, or the number of threads.
 
-Configurations that share a world (cycles, cycle length, arena, target mobility) run
-together: the target positions and fading draws of each seed are prepared once (compiled,
-in parallel over seeds) and read by all the runs of that seed (``hotcold.sim.kernel``).
+Configurations that share a world (cycles, cycle length, arena, target mobility) and a
+follower run together: the target positions and fading draws of each seed are prepared once
+(compiled, in parallel over seeds) and read by all the runs of that seed
+(``hotcold.sim.kernel``). Each follower runs apart from the others, through entry points
+compiled for it alone (``hotcold.policies.codegen``): a run of Hot-Cold beside any other
+followers reuses the entry points every Hot-Cold run uses, instead of compiling a set of
+its own for each combination of followers (each costs about 10 s of compilation); a
+block of several followers prepares its seeds' paths and draws once per follower.
 
 Memory is bounded whatever the batch: seeds are processed in blocks of at most
 ``block_runs`` runs (4096), and each thread prepares a seed's target path and fading draws
@@ -132,8 +137,9 @@ def _validate_seeds(seeds: Iterable[int]) -> np.ndarray:
     return arr
 
 
-def _world_key(cfg: SimConfig) -> tuple:
-    return (cfg.cycles, cfg.cycle_s, cfg.arena, cfg.mobility, cfg.world)
+def _block_key(cfg: SimConfig) -> tuple:
+    """Configurations with equal keys run in one block: a world and a follower."""
+    return (cfg.cycles, cfg.cycle_s, cfg.arena, cfg.mobility, cfg.world, cfg.policy.name)
 
 
 def simulate(
@@ -175,7 +181,7 @@ def simulate(
         wanted = {(int(c), int(s)) for c, s in trajectories}
     groups: dict[tuple, list[int]] = {}
     for i, cfg in enumerate(configs):
-        groups.setdefault(_world_key(cfg), []).append(i)
+        groups.setdefault(_block_key(cfg), []).append(i)
     parts: list[dict[str, np.ndarray]] = []
     trajs: dict[tuple[int, int], Any] = {}
     for members in groups.values():
