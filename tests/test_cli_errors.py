@@ -165,7 +165,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(
     lines = [
         ln
         for ln in res.stderr.splitlines()
-        if ln.strip() and "%|" not in ln and "compiling the simulator" not in ln
+        if ln.strip() and "%|" not in ln and not ln.startswith("hotcold: compil")
     ]
     assert res.returncode == 2, res.stderr
     assert "Traceback" not in res.stderr + res.stdout

@@ -110,17 +110,24 @@ def output_file(path: Path, option: str, suffixes: tuple[str, ...] = ()) -> Path
     return path
 
 
-def announce_compile() -> None:
-    """Say so on stderr when the compiled code is not cached yet: the first run after an
-    install or an edit compiles for about a minute before any progress shows."""
-    from hotcold._jit_cache import is_cold
+_SHOWING: list = []
 
-    if is_cold():
-        typer.echo(
-            "hotcold: compiling the simulator (first run after installing or editing it: "
-            "about a minute; cached afterwards)...",
-            err=True,
-        )
+
+def announce_compile() -> None:
+    """From here to the command's end, show on stderr each compilation as it happens
+    (``hotcold.compilation``): the first run after an install or an edit compiles the entry
+    points it uses before it computes anything."""
+    if _SHOWING:
+        return
+    import atexit
+    import contextlib
+
+    from hotcold.compilation import compile_progress
+
+    stack = contextlib.ExitStack()
+    stack.enter_context(compile_progress())
+    _SHOWING.append(stack)
+    atexit.register(stack.close)
 
 
 #: where a sweep's tasks run: an existing Dask scheduler, or a local cluster of N workers

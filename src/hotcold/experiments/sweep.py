@@ -175,6 +175,26 @@ def run_task(task: Task) -> pd.DataFrame:
     return rows
 
 
+def prepare_tasks(tasks: Sequence[Task]) -> None:
+    """Compile here, once, every entry point the tasks call (``hotcold.sim.engine.prepare``),
+    before they go to worker processes, which then load the cached code instead of each
+    compiling it: tasks of the same followers, worlds, sizes and cycles call the same ones,
+    and one of each kind is prepared."""
+    from collections import Counter
+
+    from hotcold.sim.engine import prepare
+
+    kinds: dict[tuple, Task] = {}
+    for t in tasks:
+        layout = Counter(
+            (c.policy.name, c.world is not None, c.policy.antenna_layout()[0]) for c in t.configs
+        )
+        key = (tuple(sorted(layout.items())), len(t.seeds), t.configs[0].cycles)
+        kinds.setdefault(key, t)
+    for t in kinds.values():
+        prepare(list(t.configs), seeds=list(t.seeds))
+
+
 def _write_atomic(df: pd.DataFrame, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     if path.suffix == ".csv":
@@ -357,8 +377,10 @@ def _run_locked(
             os.kill(os.getpid(), signal.SIGKILL)
 
     initial = total - sum(t.rows for t in tasks)
-    bar = _progress(progress, total, initial, description)
+    bar = None
     try:
+        prepare_tasks(tasks)
+        bar = _progress(progress, total, initial, description)
         if tasks and workers == 0 and scheduler is None:
             for task in tasks:
                 store(task, run_task(task))
@@ -376,7 +398,8 @@ def _run_locked(
                     bar.update(task.rows)
                     fut.release()
     except KeyboardInterrupt:
-        bar.close()
+        if bar is not None:
+            bar.close()
         saved = initial + sum(t.rows for t in tasks if (folder / f"part-{t.key}.parquet").exists())
         if saved == 0:  # nothing to resume from: leave no empty folder behind
             for stale in folder.glob(".*.tmp"):
@@ -392,7 +415,8 @@ def _run_locked(
             "to resume"
         ) from None
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     table = _combine(points, folder, out)
     table.attrs["runs_reused"] = initial  # found in the parts of an earlier invocation
     table.attrs["runs_computed"] = total - initial

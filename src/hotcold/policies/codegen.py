@@ -161,6 +161,9 @@ import numpy as np
 from numba import njit, prange
 
 from hotcold.policies.codegen import bind, registered_step
+
+#: what this module compiles, in a user's words (shown while it compiles: hotcold.compilation)
+WHAT = {what_repr}
 '''
 
 
@@ -188,7 +191,8 @@ def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.
         ]
     )
 
-    lines = [_HEADER.format(what="the engine, " + ", ".join(s.name for s in specs))]
+    what = "the simulator for " + ", ".join(s.name for s in specs)
+    lines = [_HEADER.format(what=what, what_repr=repr(what))]
     lines.append("from hotcold.policies.codegen import loop_function")
     lines.append("from hotcold.sim import kernel as _k\n")
     for i, spec in enumerate(specs):
@@ -251,10 +255,9 @@ def loop_module(spec: Follower, general: bool) -> types.ModuleType:
     from hotcold.sim import kernel
 
     template = inspect.getsource(kernel.run_cycles)
+    what = f"{spec.name}'s loop ({'general' if general else 'open field'})"
     text = (
-        _HEADER.format(
-            what=f"the engine's {'general' if general else 'open-field'} loop, {spec.name}"
-        )
+        _HEADER.format(what=what, what_repr=repr(what))
         + "from hotcold.sim import kernel as _k\n\n"
         + "# the template's names (the stages it calls), then the ones bound here\n"
         + "globals().update({k: v for k, v in vars(_k).items() if not k.startswith('__')})\n"
@@ -274,8 +277,9 @@ def loop_function(name: str, general: bool) -> Any:
 
 def batch_module(spec: Follower) -> types.ModuleType:
     """The controller's ``step_batch`` for one follower (``hotcold.policies.core``)."""
+    what = f"the controller's step for {spec.name}"
     text = (
-        _HEADER.format(what=f"the controller, {spec.name}")
+        _HEADER.format(what=what, what_repr=repr(what))
         + "from hotcold.policies import core as _core\n\n"
         + f"_step = registered_step({spec.name!r})\n"
         + "_batch = njit(nogil=True, error_model='numpy')("

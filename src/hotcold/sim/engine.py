@@ -59,7 +59,7 @@ from hotcold.sim.config import SimConfig
 from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
 from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
 
-__all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "pack_drive", "simulate"]
+__all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "pack_drive", "prepare", "simulate"]
 
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 #: cycles prepared at a time per seed (a thread's buffers: 24 B a cycle)
@@ -163,6 +163,46 @@ def simulate(
     ``decisions`` (window-pair comparisons) and ``correct_decisions`` (those whose Hot/Cold
     indication agreed with the sign of the true change of the mean distance over the pair).
     """
+    configs, seed_arr, wanted = _checked(configs, seeds, trajectories, chunk_cycles, block_runs)
+    parts: list[dict[str, np.ndarray]] = []
+    trajs: dict[tuple[int, int], Any] = {}
+    for world, block_seeds in _blocks(configs, seed_arr, block_runs):
+        part, tr = world.run(block_seeds, wanted, chunk_cycles, trajectory_tables)
+        parts.append(part)
+        trajs.update(tr)
+    columns = {c: np.concatenate([p[c] for p in parts]) for c in RUN_COLUMNS}
+    if len(parts) > 1:
+        order = np.lexsort((columns["seed"], columns["config"]))
+        columns = {c: v[order] for c, v in columns.items()}
+    return SimResult(configs=configs, seeds=seed_arr.tolist(), columns=columns, trajectories=trajs)
+
+
+def prepare(
+    configs: SimConfig | Sequence[SimConfig],
+    seeds: Iterable[int],
+    *,
+    trajectories: bool | Iterable[tuple[int, int]] = False,
+    block_runs: int = 4096,
+) -> int:
+    """Compile (or load from the cache) every entry point that :func:`simulate` with the
+    same arguments calls, running no cycle; return how many blocks it looked at.
+
+    A sweep calls it before it hands its tasks to worker processes: the compilation happens
+    once, here, where its progress can be shown, and the workers load the cached code
+    instead of each compiling the same entry points."""
+    configs, seed_arr, wanted = _checked(configs, seeds, trajectories, None, block_runs)
+    seen: set[tuple] = set()
+    blocks = 0
+    for world, block_seeds in _blocks(configs, seed_arr, block_runs):
+        key = world.entry_key(block_seeds, wanted)
+        blocks += 1
+        if key not in seen:
+            seen.add(key)
+            world.run(block_seeds, wanted, None, compile_only=True)
+    return blocks
+
+
+def _checked(configs, seeds, trajectories, chunk_cycles, block_runs):
     if isinstance(configs, SimConfig):
         configs = [configs]
     configs = list(configs)
@@ -179,25 +219,22 @@ def simulate(
         wanted = set()
     else:
         wanted = {(int(c), int(s)) for c, s in trajectories}
+    return configs, seed_arr, wanted
+
+
+def _blocks(configs: list[SimConfig], seed_arr: np.ndarray, block_runs: int):
+    """The blocks of a batch: each world and follower's configurations, packed once, with
+    one block of seeds at a time."""
     groups: dict[tuple, list[int]] = {}
     for i, cfg in enumerate(configs):
         groups.setdefault(_block_key(cfg), []).append(i)
-    parts: list[dict[str, np.ndarray]] = []
-    trajs: dict[tuple[int, int], Any] = {}
     for members in groups.values():
         world = _World([configs[i] for i in members], members)
         buf_bytes = 8 * max(configs[i].policy.buffer_size() for i in members)
         runs_cap = max(1, min(block_runs, BLOCK_BUFFER_BYTES // buf_bytes))
         nb = max(1, runs_cap // len(members))
         for b0 in range(0, seed_arr.shape[0], nb):
-            part, tr = world.run(seed_arr[b0 : b0 + nb], wanted, chunk_cycles, trajectory_tables)
-            parts.append(part)
-            trajs.update(tr)
-    columns = {c: np.concatenate([p[c] for p in parts]) for c in RUN_COLUMNS}
-    if len(parts) > 1:
-        order = np.lexsort((columns["seed"], columns["config"]))
-        columns = {c: v[order] for c, v in columns.items()}
-    return SimResult(configs=configs, seeds=seed_arr.tolist(), columns=columns, trajectories=trajs)
+            yield world, seed_arr[b0 : b0 + nb]
 
 
 def pack_drive(cfg: SimConfig) -> np.ndarray:
@@ -285,6 +322,35 @@ class _World:
         self.settings["follower"] = self.follower_index
         self.antennas = int(self.settings["antennas"].max())
 
+    def _traj_rows(
+        self, seeds: np.ndarray, wanted: set[tuple[int, int]]
+    ) -> tuple[np.ndarray, list[tuple[int, int]]]:
+        """Each run's row in the block's trajectory array (-1: none), and the rows' keys."""
+        ns = seeds.shape[0]
+        traj_rows = np.full(self.indices.shape[0] * ns, -1, dtype=np.int64)
+        traj_keys: list[tuple[int, int]] = []
+        if wanted:
+            for c, ci in enumerate(self.indices.tolist()):
+                for j, s in enumerate(seeds.tolist()):
+                    if (ci, s) in wanted:
+                        traj_rows[c * ns + j] = len(traj_keys)
+                        traj_keys.append((ci, s))
+        return traj_rows, traj_keys
+
+    def _parallel(self, ns: int) -> bool:
+        """Whether a block of ``ns`` seeds runs on the worker threads."""
+        return ns > 1 and self.indices.shape[0] * ns * self.world.cycles >= K.PARALLEL_MIN_WORK
+
+    def entry_key(self, seeds: np.ndarray, wanted: set[tuple[int, int]]) -> tuple:
+        """What selects the compiled entry point a block of ``seeds`` calls."""
+        traj_rows, _ = self._traj_rows(seeds, wanted)
+        paths = self._paths(traj_rows, seeds.shape[0])
+        return (
+            tuple(f.name for f in self.followers),
+            tuple(sorted(paths)),
+            self._parallel(seeds.shape[0]),
+        )
+
     def _paths(self, traj_rows: np.ndarray, ns: int) -> set[tuple[int, bool]]:
         """The loops the block's runs take: ``(follower index, open field)`` pairs, by the
         kernel's own rule (``hotcold.sim.kernel.in_open_field``)."""
@@ -303,8 +369,9 @@ class _World:
         self,
         seeds: np.ndarray,
         wanted: set[tuple[int, int]],
-        chunk_cycles: int,
+        chunk_cycles: int | None,
         tables: bool = True,
+        compile_only: bool = False,
     ) -> tuple[dict[str, np.ndarray], dict[tuple[int, int], Any]]:
         w = self.world
         ns = seeds.shape[0]
@@ -318,14 +385,7 @@ class _World:
             stream_keys(seeds, STREAM_FADING + a, fading_keys[:, a])
         interference_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_INTERFERENCE, interference_keys)
-        traj_rows = np.full(n, -1, dtype=np.int64)
-        traj_keys: list[tuple[int, int]] = []
-        if wanted:
-            for c, ci in enumerate(self.indices.tolist()):
-                for j, s in enumerate(seeds.tolist()):
-                    if (ci, s) in wanted:
-                        traj_rows[c * ns + j] = len(traj_keys)
-                        traj_keys.append((ci, s))
+        traj_rows, traj_keys = self._traj_rows(seeds, wanted)
         robot = np.zeros(n, dtype=ROBOT_DTYPE)
         robot["x"] = np.repeat(self.start[:, 0], ns)
         robot["y"] = np.repeat(self.start[:, 1], ns)
@@ -348,9 +408,8 @@ class _World:
             chunk_cycles = DEFAULT_CHUNK_CYCLES
         chunk = min(chunk_cycles, w.cycles)
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
-        parallel = ns > 1 and n * w.cycles >= K.PARALLEL_MIN_WORK
         kernel = kernel_module(self.followers, self._paths(traj_rows, ns))
-        block = kernel.simulate_block if parallel else kernel.simulate_block_serial
+        block = kernel.simulate_block if self._parallel(ns) else kernel.simulate_block_serial
         # segments of at most SEGMENT_WORK Hot-Cold-equivalent robot-cycles: Ctrl-C is
         # honoured between them
         segment = max(1, SEGMENT_WORK // (n * self.cost))
@@ -371,6 +430,9 @@ class _World:
             *self.policy,
         )
         run_records = (traj_rows, buf, robot, metrics, traj, *states)
+        if compile_only:  # no cycle: the call compiles the entry point for these types
+            block(0, 0, chunk, world, seed_records, setting_records, run_records)
+            return {}, {}
         for k_start in range(0, w.cycles, segment):
             end = min(k_start + segment, w.cycles)
             block(k_start, end, chunk, world, seed_records, setting_records, run_records)
