@@ -34,6 +34,8 @@ BAD_INPUTS = [
     (["simulate", "--sigma", "nan"], "--sigma"),
     (["simulate", "--phi", "360"], "--phi"),
     (["simulate", "--runs", "0"], "--runs"),
+    (["simulate", "--runs", "1e3"], "'--runs': '1e3' is not a whole number"),
+    (["simulate", "--sigma", "x"], "'--sigma': 'x' is not a number"),
     (["simulate", "--policy", "nope"], "--policy"),
     (["simulate", "--config", "{tmp}/list.json"], "top level must be an object"),
     (["simulate", "--config", "{tmp}/null.json"], "top level must be an object"),

@@ -160,6 +160,21 @@ def _interrupted(signum: int | None, detail: str = "") -> int:
     return exit_status(signum)
 
 
+#: the parser's names of its value types, in a user's words
+_TYPE_WORDS = (
+    ("is not a valid int range.", "is not a whole number."),
+    ("is not a valid int.", "is not a whole number."),
+    ("is not a valid float range.", "is not a number."),
+    ("is not a valid float.", "is not a number."),
+)
+
+
+def _plain_types(text: str) -> str:
+    for internal, plain in _TYPE_WORDS:
+        text = text.replace(internal, plain)
+    return text
+
+
 def _run(argv: list[str] | None, caught) -> int:
     try:
         status = app(args=argv, prog_name="hotcold", standalone_mode=False)
@@ -173,7 +188,7 @@ def _run(argv: list[str] | None, caught) -> int:
         ctx = getattr(exc, "ctx", None)
         where = ctx.command_path if ctx is not None else "hotcold"
         text = exc.format_message() if hasattr(exc, "format_message") else str(exc)
-        typer.echo(f"{where}: error: {text} (see '{where} --help')", err=True)
+        typer.echo(f"{where}: error: {_plain_types(text)} (see '{where} --help')", err=True)
         return int(getattr(exc, "exit_code", 2))
     except Exception as exc:  # noqa: BLE001 - this is the boundary
         message = user_error(exc)

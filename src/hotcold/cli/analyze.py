@@ -169,10 +169,14 @@ def geometric(
 def numerical(
     phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
     phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
-    eps_min: Annotated[int, typer.Option("--eps-min", help="Lowest deviation (deg).")] = 0,
-    eps_max: Annotated[int, typer.Option("--eps-max", help="Highest deviation (deg).")] = 30,
-    theta_min: Annotated[int, typer.Option("--theta-min", help="Lowest target angle.")] = 0,
-    theta_max: Annotated[int, typer.Option("--theta-max", help="Highest target angle.")] = 359,
+    eps_min: Annotated[int, typer.Option("--eps-min", help="Lowest deviation (deg, 0-359).")] = 0,
+    eps_max: Annotated[int, typer.Option("--eps-max", help="Highest deviation (deg, 0-359).")] = 30,
+    theta_min: Annotated[
+        int, typer.Option("--theta-min", help="Lowest target angle (deg, 0-359).")
+    ] = 0,
+    theta_max: Annotated[
+        int, typer.Option("--theta-max", help="Highest target angle (deg, 0-359).")
+    ] = 359,
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -226,17 +230,30 @@ def numerical(
 def exhaustive(
     phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
     phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
-    beta_min: Annotated[int, typer.Option("--beta-min", help="Lowest direction (deg).")] = 0,
-    beta_max: Annotated[int, typer.Option("--beta-max", help="Highest direction (deg).")] = 359,
-    rho_min: Annotated[int, typer.Option("--rho-min", help="Lowest distance (steps).")] = 10,
-    rho_max: Annotated[int, typer.Option("--rho-max", help="Highest distance (steps).")] = 100,
-    tau_min: Annotated[int, typer.Option("--tau-min", help="Lowest halt distance.")] = 1,
-    tau_max: Annotated[int, typer.Option("--tau-max", help="Highest halt distance.")] = 10,
+    beta_min: Annotated[int, typer.Option("--beta-min", help="Lowest direction (deg, 0-359).")] = 0,
+    beta_max: Annotated[
+        int, typer.Option("--beta-max", help="Highest direction (deg, 0-359).")
+    ] = 359,
+    rho_min: Annotated[
+        int, typer.Option("--rho-min", help="Lowest distance (steps, 1-100000).")
+    ] = 10,
+    rho_max: Annotated[
+        int, typer.Option("--rho-max", help="Highest distance (steps, 1-100000).")
+    ] = 100,
+    tau_min: Annotated[
+        int, typer.Option("--tau-min", help="Lowest halt distance (steps, 1-100000).")
+    ] = 1,
+    tau_max: Annotated[
+        int, typer.Option("--tau-max", help="Highest halt distance (steps, 1-100000).")
+    ] = 10,
     max_steps: Annotated[
         int,
         typer.Option(
             "--max-steps",
-            help="Step cap; walks proven never to halt stop early, the others at the cap.",
+            help=(
+                "Step cap (steps, 1-100000000); walks proven never to halt stop early, "
+                "the others at the cap."
+            ),
         ),
     ] = 10_000,
     out: OutOpt = None,
@@ -306,13 +323,22 @@ def exhaustive(
 )
 def convergence(
     phi: Annotated[float, typer.Option("--phi", help="Rotation angle (deg, in (0, 360)).")] = 137.0,
-    cases: Annotated[int, typer.Option("--cases", help="Random geometries to check.")] = 100_000,
-    walks: Annotated[int, typer.Option("--walks", help="Hot-Cold walks to check.")] = 200,
-    walk_steps: Annotated[int, typer.Option("--walk-steps", help="Steps per walk.")] = 400,
+    cases: Annotated[
+        int, typer.Option("--cases", help="Random geometries to check (0-5000000).")
+    ] = 100_000,
+    walks: Annotated[
+        int, typer.Option("--walks", help="Hot-Cold walks to check (0-1000000).")
+    ] = 200,
+    walk_steps: Annotated[
+        int,
+        typer.Option(
+            "--walk-steps", help="Steps per walk (1-1000000; walks x steps at most 100000000)."
+        ),
+    ] = 400,
     target_step: Annotated[
-        float, typer.Option("--target-step", help="Target random-walk step (robot steps).")
+        float, typer.Option("--target-step", help="Target random-walk step (robot steps, >= 0).")
     ] = 0.3,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed (>= 0).")] = 0,
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:

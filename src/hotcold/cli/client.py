@@ -14,6 +14,8 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.lists import plural
+
 __all__ = ["app", "parse_time"]
 
 app = typer.Typer(
@@ -132,7 +134,9 @@ def _line(obs: dict) -> str:
 
 @app.command("watch")
 def watch(
-    platform: Annotated[str, typer.Argument(help="The sensor platform's id, e.g. P1.")],
+    platform: Annotated[
+        str, typer.Argument(metavar="PLATFORM", help="The sensor platform's id, e.g. P1.")
+    ],
     biospace: BiospaceOpt = None,
     token_file: TokenFileOpt = None,
     realm: RealmOpt = "hotcold",
@@ -167,7 +171,9 @@ def watch(
 
 @app.command("export", short_help="Export a platform's observations as a table.")
 def export(
-    platform: Annotated[str, typer.Argument(help="The sensor platform's id, e.g. P1.")],
+    platform: Annotated[
+        str, typer.Argument(metavar="PLATFORM", help="The sensor platform's id, e.g. P1.")
+    ],
     since: Annotated[
         str, typer.Option(help="Start: ISO 8601, epoch seconds, or an age (10m, 2h).")
     ] = "1h",
@@ -213,4 +219,4 @@ def export(
             if out:
                 handle.close()
     if out is not None:
-        typer.echo(f"{len(rows)} observations of {platform} written to {out}", err=True)
+        typer.echo(f"{plural(len(rows), 'observation')} of {platform} written to {out}", err=True)

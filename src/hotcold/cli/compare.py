@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.lists import plural
 from hotcold.cli.options import (
     CyclesOption,
     SchedulerOption,
@@ -90,6 +91,7 @@ def compare(
     )
     best = ", ".join(f"{k} SWS {v}" for k, v in result.best_sws.items())
     typer.echo(
-        f"{result.rows} runs; Hot-Cold's best fixed SWS: {best}; report: {result.report_html} "
-        f"(and .md), {len(result.pngs)} figures in {out / 'figures'} ({result.seconds:.1f} s)"
+        f"{plural(result.rows, 'run')}; Hot-Cold's best fixed SWS: {best}; "
+        f"report: {result.report_html} (and .md), {plural(len(result.pngs), 'figure')} in "
+        f"{out / 'figures'} ({result.seconds:.1f} s)"
     )

@@ -17,7 +17,7 @@ def demo(
         float | None,
         typer.Option(
             callback=finite_float(0, 86400, lo_open=True),
-            help="Run this many seconds, then stop (default: until Ctrl-C).",
+            help="Run this many seconds, in (0, 86400], then stop (default: until Ctrl-C).",
         ),
     ] = None,
     scenario: Annotated[

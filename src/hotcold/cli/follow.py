@@ -14,6 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
+from hotcold.cli.lists import plural
 from hotcold.cli.options import finite_float, output_file
 from hotcold.cli.policies import (
     PolicyModuleOption,
@@ -163,7 +164,7 @@ def follow(
         float,
         typer.Option(
             callback=finite_float(0, 1e7),
-            help="Run for this many seconds; 0: until Ctrl-C or the source ends.",
+            help="Run for this many seconds (0-10000000); 0: until Ctrl-C or the source ends.",
         ),
     ] = 60.0,
     log: Annotated[
@@ -443,12 +444,15 @@ class _StatusLine:
 def _report(s, log_path, final) -> None:
     rejected = sum(s.rejected.values())
     reasons = ", ".join(f"{k}: {v}" for k, v in sorted(s.rejected.items()))
-    typer.echo(f"stopped: {s.stop_reason} after {s.duration_s:.1f} s ({s.ticks} periods)")
+    typer.echo(f"stopped: {s.stop_reason} after {s.duration_s:.1f} s ({plural(s.ticks, 'period')})")
     typer.echo(
-        f"readings: {s.accepted} valid, {s.lost} lost, {s.missing} periods without one, "
+        f"readings: {s.accepted} valid, {s.lost} lost, {plural(s.missing, 'period')} without one, "
         f"{rejected} rejected" + (f" ({reasons})" if reasons else "")
     )
-    typer.echo(f"decisions: {s.turns} turns, {s.halts} halted, {s.avoidances} avoidances")
+    typer.echo(
+        f"decisions: {plural(s.turns, 'turn')}, {s.halts} halted, "
+        f"{plural(s.avoidances, 'avoidance')}"
+    )
     if final is not None and math.isfinite(final):
         typer.echo(f"final distance to the target: {final:.2f} m")
     typer.echo(f"drive stopped: {'yes' if s.drive_stopped else 'NO (check the robot)'}")

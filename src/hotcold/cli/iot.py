@@ -9,6 +9,8 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.lists import plural
+
 __all__ = ["keys_app", "node", "platform", "tokens_app"]
 
 
@@ -71,7 +73,7 @@ def platform(
     typer.echo(f"platform {platform_id}: broadcasting to {dest[0]}:{dest[1]} every {interval} s")
     sent = run_platform(sensor, dest, interval_s=interval, count=count, duration_s=duration,
                         stop=stop)  # fmt: skip
-    typer.echo(f"platform {platform_id}: sent {sent} packets")
+    typer.echo(f"platform {platform_id}: sent {plural(sent, 'packet')}")
 
 
 def node(
@@ -186,8 +188,10 @@ keys_app = typer.Typer(help="Platform keys (HMAC) in a key file.", no_args_is_he
 
 @keys_app.command("add", short_help="Add a platform with a fresh random key.")
 def keys_add(
-    key_file: Annotated[Path, typer.Argument(help="Key file (created, mode 0600).")],
-    platform_id: Annotated[str, typer.Argument(help="Platform id.")],
+    key_file: Annotated[
+        Path, typer.Argument(metavar="KEY_FILE", help="Key file (created, mode 0600).")
+    ],
+    platform_id: Annotated[str, typer.Argument(metavar="PLATFORM_ID", help="Platform id.")],
 ) -> None:
     """Add a platform with a fresh random key (copy the file to the platform and the node)."""
     from hotcold.iot.keys import add_platform
@@ -198,7 +202,9 @@ def keys_add(
 
 @keys_app.command("deployment", short_help="Create a deployment's secret (for discovery).")
 def keys_deployment(
-    key_file: Annotated[Path, typer.Argument(help="File to create (mode 0600).")],
+    key_file: Annotated[
+        Path, typer.Argument(metavar="KEY_FILE", help="File to create (mode 0600).")
+    ],
 ) -> None:
     """Create the secret that a deployment's nodes and Biospaces prove they hold before a
     Biospace uses what it discovers (copy it to each; --deployment-key FILE)."""
@@ -233,7 +239,7 @@ tokens_app = typer.Typer(help="Bearer tokens of a node (its --db).", no_args_is_
 
 @tokens_app.command("create")
 def tokens_create(
-    name: Annotated[str, typer.Argument(help="Who the token is for.")],
+    name: Annotated[str, typer.Argument(metavar="NAME", help="Who the token is for.")],
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
     scope: Annotated[
         list[str] | None, typer.Option(help="read, ingest or admin (repeatable).")
@@ -298,7 +304,7 @@ def tokens_list(
 
 @tokens_app.command("revoke", short_help="Revoke a token at once.")
 def tokens_revoke(
-    name: Annotated[str, typer.Argument(help="The token's name.")],
+    name: Annotated[str, typer.Argument(metavar="NAME", help="The token's name.")],
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
 ) -> None:
     """Revoke a token at once (streams using it end within 5 s, on nodes and Biospaces)."""

@@ -117,7 +117,9 @@ def list_followers(modules: PolicyModuleOption = None) -> None:
 
 @app.command("show")
 def show(
-    name: Annotated[str, typer.Argument(help="The follower (hotcold policies list).")],
+    name: Annotated[
+        str, typer.Argument(metavar="NAME", help="The follower (hotcold policies list).")
+    ],
     modules: PolicyModuleOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.lists import plural
 from hotcold.cli.options import (
     CyclesOption,
     SchedulerOption,
@@ -119,7 +120,7 @@ def reproduce(
     ref = [c for c in result.claims if c.preset == "reference"]
     verdicts = verdict_counts([c.verdict for c in ref])
     typer.echo(
-        f"{result.rows} runs, {len(result.pngs)} figures in {out / 'figures'}; "
+        f"{plural(result.rows, 'run')}, {plural(len(result.pngs), 'figure')} in {out / 'figures'}; "
         f"{len(ref)} claims in the reference model: {verdicts}; report: {result.report_html} "
         f"(and .md) ({result.seconds:.1f} s)"
     )

@@ -96,7 +96,7 @@ def simulate(
         float,
         typer.Option(
             callback=finite_float(0, 1e6, lo_open=True),
-            help="Kalman observation-noise covariance R [dB²].",
+            help="Kalman observation-noise covariance R [dB²], in (0, 1e6].",
         ),
     ] = 1.0,
     variant: Annotated[

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.lists import plural
 from hotcold.cli.options import announce_compile, nonempty_path, output_dir
 from hotcold.testbed.scenarios import TESTBED_PRESETS
 
@@ -150,4 +151,4 @@ def _print(runs, written: list[Path]) -> None:
         console.print(s)
     for note in sorted({r.note for r in runs if r.note}):
         console.print(f"note: scenario 2: {note}")
-    console.print(f"wrote {len(written)} files to {written[0].parent}")
+    console.print(f"wrote {plural(len(written), 'file')} to {written[0].parent}")

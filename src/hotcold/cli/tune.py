@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from hotcold.cli.lists import parse_numbers
+from hotcold.cli.lists import parse_numbers, plural
 from hotcold.cli.options import announce_compile, nonempty_path, output_file
 
 __all__ = ["parse_values", "tune"]
@@ -211,4 +211,4 @@ def tune(
         "robot_cycles": int(table["robot_cycles"].sum()),
     }
     side.write_text(json.dumps(record, indent=2) + "\n")
-    typer.echo(f"{len(table)} conditions -> {out} ({seconds:.1f} s; provenance: {side})")
+    typer.echo(f"{plural(len(table), 'condition')} -> {out} ({seconds:.1f} s; provenance: {side})")

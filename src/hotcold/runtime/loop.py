@@ -324,7 +324,8 @@ class Follower:
             self._periods_without += 1
             if self._periods_without >= self.config.stale_periods:
                 raise _StopRun(
-                    f"stale: no valid reading for {self._periods_without} periods "
+                    f"stale: no valid reading for {self._periods_without} period"
+                    f"{'' if self._periods_without == 1 else 's'} "
                     f"({self._periods_without * self.config.period_s:g} s)"
                 )
         else:
