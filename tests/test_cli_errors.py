@@ -17,6 +17,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from process_helpers import catches
+
 CLI = [sys.executable, "-m", "hotcold"]
 
 
@@ -261,12 +263,18 @@ def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: P
 
 
 def interrupt(
-    args: list[str], cwd: Path, ready: str, warm: list[str] | None = None, group: bool = False
+    args: list[str],
+    cwd: Path,
+    ready: str,
+    warm: list[str] | None = None,
+    group: bool = False,
+    sig: int = signal.SIGINT,
 ):
-    """Start ``args``, wait until its stderr matches ``ready`` and 1.5 s have passed, send
-    SIGINT (to its whole process group with ``group``, as Ctrl-C in a terminal does, so
-    Dask's worker processes get it too), and return (status, seconds from the signal to the
-    one-line message, stderr); the process must also have exited within 5 s."""
+    """Start ``args``, wait until it has loaded, its stderr matches ``ready`` and 1.5 s have
+    passed, send ``sig``, SIGINT by default (to its whole process group with ``group``, as
+    Ctrl-C in a terminal does, so Dask's worker processes get it too), and return (status,
+    seconds from the signal to the one-line message, stderr); the process must also have
+    exited within 5 s."""
     if warm is not None:  # compile or load the cache first, so that the run starts at once
         run_cli(warm, cwd=cwd, timeout=600)
     proc = subprocess.Popen(
@@ -290,14 +298,16 @@ def interrupt(
     t0 = time.monotonic()
     while time.monotonic() - t0 < 240:
         text = b"".join(seen).decode(errors="replace")
-        if re.search(ready, text) and time.monotonic() - t0 > 1.5:
+        # the command line has loaded (it handles SIGTERM) and its output says it is working
+        started = catches(proc.pid, signal.SIGTERM) and re.search(ready, text)
+        if started and time.monotonic() - t0 > 1.5:
             break
         assert proc.poll() is None, f"finished before it could be interrupted: {text}"
         time.sleep(0.05)
     if group:
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, sig)
     else:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
     t1 = time.monotonic()
     try:
         proc.wait(timeout=30)
@@ -322,15 +332,24 @@ def test_ctrl_c_stops_simulate(tmp_path: Path) -> None:
     assert "interrupted" in err and "Traceback" not in err
 
 
-def test_ctrl_c_stops_analyze_exhaustive(tmp_path: Path) -> None:
-    status, elapsed, err = interrupt(
+#: Ctrl-C, and a process manager's stop (SIGTERM, as `timeout`, systemd or a batch
+#: scheduler sends it): the same clean stop, exit 130 or 143
+STOPS = pytest.mark.parametrize(
+    ("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["SIGINT", "SIGTERM"]
+)
+
+
+@STOPS
+def test_ctrl_c_stops_analyze_exhaustive(tmp_path: Path, sig: int, status: int) -> None:
+    got, elapsed, err = interrupt(
         ["analyze", "exhaustive", "--phi-min", "1", "--phi-max", "359", "--json"],
         tmp_path,
         ready="",
         warm=["analyze", "exhaustive", "--phi-min", "135", "--phi-max", "135", "--json"],
+        sig=sig,
     )
-    assert status == 130 and elapsed < 2.0, (elapsed, err)
-    assert "Traceback" not in err
+    assert got == status and elapsed < 2.0, (got, elapsed, err)
+    assert "Traceback" not in err and "hotcold: interrupted" in err
 
 
 @pytest.mark.parametrize("workers", ["0", "1"])
@@ -359,8 +378,9 @@ def test_ctrl_c_stops_a_sweep_and_a_rerun_resumes_it(tmp_path: Path, workers: st
     pd.testing.assert_frame_equal(resumed, pd.read_parquet(fresh_out))
 
 
-def test_ctrl_c_stops_reproduce(tmp_path: Path) -> None:
-    status, elapsed, err = interrupt(
+@STOPS
+def test_ctrl_c_stops_reproduce(tmp_path: Path, sig: int, status: int) -> None:
+    got, elapsed, err = interrupt(
         ["reproduce", "--out", str(tmp_path / "r"), "--workers", "0", "--phi-grid-only"],
         tmp_path,
         # runs have completed: everything is compiled or loaded and the sweep is computing
@@ -379,6 +399,7 @@ def test_ctrl_c_stops_reproduce(tmp_path: Path) -> None:
             "--out",
             str(tmp_path / "warm"),
         ],
+        sig=sig,
     )
-    assert status == 130 and elapsed < 2.0, (status, elapsed, err[-3000:])
+    assert got == status and elapsed < 2.0, (got, elapsed, err[-3000:])
     assert "again to resume" in err and "Traceback" not in err

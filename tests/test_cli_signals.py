@@ -21,6 +21,7 @@ import pandas as pd
 import pytest
 
 from hotcold.cli.signals import exit_status, stop_signals
+from process_helpers import catches
 
 CLI = [sys.executable, "-m", "hotcold"]
 
@@ -78,13 +79,6 @@ class Running:
         if self.proc.poll() is None:
             os.killpg(self.proc.pid, signal.SIGKILL)
             self.proc.wait(timeout=30)
-
-
-def catches(pid: int, sig: int) -> bool:
-    """Whether process ``pid`` has a handler for ``sig`` (its SigCgt mask, Linux)."""
-    status = Path(f"/proc/{pid}/status").read_text()
-    mask = int(re.search(r"SigCgt:\s*([0-9a-f]+)", status).group(1), 16)
-    return bool(mask >> (sig - 1) & 1)
 
 
 def assert_clean(err: str) -> None:

@@ -80,9 +80,7 @@ def test_on_a_terminal_the_line_is_redrawn_and_cleared(tmp_path: Path) -> None:
 def test_prepare_compiles_everything_simulate_then_calls(tmp_path: Path) -> None:
     name, path = fresh_follower(tmp_path)
     load_policy_module(path)
-    cfgs = [
-        SimConfig(policy={"name": name}, cycles=200, radio={"sigma_db": s}) for s in (0.0, 2.0)
-    ]
+    cfgs = [SimConfig(policy={"name": name}, cycles=200, radio={"sigma_db": s}) for s in (0.0, 2.0)]
     many = range(200)  # 2 × 200 runs × 200 cycles: the parallel entry point
     cases = (
         ([1, 2], False, [f"{name}'s loop (open field)", f"the simulator for {name}, one thread"]),

@@ -120,22 +120,10 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         gc.freeze()
     if status > 128:
-        _forget_unhandled_interrupt()
+        from hotcold._interrupt import forget_unhandled_interrupt
+
+        forget_unhandled_interrupt()
     raise SystemExit(status)
-
-
-def _forget_unhandled_interrupt() -> None:
-    """Keep the exit status of a handled interrupt under ``python -m hotcold``.
-
-    CPython remembers a ``KeyboardInterrupt`` that left any code run by ``PyRun_*`` (a flag
-    set in ``run_eval_code_obj``, even when the interrupt was later caught); ``python -m``
-    consults it after the module's ``SystemExit`` and then kills itself with SIGINT (status
-    -2) instead of exiting with 143 or 130. Running an empty string through ``PyRun`` resets
-    that flag. (The console script ``hotcold`` exits at once on ``SystemExit``.)"""
-    import ctypes
-
-    with contextlib.suppress(Exception):  # another interpreter: nothing to forget
-        ctypes.pythonapi.PyRun_SimpleString(b"")
 
 
 def run(argv: list[str] | None = None) -> int:
