@@ -37,9 +37,10 @@ class FollowEnv(gymnasium.Env):
     walls ``ranges_m`` (the left and right ultrasonic ranges; no echo shows the sensors'
     range). Never the target's position.
 
-    Action ``(move, turn)``: drive one cycle when ``move > 0``, else stand (``cycles_in_halt``
-    counts every cycle the robot stood by command: a follower's halt and its standing for
-    any other reason, such as a lost signal, are one action here); turn the heading by ``turn`` [rad]. The drive applies the turn time
+    Action ``(move, turn)``: drive one cycle when ``move > 0``, else stand
+    (``cycles_in_halt`` counts every cycle the robot stood by command: a follower's halt and
+    its standing for any other reason, such as a lost signal, are one action here); turn the
+    heading by ``turn`` [rad]. The drive applies the turn time
     (a turn beyond ``robot.free_turn_deg`` stands the robot for ``robot.turn_cycles``), the
     safety rule and, among walls, the avoidance manoeuvre, exactly as for a follower.
 

@@ -200,9 +200,9 @@ def step_envs(
     segments, envs, robots, metrics, tstate, rssi, lost, rewards, truncated, moved, avoidances,
 ):  # fmt: skip
     """Every ``active`` robot's decision ``actions[r] = (move > 0, turn [rad])``, then its
-    next cycle's observation; ``rewards[r]`` is minus the new start-of-cycle distance, plus the halt bonus
-    when it stood within the halt distance; ``truncated[r]`` once its episode's cycles are
-    done."""
+    next cycle's observation; ``rewards[r]`` is minus the new start-of-cycle distance, plus
+    the halt bonus when it stood within the halt distance; ``truncated[r]`` once its
+    episode's cycles are done."""
     setting = settings[0]
     radio = radios[0]
     safety = safeties[0]
