@@ -10,6 +10,7 @@ import doctest
 import importlib
 import re
 import runpy
+import sys
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -157,12 +158,38 @@ def _example_5(out: str) -> None:
     assert len(decisions) == 6 and decisions[-1][2] is True  # -30 dBm: halted
 
 
+def _example_6(out: str) -> None:
+    import json
+
+    from hotcold.experiments.learn import HELD_OUT_CONDITIONS
+    from hotcold.policies.optimised import OptimisedConfig
+
+    record = json.loads(Path("optimised.json").read_text())
+    OptimisedConfig(**record["options"])  # valid options of the follower
+    assert "wrote optimised.json" in out
+    assert record["training"]["fitness_m"] <= record["training"]["start_fitness_m"]
+    assert [h["generation"] for h in record["training"]["history"]] == [1, 2]
+    rows = record["held_out"]
+    assert len(rows) == len(HELD_OUT_CONDITIONS)
+    printed = [_numbers(line)[-2] for line in out.splitlines() if " diff " in line]
+    assert printed == [round(r["minus_hotcold_m"], 2) for r in rows]
+
+
 EXAMPLE_CHECKS = {
     "01_compare_followers.py": _example_1,
     "02_sweep_and_figure.py": _example_2,
     "03_your_robot.py": _example_3,
     "04_sensor_node.py": _example_4,
     "05_your_follower.py": _example_5,
+    "06_learn_a_follower.py": _example_6,
+}
+#: the command-line arguments of an example run here (a short training: the check is of what
+#: it writes, not of how good it is)
+EXAMPLE_ARGS = {
+    "06_learn_a_follower.py": [
+        *("--generations", "2", "--popsize", "4", "--seeds", "2", "--cycles", "100"),
+        *("--held-out-seeds", "3", "--out", "optimised.json"),
+    ],
 }
 EXAMPLES = sorted((ROOT / "examples").glob("[0-9][0-9]_*.py"))
 
@@ -174,5 +201,9 @@ def test_every_numbered_example_has_a_check() -> None:
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
 def test_the_numbered_examples_run(path, tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
-    runpy.run_path(str(path), run_name="__main__")
+    monkeypatch.setattr(sys, "argv", [str(path), *EXAMPLE_ARGS.get(path.name, [])])
+    try:
+        runpy.run_path(str(path), run_name="__main__")
+    except SystemExit as exc:  # an example whose main returns its exit status
+        assert exc.code in (0, None), exc
     EXAMPLE_CHECKS[path.name](capsys.readouterr().out)

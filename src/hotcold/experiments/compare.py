@@ -1,5 +1,6 @@
 """Every follower side by side: Hot-Cold, trilateration, the particle filter, the RSS-gradient
-follower and the static control, under identical conditions, with what each decision costs.
+follower, the optimised follower and the static control, under identical conditions, with what
+each decision costs.
 
 :func:`compare` runs one resumable sweep (``hotcold.experiments.sweep``) into
 ``DIR/compare.parquet``: in both radio models (the presets ``reference`` and ``paper``), every
@@ -86,6 +87,9 @@ FOLLOWERS = {
     "trilateration": {"name": "trilateration"},
     "particle filter": {"name": "particle_filter"},
     "gradient": {"name": "gradient"},
+    # its shipped trained parameters (examples/06_learn_a_follower.py, trained on seeds
+    # 1..40: apart from the comparison's, which start at FIRST_SEED)
+    "optimised": {"name": "optimised"},
     "static": {"name": "static"},
 }
 _LABEL = {v["name"]: k for k, v in FOLLOWERS.items()} | {"adaptive": HOTCOLD_ADAPTIVE}
@@ -98,6 +102,7 @@ STYLES = {
     "trilateration": {"color": "tab:red", "marker": "s"},
     "particle filter": {"color": "tab:green", "marker": "^"},
     "gradient": {"color": "tab:purple", "marker": "v"},
+    "optimised": {"color": "tab:brown", "marker": "*"},
     "static": {"color": "black", "marker": "D", "ls": ":"},
 }
 KPIS = {"avg_distance_m": ("average distance", "m"), "in_range_pct": ("cycles in range", "%")}
@@ -317,6 +322,7 @@ def follower_costs(
 
     from hotcold.policies import gradient as gr
     from hotcold.policies import hotcold as hc
+    from hotcold.policies import optimised as op
     from hotcold.policies import particle as pf
     from hotcold.policies import trilateration as tri
     from hotcold.sim import SimConfig, simulate
@@ -326,6 +332,7 @@ def follower_costs(
         "trilateration": tri.PARAM_FIELDS + tri.STATE_FIELDS,
         "particle_filter": pf.PARAM_FIELDS + pf.STATE_FIELDS,
         "gradient": gr.PARAM_FIELDS + gr.STATE_FIELDS,
+        "optimised": op.PARAM_FIELDS + op.STATE_FIELDS,
         "static": [],
     }
     if has_adaptive():
@@ -641,6 +648,7 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
     pf = PolicyConfig(name="particle_filter")
     gr = PolicyConfig(name="gradient")
     tri = PolicyConfig(name="trilateration")
+    op = PolicyConfig(name="optimised")
     n = particles or pf.particles
     lines = [
         f"- **{HOTCOLD_BEST}**: φ = 137°, window mean, Algorithm 1 in the paper's-equation "
@@ -668,6 +676,12 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
         f"- **gradient**: plane fit over the last {gr.window} readings, dither "
         f"±{gr.dither_deg:g}° in legs of {gr.dither_leg} cycles, fits accepted from "
         f"{gr.min_spread_m:g} m of cross-track spread (`hotcold.policies.gradient`).",
+        f"- **optimised**: Hot-Cold's window comparison with a graded turn, its options "
+        f"learned by CMA-ES on the engine (window {op.window}, cold turn "
+        f"{op.turn_cold_deg:.0f}°, hot turn {op.turn_hot_deg:.0f}°, threshold "
+        f"{op.threshold_db:.2f} dB, softness {op.softness_db:.2f} dB, halt margin "
+        f"{op.halt_margin_db:.2f} dB; `hotcold.policies.optimised`, "
+        "`examples/06_learn_a_follower.py`, trained on seeds 1–40 of the paper's equation).",
         "- **static**: the control robot that never moves.",
         "",
         "Every follower halts by its own rule at the same halt distance (3 m): a reading at "
@@ -718,7 +732,8 @@ def report_markdown(
     from hotcold.experiments.report import provenance_lines
 
     lines = [
-        "# Followers compared: Hot-Cold, trilateration, particle filter, RSS gradient, static",
+        "# Followers compared: Hot-Cold, trilateration, particle filter, RSS gradient, "
+        "optimised, static",
         "",
         f"{len(runs['point_key'].unique())} settings × seeds {seeds[0]}..{seeds[-1]} "
         f"({len(seeds)} runs per setting, {cycles} cycles of 0.5 s each) in both radio "
