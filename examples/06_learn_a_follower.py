@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         "follower": "optimised",
         "options": result.options,
         "made_by": "python examples/06_learn_a_follower.py "
-        + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k != "out"),
+        + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()),
         "training": {
             "preset": training.preset,
             "conditions": list(TRAIN_CONDITIONS),

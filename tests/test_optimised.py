@@ -55,12 +55,12 @@ def _reference(readings, o: dict, halt_dbm: float, heading: float = 0.0):
 )  # fmt: skip
 def test_the_step_follows_its_documented_rule(options: dict) -> None:
     policy = PolicyConfig.parse({"name": "optimised", "on_signal_loss": "continue", **options})
+    halt = policy.halt_threshold_dbm(LINK)
     rng = np.random.default_rng(4)
     readings = []
     for k in range(300):  # a walk of the mean in and out of the halt threshold, some lost
-        z = -70.0 + 15.0 * math.sin(k / 25.0) + rng.normal(0.0, 2.0)
+        z = halt - 8.0 + 12.0 * math.sin(k / 25.0) + rng.normal(0.0, 2.0)
         readings.append(None if rng.uniform() < 0.1 else float(z))
-    halt = policy.halt_threshold_dbm(LINK)
     ctl = Controller(policy, LINK)
     ctl.reset(seed=1, heading=0.0)
     got = [ctl.step(z) for z in readings]

@@ -61,10 +61,10 @@ def compare(
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Every follower (Hot-Cold at its best fixed SWS, tuned and adaptive, trilateration,
-    particle filter, RSS gradient, static) over σ 0-6 dB and robot speeds 3.6-18 km/h in both
-    radio models and under non-stationary fading, paired on common random numbers, with what
-    each decision costs; report, figures and CSVs. Resumable: running it again with the same
-    --out computes only missing runs."""
+    particle filter, RSS gradient, optimised, static) over σ 0-6 dB and robot speeds 3.6-18
+    km/h in both radio models and under non-stationary fading, paired on common random
+    numbers, with what each decision costs; report, figures and CSVs. Resumable: running it
+    again with the same --out computes only missing runs."""
     from hotcold.cli.options import output_dir
     from hotcold.experiments.compare import compare as run
 
