@@ -55,8 +55,20 @@ def _world(ns: dict) -> None:
     assert near.empty
 
 
+def _gym(ns: dict) -> None:
+    info = ns["info"]
+    assert ns["truncated"] and info["cycle"] == 200
+    # the return is minus the distances the KPI averages, one cycle later: they differ by
+    # (d_200 - d_0) / 200, and a distance changes by at most 1.5 m a cycle (robot 1 m + target
+    # 0.5 m)
+    assert ns["kpi"] > 0 and abs(-ns["total"] / 200 - ns["kpi"]) <= 1.5
+    assert ns["batch"]["rssi_dbm"].shape == (64, 16) and ns["rewards"].shape == (64,)
+    assert (ns["rewards"] < 0).all()
+
+
 CHECKS = {
     ("README.md", 1): _readme,
+    ("gym.md", 1): _gym,
     ("iot.md", 1): _iot,
     ("reproduce.md", 1): _reproduce,
     ("simulator.md", 1): _controller,

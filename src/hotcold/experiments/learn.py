@@ -40,7 +40,9 @@ __all__ = [
     "encode",
     "evaluate",
     "held_out_comparison",
+    "response_figure",
     "train",
+    "turn_response",
 ]
 
 #: the options' ranges searched (decode maps [0, 1] onto them; the window is rounded)
@@ -233,3 +235,42 @@ def held_out_comparison(
             row[f"minus_{name}_ci95_m"] = float(half)
         rows.append(row)
     return rows
+
+
+def turn_response(options: dict[str, float], delta_db: np.ndarray) -> np.ndarray:
+    """The optimised follower's turn [°] after a window pair whose mean changed by
+    ``delta_db`` (``hotcold.policies.optimised``)."""
+    z = np.clip(
+        (np.asarray(delta_db, dtype=float) - options["threshold_db"]) / options["softness_db"],
+        -700,
+        700,
+    )
+    cold = 1.0 / (1.0 + np.exp(z))
+    return cold * options["turn_cold_deg"] + (1.0 - cold) * options["turn_hot_deg"]
+
+
+def response_figure(options: dict[str, float], path, *, phi_deg: float = 137.0):
+    """A figure of what the follower learned: its turn against the change of the window
+    mean, beside Hot-Cold's (φ when the mean fell, else none). Writes ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    delta = np.linspace(-8.0, 8.0, 801)
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=120)
+    ax.plot(delta, turn_response(options, delta), color="tab:brown", lw=2,
+            label=f"optimised (window {options['window']})")  # fmt: skip
+    ax.step(delta, np.where(delta < 0, phi_deg, 0.0), where="post", color="tab:blue", ls="--",
+            label=f"Hot-Cold (SWS 4, φ {phi_deg:g}°)")  # fmt: skip
+    ax.axvline(options["threshold_db"], color="grey", lw=0.8, ls=":")
+    ax.axhline(0.0, color="black", lw=0.5)
+    ax.set_xlabel("change of the window mean, second window minus first [dB]")
+    ax.set_ylabel("turn [°] (+: counter-clockwise)")
+    ax.set_title("What the optimised follower learned: its turn after a window pair")
+    ax.legend(loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
