@@ -14,9 +14,10 @@ repeats, the two sides interleaved within every repeat so that they share the ma
 load. The ratio is the issue's target (at least 100× at 1,024 robots).
 
 With ``--es`` (on by default) the same run also times one generation of the optimised
-follower's evolution strategy on the engine (``hotcold.policies.optimised``: population 32 ×
-50 seeds × 2,000 cycles, one ``simulate`` call), against one ``simulate`` call of Hot-Cold
-over the same 32 × 50 runs.
+follower's evolution strategy on the engine (``hotcold.experiments.learn.evaluate``:
+population 32 × 50 seeds × 2,000 cycles in one condition, the paper's preset at σ = 2 dB,
+one ``simulate`` call), against one ``simulate`` call of Hot-Cold over the same 32 × 50
+runs. (The shipped training scores 8 conditions × 40 seeds per candidate.)
 """
 
 from __future__ import annotations
@@ -45,20 +46,20 @@ def _time_vector(env, actions: np.ndarray) -> float:
 
 
 def _es_generation(population: int, seeds: int, cycles: int) -> tuple[float, float]:
-    from hotcold.policies.optimised import Training, evaluate
+    from hotcold.experiments.learn import Training, evaluate
     from hotcold.sim import SimConfig, simulate
 
-    training = Training(seeds=range(1, seeds + 1), cycles=cycles)
+    condition = {"radio": {"sigma_db": 2.0}}  # one condition: 32 x 50 runs in all
+    training = Training(seeds=range(1, seeds + 1), cycles=cycles, conditions=(condition,))
     rng = np.random.default_rng(0)
-    pop = [
-        training.x0() + 0.3 * rng.standard_normal(training.x0().shape) for _ in range(population)
-    ]
-    evaluate(training, pop[:1])  # compile
+    x0 = training.x0()
+    pop = [np.clip(x0 + 0.2 * rng.standard_normal(x0.shape), 0, 1) for _ in range(population)]
+    evaluate(training, pop[:1])  # compile (the parallel path: 50 seeds)
     t = time.perf_counter()
     evaluate(training, pop)
     es = time.perf_counter() - t
     base = [SimConfig.paper(cycles=cycles, radio={"sigma_db": 2.0})] * population
-    simulate(base[:1], [1])
+    simulate(base[:1], range(1, seeds + 1))  # compile
     t = time.perf_counter()
     simulate(base, range(1, seeds + 1))
     return es, time.perf_counter() - t
