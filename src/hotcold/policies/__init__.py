@@ -1,5 +1,5 @@
 """Followers: Hot-Cold, trilateration, the static control, the particle filter, the
-RSS-gradient follower and adaptive Hot-Cold, each a plug-in (``hotcold.policies.follower``),
+RSS-gradient follower, adaptive Hot-Cold and the optimised follower, each a plug-in (``hotcold.policies.follower``),
 and the controller that runs any of them for one robot or a batch.
 
 The registry is imported eagerly (it needs no numba: the command line lists the followers
