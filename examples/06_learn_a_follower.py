@@ -9,7 +9,8 @@ over σ 0, 2, 4, 6 dB and robot speeds 7.2 and 14.4 km/h (``hotcold.experiments.
 Then it compares the result with Hot-Cold on held-out seeds, in those conditions and in
 four that training never saw, with paired 95 % intervals, and saves the parameters.
 
-Run it (about 2 minutes on a loaded 2-core machine: 1 min of training, 1 of evaluation)::
+Run it (about 3 minutes on a loaded 2-core machine: 1-2 min of training, then the held-out
+evaluation)::
 
     python examples/06_learn_a_follower.py                     # writes out/optimised.json
     python examples/06_learn_a_follower.py --out src/hotcold/policies/data/optimised.json
