@@ -148,6 +148,10 @@ def test_bad_input_is_refused_with_a_clear_error() -> None:
         FollowEnv(world="moon")
     with pytest.raises(ConfigError, match="window"):
         FollowEnv(window=0)
+    with pytest.raises(ConfigError, match=r"radio\.sigma_db"):
+        FollowEnv(sigma_db=-1.0)
+    with pytest.raises(ConfigError, match="config: .*cycles"):
+        FollowEnv({"cycles": 0})
     for _ in range(5):
         env.step([1.0, 0.0])
     with pytest.raises(ConfigError, match="episode is over"):

@@ -14,11 +14,12 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from pydantic import ValidationError
 
 from hotcold.errors import ConfigError
 from hotcold.gym import kernel as GK
 from hotcold.registry import CYCLE_ORDERS
-from hotcold.sim.config import SimConfig, _merge
+from hotcold.sim.config import SimConfig, _merge, explain_validation
 from hotcold.sim.engine import _World
 from hotcold.sim.metrics import METRICS_DTYPE
 from hotcold.sim.motion import ROBOT_DTYPE
@@ -53,8 +54,8 @@ def env_config(
     elif isinstance(config, dict):
         try:
             config = SimConfig.model_validate(config)
-        except Exception as exc:  # pydantic's error, named by field
-            raise ConfigError(f"config: {exc}") from None
+        except ValidationError as exc:  # named by field
+            raise ConfigError(f"config: {explain_validation(exc, SimConfig)}") from None
     elif not isinstance(config, SimConfig):
         raise ConfigError(f"config: expected a SimConfig, a mapping or None, got {config!r}")
     if world not in WORLDS:
@@ -88,7 +89,12 @@ def env_config(
         )
     # the configuration's follower is not used: the agent decides (one antenna, no
     # follower's options); only the halt distance is read, for the reward's halt bonus
-    return config.with_(**over) if over else config
+    if not over:
+        return config
+    try:
+        return config.with_(**over)
+    except ValidationError as exc:  # a shortcut's value, named by its field
+        raise ConfigError(explain_validation(exc, SimConfig)) from None
 
 
 def validate_seed(seed: Any, what: str = "seed") -> int:
