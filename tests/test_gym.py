@@ -80,7 +80,7 @@ def test_reset_with_a_seed_reproduces_an_episode_exactly() -> None:
         obs, _ = env.reset(seed=seed)
         out = [obs]
         for _ in range(60):
-            obs, r, _, trunc, info = env.step(env.action_space.sample() * 0 + rng.uniform(-1, 1, 2))
+            obs, r, _, trunc, info = env.step(rng.uniform(-1, 1, 2))
             out.append((obs, r, trunc, info["avg_distance_m"]))
         return out
 
