@@ -42,7 +42,7 @@ def test_every_follower_module_is_a_plug_in_and_no_shared_module_imports_one(cop
         for m in modules
         if m.startswith("hotcold.")
     }
-    assert len(files) == 6
+    assert len(files) == 7  # hotcold adaptive trilateration static particle gradient optimised
     for f in files:
         assert "\n__hotcold_plugin__ = True" in f.read_text(), f
     shared = set(_jit_cache.compiled_sources(copy))
