@@ -94,7 +94,7 @@ def test_reset_with_a_seed_reproduces_an_episode_exactly() -> None:
     assert [env.reset()[1]["episode_seed"] for _ in range(3)] == first
 
 
-@pytest.mark.parametrize("world", ["open", "hall"])
+@pytest.mark.parametrize("world", ["open", "hall", "schedule"])
 def test_hotcold_driving_the_environment_lives_the_engines_run(world: str) -> None:
     """Hot-Cold's decisions, taken from the observation only, drive the robot through the
     engine's run of the same seed: the same target path (exactly), the same readings and
@@ -106,10 +106,14 @@ def test_hotcold_driving_the_environment_lives_the_engines_run(world: str) -> No
         "policy": {"on_signal_loss": "continue", "halt_distance_m": 10.0},
         "cycles": 300,
     }
-    if world == "hall":
-        over["radio"]["wall_loss_db"] = 0.0
+    if world == "schedule":  # σ by time, and the Wi-Fi interference's own stream
+        over["radio"]["sigma_schedule"] = [
+            {"sigma_db": 1.0, "cycles": 100},
+            {"sigma_db": 5.0, "cycles": 200},
+        ]
+        over["radio"]["interference"] = {"enabled": True}
     cfg = SimConfig.reference(**over)
-    env = FollowEnv(cfg, world=world)
+    env = FollowEnv(cfg, world="hall" if world == "hall" else "open")
     for seed in (2, 7):
         run = simulate(env.config, [seed], trajectories=True)
         traj = run.trajectories[(0, seed)]
