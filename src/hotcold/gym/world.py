@@ -24,7 +24,14 @@ from hotcold.sim.engine import _World
 from hotcold.sim.metrics import METRICS_DTYPE
 from hotcold.sim.motion import ROBOT_DTYPE
 
-__all__ = ["HALL_START_OFFSET_M", "SEED_LIMIT", "EnvWorld", "env_config", "validate_seed"]
+__all__ = [
+    "HALL_START_OFFSET_M",
+    "SEED_LIMIT",
+    "EnvWorld",
+    "env_config",
+    "next_episode_seed",
+    "validate_seed",
+]
 
 #: engine seeds are integers in [0, 2**63)
 SEED_LIMIT = 2**63
@@ -128,7 +135,9 @@ class EnvWorld:
         self.cfg = cfg
         self.n = int(n)
         self.window = int(window)
-        packed = _World([cfg], [0])  # the engine's own records of this configuration
+        # the engine's own packing of a configuration into its stages' records (one block of
+        # one setting), so the environment runs on exactly the records a run of the engine has
+        packed = _World([cfg], [0])
         # one-record arrays (the compiled steps read record 0)
         self.radio = packed.radio
         self.safety = packed.safety

@@ -1,6 +1,6 @@
 """Followers: Hot-Cold, trilateration, the static control, the particle filter, the
-RSS-gradient follower, adaptive Hot-Cold and the optimised follower, each a plug-in (``hotcold.policies.follower``),
-and the controller that runs any of them for one robot or a batch.
+RSS-gradient follower, adaptive Hot-Cold and the optimised follower, each a plug-in
+(``hotcold.policies.follower``), and the controller that runs any of them for one robot or a batch.
 
 The registry is imported eagerly (it needs no numba: the command line lists the followers
 from it); the controller when it is first asked for.
