@@ -99,10 +99,7 @@ class FollowEnv(gymnasium.Env):
         return w.observation(0), float(w.rewards[0]), False, truncated, info
 
     def _info(self, moved: bool, avoidances: int) -> dict[str, Any]:
-        info = self.world.info(0)
-        out: dict[str, Any] = {
-            k: (v if isinstance(v, np.ndarray) and v.ndim else v.item()) for k, v in info.items()
-        }
+        out = self.world.info(0)
         out["moved"] = moved
         out["avoidances_this_cycle"] = avoidances
         out["episode_seed"] = self.episode_seed

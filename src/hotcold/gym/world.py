@@ -176,6 +176,7 @@ class EnvWorld:
         self.moved = np.zeros(n, dtype=np.bool_)
         self.avoidances = np.zeros(n, dtype=np.int64)
         self.all_active = np.ones(n, dtype=np.bool_)
+        self._columns()
 
     # -- spaces ------------------------------------------------------------------------
     def observation_space(self) -> spaces.Dict:
@@ -264,35 +265,59 @@ class EnvWorld:
         return a.reshape(-1, 2)
 
     # -- what the robots see, and the truth --------------------------------------------
+    # every field of these records is 8 bytes wide: each record array is also a [n, fields]
+    # array of float64 (and of int64), read by column without a record access per field
+    def _columns(self) -> None:
+        def cols(a: np.ndarray, names: tuple[str, ...]) -> dict[str, int]:
+            fields = a.dtype.names
+            assert a.dtype.itemsize == 8 * len(fields)  # noqa: S101 - the layout this relies on
+            return {n: fields.index(n) for n in names}
+
+        n = self.n
+        self._rf = self.robots.view(np.float64).reshape(n, -1)
+        self._ri = self.robots.view(np.int64).reshape(n, -1)
+        self._ef = self.envs.view(np.float64).reshape(n, -1)
+        self._ei = self.envs.view(np.int64).reshape(n, -1)
+        self._mf = self.metrics.view(np.float64).reshape(n, -1)
+        self._mi = self.metrics.view(np.int64).reshape(n, -1)
+        r = cols(self.robots, ("x", "y", "heading", "turn_left", "avoidances"))
+        e = cols(self.envs, ("k", "target_x", "target_y", "distance_m", "left_m", "right_m"))
+        m = cols(self.metrics, ("sum_distance_m", "cycles_in_range", "cycles_in_halt"))
+        assert (r["x"], r["y"], r["heading"]) == (0, 1, 2)  # noqa: S101 - the pose's columns
+        assert e["target_y"] == e["target_x"] + 1 and e["right_m"] == e["left_m"] + 1  # noqa: S101
+        self._cols = {**r, **e, **m}
+
     def observation(self, rows: slice | int) -> dict[str, np.ndarray]:
         """The observation of robots ``rows`` (copies)."""
-        rob = self.robots[rows]
-        pose = np.stack([rob["x"], rob["y"], rob["heading"]], axis=-1)
+        c = self._cols
         out = {
             "rssi_dbm": self.rssi[rows].copy(),
             "lost": self.lost[rows].copy(),
-            "pose": pose,
-            "turning": (rob["turn_left"] > 0).astype(np.int8)[..., None],
+            "pose": self._rf[rows, 0:3].copy(),
+            "turning": (self._ri[rows, c["turn_left"] : c["turn_left"] + 1] > 0).astype(np.int8),
         }
         if self.in_world:
-            env = self.envs[rows]
-            out["ranges_m"] = np.stack([env["left_m"], env["right_m"]], axis=-1)
+            out["ranges_m"] = self._ef[rows, c["left_m"] : c["left_m"] + 2].copy()
         return out
 
     def info(self, rows: slice | int) -> dict[str, Any]:
         """The paper's KPIs so far and the truth of robots ``rows`` (never observed):
         ``avg_distance_m`` (over the cycles booked; at the end of an episode exactly the
         engine's), ``cycles_in_range``, ``cycles_in_halt``, ``distance_m`` and
-        ``target_xy`` at the start of the current ``cycle``."""
-        env = self.envs[rows]
-        m = self.metrics[rows]
-        booked = np.minimum(env["k"] + 1, self.cfg.cycles)
-        return {
-            "cycle": env["k"].copy(),
-            "distance_m": env["distance_m"].copy(),
-            "target_xy": np.stack([env["target_x"], env["target_y"]], axis=-1),
-            "avg_distance_m": m["sum_distance_m"] / booked,
-            "cycles_in_range": m["cycles_in_range"].copy(),
-            "cycles_in_halt": m["cycles_in_halt"].copy(),
-            "avoidances": self.robots[rows]["avoidances"].copy(),
+        ``target_xy`` at the start of the current ``cycle``; arrays for a slice of robots,
+        Python numbers for one."""
+        c = self._cols
+        k = self._ei[rows, c["k"]]
+        booked = np.minimum(k + 1, self.cfg.cycles)
+        out = {
+            "cycle": k,
+            "distance_m": self._ef[rows, c["distance_m"]],
+            "target_xy": self._ef[rows, c["target_x"] : c["target_x"] + 2].copy(),
+            "avg_distance_m": self._mf[rows, c["sum_distance_m"]] / booked,
+            "cycles_in_range": self._mi[rows, c["cycles_in_range"]],
+            "cycles_in_halt": self._mi[rows, c["cycles_in_halt"]],
+            "avoidances": self._ri[rows, c["avoidances"]],
         }
+        if isinstance(rows, slice):
+            return {key: (v.copy() if key != "target_xy" else v) for key, v in out.items()}
+        return {key: (v if key == "target_xy" else v.item()) for key, v in out.items()}
