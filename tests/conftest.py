@@ -53,6 +53,8 @@ HEAVY: dict[str, tuple[str, ...]] = {
     # run_sweep with its default: two local Dask workers
     "test_docs_run.py::test_the_docs_python_examples_run[reproduce.md#1]": (DASK,),
     "test_docs_run.py::test_the_numbered_examples_run[02_sweep_and_figure.py]": (DASK,),
+    # a (short) CMA-ES training on the engine, then its held-out evaluation
+    "test_docs_run.py::test_the_numbered_examples_run[06_learn_a_follower.py]": (SLOW,),
     # the `run` fixture: reproduce(quick=True)
     "test_experiments_phi_study.py::test_section_and_figures_exist": (REPRODUCE,),
     "test_experiments_phi_study.py::test_csv_has_the_right_series": (REPRODUCE,),
