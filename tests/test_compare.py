@@ -20,6 +20,7 @@ from hotcold.experiments.compare import (
     HOTCOLD_TUNED,
     MODELS,
     NONSTATIONARY,
+    SCENARIOS,
     SIGMAS,
     SPEEDS,
     compare,
@@ -50,9 +51,9 @@ def test_writes_the_report_figures_and_tables(small) -> None:
     )
     stationary = {HOTCOLD_BEST, HOTCOLD_TUNED, HOTCOLD_ADAPTIVE, *FOLLOWERS}
     for (_preset, axis), g in res.summary.groupby(["preset", "axis"]):
-        if axis == "fading":  # no tuned entry for a σ that changes
+        if axis == "fading":  # no tuned entry for a σ that changes, nor for the hall
             assert set(g["follower"]) == stationary - {HOTCOLD_TUNED}
-            assert len(g["x"].unique()) == len(NONSTATIONARY)
+            assert len(g["x"].unique()) == len(SCENARIOS) == len(NONSTATIONARY) + 1
         else:
             assert set(g["follower"]) == stationary
             assert sorted(g["x"].unique()) == sorted(SIGMAS if axis == "sigma_db" else SPEEDS)
@@ -60,7 +61,7 @@ def test_writes_the_report_figures_and_tables(small) -> None:
     assert set(res.summary["preset"]) == set(MODELS)
     cells = len(SIGMAS) + len(SPEEDS)
     assert len(res.paired) == len(MODELS) * (
-        cells * (len(FOLLOWERS) + 2) + len(NONSTATIONARY) * (len(FOLLOWERS) + 1)
+        cells * (len(FOLLOWERS) + 2) + len(SCENARIOS) * (len(FOLLOWERS) + 1)
     )
     md = (out / "compare.md").read_text()
     assert "Hot-Cold's best fixed SWS" in md and "What a decision costs" in md

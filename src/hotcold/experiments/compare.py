@@ -52,6 +52,7 @@ __all__ = [
     "FOLLOWERS",
     "MODELS",
     "QUICK_SEEDS",
+    "SCENARIOS",
     "SIGMAS",
     "SPEEDS",
     "CompareResult",
@@ -82,6 +83,10 @@ PHI_DEG = 137.0
 FIRST_SEED = 1001
 #: non-stationary fading scenarios (``hotcold.experiments.adaptive_eval``), by short name
 NONSTATIONARY = ("schedule", "zone")
+#: the scenarios beside the stationary sweeps: those, and the testbed's hall (a world of
+#: walls, the paper's avoidance rule, a target on random waypoints inside; ``HALL_SIGMA``)
+SCENARIOS = (*NONSTATIONARY, "hall")
+HALL_SIGMA = 3.0
 #: the followers besides Hot-Cold: label -> policy overrides (their defaults otherwise)
 FOLLOWERS = {
     "trilateration": {"name": "trilateration"},
@@ -189,6 +194,18 @@ def compare_grids(
                     **common,
                 )
             )
+    from hotcold.testbed.scenarios import hall_overrides
+
+    hall = hall_overrides()
+    grids.append(
+        Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), sigma_db=[HALL_SIGMA], overrides=hall,
+             **common)  # fmt: skip
+    )
+    for names, over in ((rest, {}), ([n for n in others if n not in rest], pf)):
+        if names:
+            grids.append(
+                Grid(policy=names, sigma_db=[HALL_SIGMA], overrides={**hall, **over}, **common)
+            )
     if not adaptive:
         return grids
     conditions = [(s, DEFAULT_SPEED) for s in SIGMAS] + [(SPEED_SIGMA, v) for v in SPEEDS]
@@ -218,11 +235,18 @@ def compare_grids(
 
 
 def _scenario(t: pd.DataFrame) -> pd.Series:
-    """``stationary``, or the non-stationary scenario of each run."""
+    """``stationary``, or the scenario of each run (``SCENARIOS``)."""
     out = pd.Series("stationary", index=t.index)
     if "radio_sigma_schedule" in t:
         out[t["radio_sigma_schedule"] != "[]"] = "schedule"
         out[t["radio_shadow_zones"] != "[]"] = "zone"
+    from hotcold.testbed.scenarios import HALL_HEIGHT_M, HALL_WIDTH_M
+
+    # the hall's runs are the ones in its arena (the table keeps no column of the walls)
+    hall = np.isclose(t["arena_width_m"], HALL_WIDTH_M) & np.isclose(
+        t["arena_height_m"], HALL_HEIGHT_M
+    )
+    out[hall] = "hall"
     return out
 
 
@@ -266,8 +290,8 @@ def _prepare(table: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, int]]:
 
 def _conditions(t: pd.DataFrame) -> pd.DataFrame:
     """The runs of each axis: ``sigma_db`` (at the default speed), ``robot_speed_kmh`` (at
-    σ = 2 dB), both with stationary fading, and ``fading`` (the non-stationary scenarios,
-    ``x`` their index in ``NONSTATIONARY``)."""
+    σ = 2 dB), both with stationary fading, and ``fading`` (the non-stationary scenarios and
+    the hall, ``x`` their index in ``SCENARIOS``)."""
     stat = t[t["scenario"] == "stationary"]
     on_sigma = stat[np.isclose(stat["robot_speed_kmh"], DEFAULT_SPEED)].assign(
         axis="sigma_db", x=lambda d: d["sigma_db"]
@@ -277,7 +301,7 @@ def _conditions(t: pd.DataFrame) -> pd.DataFrame:
     )
     moving = t[t["scenario"] != "stationary"]
     on_fading = moving.assign(
-        axis="fading", x=moving["scenario"].map({n: float(i) for i, n in enumerate(NONSTATIONARY)})
+        axis="fading", x=moving["scenario"].map({n: float(i) for i, n in enumerate(SCENARIOS)})
     )
     return pd.concat([on_sigma, on_speed, on_fading], ignore_index=True)
 
@@ -577,7 +601,7 @@ def _nonstationary_md(summary: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
     if not (summary["axis"] == "fading").any():
         return []
     return [
-        "## Non-stationary fading (robot 7.2 km/h)",
+        "## Non-stationary fading and the testbed's hall (robot 7.2 km/h)",
         "",
         "Hot-Cold's fixed SWS is the one chosen on the stationary σ sweep.",
         "",
@@ -586,7 +610,7 @@ def _nonstationary_md(summary: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
 
 
 def _xlabel(axis: str, x: float) -> str:
-    return NONSTATIONARY[int(x)] if axis == "fading" else f"{x:g}"
+    return SCENARIOS[int(x)] if axis == "fading" else f"{x:g}"
 
 
 def _headline(summary: pd.DataFrame, paired: pd.DataFrame, best: dict[str, int]) -> list[str]:
@@ -688,6 +712,11 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
         "or above the threshold for Hot-Cold, trilateration and gradient; the posterior mean "
         "within 3 m (and a posterior spread under 3 m) for the particle filter. The assumed "
         "σ of trilateration and the particle filter is fixed, not told the true σ.",
+        "",
+        f"The testbed's hall (robot 7.2 km/h, σ {HALL_SIGMA:g} dB): **hall**, the 35 m × 40 m "
+        "hall of walls as the arena, the target on random waypoints inside it, the paper's "
+        "ultrasonic avoidance rule, the robot starting 10 m from the target "
+        "(`hotcold.testbed.scenarios.hall_overrides`).",
         "",
     ]
     if has_adaptive():

@@ -84,16 +84,9 @@ def env_config(
     if cycles is not None:
         over["cycles"] = cycles
     if world == "hall":
-        from hotcold.testbed.scenarios import HALL_HEIGHT_M, HALL_WIDTH_M
+        from hotcold.testbed.scenarios import hall_overrides
 
-        over = _merge(
-            {
-                "arena": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M},
-                "world": {"hall": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M}},
-                "robot": {"safety": "ultrasonic", "start_offset": (0.0, HALL_START_OFFSET_M)},
-            },
-            over,
-        )
+        over = _merge(hall_overrides(HALL_START_OFFSET_M), over)
     # the configuration's follower is not used: the agent decides (one antenna, no
     # follower's options); only the halt distance is read, for the reward's halt bonus
     if not over:

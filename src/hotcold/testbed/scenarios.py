@@ -57,6 +57,7 @@ __all__ = [
     "SCENARIO2_DESTINATIONS",
     "TESTBED_PRESETS",
     "Scenario",
+    "hall_overrides",
     "scenario",
     "scenario_config",
 ]
@@ -153,6 +154,18 @@ def scenario(number: int, *, scenario2_destination: str = "corrected") -> Scenar
 
 
 SCENARIOS = (1, 2, 3)
+
+
+def hall_overrides(start_offset_m: float = 10.0) -> dict[str, Any]:
+    """Configuration overrides of the testbed's hall as a world for any target: its four
+    walls, as the arena (a target on random waypoints stays inside), the paper's ultrasonic
+    avoidance rule (section 5.2.1), and the robot starting ``start_offset_m`` from the
+    target's start (+y)."""
+    return {
+        "arena": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M},
+        "world": {"hall": {"width_m": HALL_WIDTH_M, "height_m": HALL_HEIGHT_M}},
+        "robot": {"safety": "ultrasonic", "start_offset": (0.0, start_offset_m)},
+    }
 
 
 def scenario_config(
