@@ -62,9 +62,9 @@ def compare(
 ) -> None:
     """Every follower (Hot-Cold at its best fixed SWS, tuned and adaptive, trilateration,
     particle filter, RSS gradient, optimised, static) over σ 0-6 dB and robot speeds 3.6-18
-    km/h in both radio models and under non-stationary fading, paired on common random
-    numbers, with what each decision costs; report, figures and CSVs. Resumable: running it
-    again with the same --out computes only missing runs."""
+    km/h in both radio models, under non-stationary fading and in the testbed's hall, paired
+    on common random numbers, with what each decision costs; report, figures and CSVs.
+    Resumable: running it again with the same --out computes only missing runs."""
     from hotcold.cli.options import output_dir
     from hotcold.experiments.compare import compare as run
 

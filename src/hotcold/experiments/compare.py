@@ -5,7 +5,8 @@ each decision costs.
 :func:`compare` runs one resumable sweep (``hotcold.experiments.sweep``) into
 ``DIR/compare.parquet``: in both radio models (the presets ``reference`` and ``paper``), every
 follower over the fading σ = 0..6 dB at the default robot speed (7.2 km/h) and over the robot
-speeds 3.6..18 km/h at σ = 2 dB, each over the same seeds. Runs of the same seed share the
+speeds 3.6..18 km/h at σ = 2 dB, under two non-stationary fading cases and in the testbed's
+hall (``SCENARIOS``), each over the same seeds. Runs of the same seed share the
 target's path and the fading (common random numbers; the particle filter draws from a stream
 of its own), so every follower is compared with Hot-Cold on the *paired* per-seed differences
 of its KPI, with a Student-t 95 % interval over the seeds (``claims.paired_interval``; one
