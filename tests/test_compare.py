@@ -128,7 +128,9 @@ def test_common_random_numbers_the_static_control_does_not_depend_on_fading(smal
         (table["policy"] == "static")
         & np.isclose(table["robot_speed_kmh"], 7.2)
         & (table["radio_sigma_schedule"] == "[]")
+        & np.isclose(table["arena_width_m"], 100.0)  # the hall's arena: another target path
     ]
+    assert len(static) > 0
     for _, g in static.groupby(["preset", "seed"]):
         assert g["avg_distance_m"].nunique() == 1  # the same target path at every σ
 
