@@ -1,10 +1,12 @@
 """Every follower side by side: Hot-Cold, trilateration, the particle filter, the RSS-gradient
-follower and the static control, under identical conditions, with what each decision costs.
+follower, the optimised follower and the static control, under identical conditions, with what
+each decision costs.
 
 :func:`compare` runs one resumable sweep (``hotcold.experiments.sweep``) into
 ``DIR/compare.parquet``: in both radio models (the presets ``reference`` and ``paper``), every
 follower over the fading σ = 0..6 dB at the default robot speed (7.2 km/h) and over the robot
-speeds 3.6..18 km/h at σ = 2 dB, each over the same seeds. Runs of the same seed share the
+speeds 3.6..18 km/h at σ = 2 dB, under two non-stationary fading cases and in the testbed's
+hall (``SCENARIOS``), each over the same seeds. Runs of the same seed share the
 target's path and the fading (common random numbers; the particle filter draws from a stream
 of its own), so every follower is compared with Hot-Cold on the *paired* per-seed differences
 of its KPI, with a Student-t 95 % interval over the seeds (``claims.paired_interval``; one
@@ -51,6 +53,7 @@ __all__ = [
     "FOLLOWERS",
     "MODELS",
     "QUICK_SEEDS",
+    "SCENARIOS",
     "SIGMAS",
     "SPEEDS",
     "CompareResult",
@@ -81,11 +84,18 @@ PHI_DEG = 137.0
 FIRST_SEED = 1001
 #: non-stationary fading scenarios (``hotcold.experiments.adaptive_eval``), by short name
 NONSTATIONARY = ("schedule", "zone")
+#: the scenarios beside the stationary sweeps: those, and the testbed's hall (a world of
+#: walls, the paper's avoidance rule, a target on random waypoints inside; ``HALL_SIGMA``)
+SCENARIOS = (*NONSTATIONARY, "hall")
+HALL_SIGMA = 3.0
 #: the followers besides Hot-Cold: label -> policy overrides (their defaults otherwise)
 FOLLOWERS = {
     "trilateration": {"name": "trilateration"},
     "particle filter": {"name": "particle_filter"},
     "gradient": {"name": "gradient"},
+    # its shipped trained parameters (examples/06_learn_a_follower.py, trained on seeds
+    # 1..40: apart from the comparison's, which start at FIRST_SEED)
+    "optimised": {"name": "optimised"},
     "static": {"name": "static"},
 }
 _LABEL = {v["name"]: k for k, v in FOLLOWERS.items()} | {"adaptive": HOTCOLD_ADAPTIVE}
@@ -98,6 +108,7 @@ STYLES = {
     "trilateration": {"color": "tab:red", "marker": "s"},
     "particle filter": {"color": "tab:green", "marker": "^"},
     "gradient": {"color": "tab:purple", "marker": "v"},
+    "optimised": {"color": "tab:brown", "marker": "*"},
     "static": {"color": "black", "marker": "D", "ls": ":"},
 }
 KPIS = {"avg_distance_m": ("average distance", "m"), "in_range_pct": ("cycles in range", "%")}
@@ -184,6 +195,18 @@ def compare_grids(
                     **common,
                 )
             )
+    from hotcold.testbed.scenarios import hall_overrides
+
+    hall = hall_overrides()
+    grids.append(
+        Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), sigma_db=[HALL_SIGMA], overrides=hall,
+             **common)  # fmt: skip
+    )
+    for names, over in ((rest, {}), ([n for n in others if n not in rest], pf)):
+        if names:
+            grids.append(
+                Grid(policy=names, sigma_db=[HALL_SIGMA], overrides={**hall, **over}, **common)
+            )
     if not adaptive:
         return grids
     conditions = [(s, DEFAULT_SPEED) for s in SIGMAS] + [(SPEED_SIGMA, v) for v in SPEEDS]
@@ -213,11 +236,18 @@ def compare_grids(
 
 
 def _scenario(t: pd.DataFrame) -> pd.Series:
-    """``stationary``, or the non-stationary scenario of each run."""
+    """``stationary``, or the scenario of each run (``SCENARIOS``)."""
     out = pd.Series("stationary", index=t.index)
     if "radio_sigma_schedule" in t:
         out[t["radio_sigma_schedule"] != "[]"] = "schedule"
         out[t["radio_shadow_zones"] != "[]"] = "zone"
+    from hotcold.testbed.scenarios import HALL_HEIGHT_M, HALL_WIDTH_M
+
+    # the hall's runs are the ones in its arena (the table keeps no column of the walls)
+    hall = np.isclose(t["arena_width_m"], HALL_WIDTH_M) & np.isclose(
+        t["arena_height_m"], HALL_HEIGHT_M
+    )
+    out[hall] = "hall"
     return out
 
 
@@ -261,8 +291,8 @@ def _prepare(table: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, int]]:
 
 def _conditions(t: pd.DataFrame) -> pd.DataFrame:
     """The runs of each axis: ``sigma_db`` (at the default speed), ``robot_speed_kmh`` (at
-    σ = 2 dB), both with stationary fading, and ``fading`` (the non-stationary scenarios,
-    ``x`` their index in ``NONSTATIONARY``)."""
+    σ = 2 dB), both with stationary fading, and ``fading`` (the non-stationary scenarios and
+    the hall, ``x`` their index in ``SCENARIOS``)."""
     stat = t[t["scenario"] == "stationary"]
     on_sigma = stat[np.isclose(stat["robot_speed_kmh"], DEFAULT_SPEED)].assign(
         axis="sigma_db", x=lambda d: d["sigma_db"]
@@ -272,7 +302,7 @@ def _conditions(t: pd.DataFrame) -> pd.DataFrame:
     )
     moving = t[t["scenario"] != "stationary"]
     on_fading = moving.assign(
-        axis="fading", x=moving["scenario"].map({n: float(i) for i, n in enumerate(NONSTATIONARY)})
+        axis="fading", x=moving["scenario"].map({n: float(i) for i, n in enumerate(SCENARIOS)})
     )
     return pd.concat([on_sigma, on_speed, on_fading], ignore_index=True)
 
@@ -317,6 +347,7 @@ def follower_costs(
 
     from hotcold.policies import gradient as gr
     from hotcold.policies import hotcold as hc
+    from hotcold.policies import optimised as op
     from hotcold.policies import particle as pf
     from hotcold.policies import trilateration as tri
     from hotcold.sim import SimConfig, simulate
@@ -326,6 +357,7 @@ def follower_costs(
         "trilateration": tri.PARAM_FIELDS + tri.STATE_FIELDS,
         "particle_filter": pf.PARAM_FIELDS + pf.STATE_FIELDS,
         "gradient": gr.PARAM_FIELDS + gr.STATE_FIELDS,
+        "optimised": op.PARAM_FIELDS + op.STATE_FIELDS,
         "static": [],
     }
     if has_adaptive():
@@ -570,7 +602,7 @@ def _nonstationary_md(summary: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
     if not (summary["axis"] == "fading").any():
         return []
     return [
-        "## Non-stationary fading (robot 7.2 km/h)",
+        "## Non-stationary fading and the testbed's hall (robot 7.2 km/h)",
         "",
         "Hot-Cold's fixed SWS is the one chosen on the stationary σ sweep.",
         "",
@@ -579,7 +611,7 @@ def _nonstationary_md(summary: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
 
 
 def _xlabel(axis: str, x: float) -> str:
-    return NONSTATIONARY[int(x)] if axis == "fading" else f"{x:g}"
+    return SCENARIOS[int(x)] if axis == "fading" else f"{x:g}"
 
 
 def _headline(summary: pd.DataFrame, paired: pd.DataFrame, best: dict[str, int]) -> list[str]:
@@ -641,6 +673,7 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
     pf = PolicyConfig(name="particle_filter")
     gr = PolicyConfig(name="gradient")
     tri = PolicyConfig(name="trilateration")
+    op = PolicyConfig(name="optimised")
     n = particles or pf.particles
     lines = [
         f"- **{HOTCOLD_BEST}**: φ = 137°, window mean, Algorithm 1 in the paper's-equation "
@@ -668,12 +701,23 @@ def _followers_md(particles: int | None, cycles: int) -> list[str]:
         f"- **gradient**: plane fit over the last {gr.window} readings, dither "
         f"±{gr.dither_deg:g}° in legs of {gr.dither_leg} cycles, fits accepted from "
         f"{gr.min_spread_m:g} m of cross-track spread (`hotcold.policies.gradient`).",
+        f"- **optimised**: Hot-Cold's window comparison with a graded turn, its options "
+        f"learned by CMA-ES on the engine (window {op.window}, cold turn "
+        f"{op.turn_cold_deg:.0f}°, hot turn {op.turn_hot_deg:.0f}°, threshold "
+        f"{op.threshold_db:.2f} dB, softness {op.softness_db:.2f} dB, halt margin "
+        f"{op.halt_margin_db:.2f} dB; `hotcold.policies.optimised`, "
+        "`examples/06_learn_a_follower.py`, trained on seeds 1–40 of the paper's equation).",
         "- **static**: the control robot that never moves.",
         "",
         "Every follower halts by its own rule at the same halt distance (3 m): a reading at "
         "or above the threshold for Hot-Cold, trilateration and gradient; the posterior mean "
         "within 3 m (and a posterior spread under 3 m) for the particle filter. The assumed "
         "σ of trilateration and the particle filter is fixed, not told the true σ.",
+        "",
+        f"The testbed's hall (robot 7.2 km/h, σ {HALL_SIGMA:g} dB): **hall**, the 35 m × 40 m "
+        "hall of walls as the arena, the target on random waypoints inside it, the paper's "
+        "ultrasonic avoidance rule, the robot starting 10 m from the target "
+        "(`hotcold.testbed.scenarios.hall_overrides`).",
         "",
     ]
     if has_adaptive():
@@ -718,7 +762,8 @@ def report_markdown(
     from hotcold.experiments.report import provenance_lines
 
     lines = [
-        "# Followers compared: Hot-Cold, trilateration, particle filter, RSS gradient, static",
+        "# Followers compared: Hot-Cold, trilateration, particle filter, RSS gradient, "
+        "optimised, static",
         "",
         f"{len(runs['point_key'].unique())} settings × seeds {seeds[0]}..{seeds[-1]} "
         f"({len(seeds)} runs per setting, {cycles} cycles of 0.5 s each) in both radio "
