@@ -403,3 +403,17 @@ def test_ctrl_c_stops_reproduce(tmp_path: Path, sig: int, status: int) -> None:
     )
     assert got == status and elapsed < 2.0, (got, elapsed, err[-3000:])
     assert "again to resume" in err and "Traceback" not in err
+
+
+def test_sigterm_stops_tune_and_compare_as_ctrl_c_does(tmp_path: Path) -> None:
+    """The two remaining long commands, stopped by a process manager once they compute: the
+    same one-line message as Ctrl-C (what was kept, how to go on), exit 143."""
+    tune = ["tune", "--out", str(tmp_path / "t.csv"), "--sigma", "0,2,4,6", "--seeds", "400"]
+    tune += ["--cycles", "20000", "--workers", "0"]
+    compare = ["compare", "--out", str(tmp_path / "c"), "--seeds", "200", "--workers", "0"]
+    compare += ["--no-costs"]
+    for args in (tune, compare):
+        status, elapsed, err = interrupt(args, tmp_path, ready=r"\| *[1-9]\d*/\d+ \[", sig=15)
+        assert status == 143 and elapsed < 2.0, (args[0], status, elapsed, err[-2000:])
+        assert "hotcold: interrupted by SIGTERM" in err and "again" in err, err[-2000:]
+        assert "Traceback" not in err and "UserWarning" not in err

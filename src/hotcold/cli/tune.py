@@ -176,8 +176,10 @@ def tune(
             progress=progress,
         )
     else:
+        done = []
 
         def said(res) -> None:
+            done.append(res)
             c = res.condition
             typer.echo(
                 f"σ {c.sigma_db:g} dB, robot {c.robot_speed_kmh:g} km/h, target "
@@ -189,16 +191,25 @@ def tune(
                 err=True,
             )
 
-        table = run_tune(
-            base,
-            conditions,
-            sws_values,
-            phis,
-            seed_list,
-            metric=metric,
-            halving=halving,
-            on_condition=said,
-        )
+        try:
+            table = run_tune(
+                base,
+                conditions,
+                sws_values,
+                phis,
+                seed_list,
+                metric=metric,
+                halving=halving,
+                on_condition=said,
+            )
+        except KeyboardInterrupt:
+            from hotcold.errors import Interrupted
+
+            raise Interrupted(
+                f"{len(done)} of {plural(len(conditions), 'condition')} tuned (printed above); "
+                f"nothing was written to {out}; run the same command again to start over "
+                "(with --workers N a search resumes)"
+            ) from None
     seconds = time.perf_counter() - t0
     write_table(table, out)
     side = out.with_name(out.name + ".provenance.json")
