@@ -115,3 +115,26 @@ def test_a_sweep_shows_its_compilation_before_its_workers_start(tmp_path: Path) 
     )
     assert sum(ln.startswith(f"hotcold: compiled the simulator for {name}") for ln in lines) == 1
     assert len(pd.read_parquet(table)) == 2 * 4
+
+
+def test_a_closed_stream_stops_the_display_not_the_compilation() -> None:
+    """A command run in-process by a test runner leaves its captured stream closed: the
+    compilations after it must go on, unshown (numba's events, sent as numba sends them)."""
+    from types import SimpleNamespace
+
+    from numba.core import event
+
+    def compiled(name: str):
+        fn = SimpleNamespace(__module__="hotcold._generated.loop_x", __name__=name)
+        return {"dispatcher": SimpleNamespace(py_func=fn)}
+
+    stream = io.StringIO()
+    with compile_progress(stream=stream) as report:
+        event.broadcast(
+            event.Event("numba:compile", event.EventStatus.START, compiled("run_cycles"))
+        )
+        shown = stream.getvalue()
+        stream.close()
+        event.broadcast(event.Event("numba:compile", event.EventStatus.END, compiled("run_cycles")))
+    assert shown == "hotcold: compiling loop_x (once: cached afterwards)\n"
+    assert [w for w, _ in report.done] == ["loop_x"]

@@ -64,10 +64,20 @@ def compile_progress(
     lock = threading.Lock()
     stop = threading.Event()
     drawn = [False]  # a redrawn line is on the terminal
+    gone = [False]  # the stream was closed: nothing more is shown (the work goes on)
+
+    def emit(text: str) -> None:
+        if gone[0]:
+            return
+        try:
+            out.write(text)
+            out.flush()
+        except (ValueError, OSError):  # closed (a test runner's capture, a closed pipe)
+            gone[0] = True
 
     def clear() -> None:
         if drawn[0]:
-            out.write("\r\033[K")
+            emit("\r\033[K")
             drawn[0] = False
 
     def draw() -> None:
@@ -75,8 +85,7 @@ def compile_progress(
             what, t0 = report.running[-1]
             n = len(report.done)
             so_far = f", {n} done" if n else ""
-            out.write(f"\r\033[K{prefix}compiling {what}{so_far}: {time.monotonic() - t0:.0f} s")
-            out.flush()
+            emit(f"\r\033[K{prefix}compiling {what}{so_far}: {time.monotonic() - t0:.0f} s")
             drawn[0] = True
 
     class Listener(event.Listener):
@@ -89,8 +98,7 @@ def compile_progress(
                 if tty:
                     draw()
                 else:
-                    out.write(f"{prefix}compiling {what} (once: cached afterwards)\n")
-                    out.flush()
+                    emit(f"{prefix}compiling {what} (once: cached afterwards)\n")
 
         def on_end(self, ev: event.Event) -> None:
             what = _what(ev)
@@ -107,8 +115,7 @@ def compile_progress(
                 report.done.append((what, seconds))
                 if tty:
                     clear()
-                out.write(f"{prefix}compiled {what} in {seconds:.0f} s\n")
-                out.flush()
+                emit(f"{prefix}compiled {what} in {seconds:.0f} s\n")
                 if tty:
                     draw()
 
@@ -133,7 +140,6 @@ def compile_progress(
             thread.join()
         with lock:
             clear()
-            out.flush()
 
 
 def _what(ev) -> str | None:

@@ -131,10 +131,14 @@ def run(argv: list[str] | None = None) -> int:
 
     SIGTERM and SIGHUP stop a command as Ctrl-C does (:mod:`hotcold.cli.signals`): the same
     clean-up and message, exit status 128 + the signal's number."""
+    from hotcold.cli.options import stop_announcing
     from hotcold.cli.signals import stop_signals
 
     with stop_signals() as caught:
-        return _run(argv, caught)
+        try:
+            return _run(argv, caught)
+        finally:
+            stop_announcing()
 
 
 def _interrupted(signum: int | None, detail: str = "") -> int:

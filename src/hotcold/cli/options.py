@@ -12,6 +12,7 @@ import typer
 
 __all__ = [
     "announce_compile",
+    "stop_announcing",
     "finite_float",
     "nonempty_path",
     "output_dir",
@@ -127,7 +128,13 @@ def announce_compile() -> None:
     stack = contextlib.ExitStack()
     stack.enter_context(compile_progress())
     _SHOWING.append(stack)
-    atexit.register(stack.close)
+    atexit.register(stop_announcing)
+
+
+def stop_announcing() -> None:
+    """End what :func:`announce_compile` began (at the command's end)."""
+    while _SHOWING:
+        _SHOWING.pop().close()
 
 
 #: where a sweep's tasks run: an existing Dask scheduler, or a local cluster of N workers
