@@ -44,8 +44,10 @@ from hotcold.experiments.figures import (
     SWS_COMPARE,
     default_rows,
 )
+from hotcold.experiments.sequential import ALPHA, equivalent, look_level, t_interval
 
 __all__ = [
+    "BASELINES",
     "CLAIMS",
     "LEVEL",
     "Claim",
@@ -55,7 +57,10 @@ __all__ = [
     "all_of",
     "any_of",
     "at_least",
+    "claim_specs",
+    "claim_table",
     "comparisons_table",
+    "equivalence_margin",
     "evaluate_claims",
     "paired_interval",
     "verdict_counts",
@@ -67,11 +72,20 @@ CONTROL_NOMINAL_M = 30.0
 CONTROL_TOLERANCE_M = 3.0
 EKF_TOLERANCE_PP = 5.0
 INF = math.inf
+#: "100 % of cycles in range": the mean share above this [%]
+ALL_IN_RANGE_PCT = 99.0
+#: "almost 0 % cycles in halt": below this share of the run's cycles
+NEAR_ZERO_HALT_SHARE = 0.01
+#: equivalence margins (TOST) of paired differences: average distance [m], and cycles in
+#: range or halt as a share of the run's cycles
+DISTANCE_MARGIN_M = 0.5
+CYCLES_MARGIN_SHARE = 0.005
 
 
 class Verdict(Enum):
     HOLDS = "holds"
     FAILS = "does not hold"
+    EQUIVALENT = "equivalent"
     UNRESOLVED = "not resolved"
 
 
@@ -80,12 +94,13 @@ _PLURAL = {Verdict.HOLDS: "hold", Verdict.FAILS: "do not hold"}  # 1 holds, 2 ho
 
 def _predicate(v: Verdict) -> str:
     """The verdict as the verb of a sentence: "holds", "does not hold", "is not resolved"."""
-    return "is not resolved" if v is Verdict.UNRESOLVED else v.value
+    return f"is {v.value}" if v in (Verdict.UNRESOLVED, Verdict.EQUIVALENT) else v.value
 
 
 def verdict_counts(verdicts: Sequence[Verdict | None]) -> str:
-    """How many claims got each verdict, in the order holds, does not hold, not resolved,
-    not evaluated (``None``): for example ``"2 hold, 1 does not hold, 3 not resolved"``."""
+    """How many claims got each verdict, in the order holds, does not hold, equivalent, not
+    resolved, not evaluated (``None``): for example ``"2 hold, 1 does not hold, 3 not
+    resolved"``."""
     parts = []
     for v in [*Verdict, None]:
         n = sum(1 for x in verdicts if x is v)
@@ -122,18 +137,7 @@ def paired_interval(values: np.ndarray, level: float = LEVEL) -> tuple[float, fl
     """Mean and two-sided Student-t interval of ``values`` (per-seed values or paired
     differences; NaN dropped): ``(mean, lo, hi, n)``; below two values the interval is
     unbounded, with zero spread it is the point."""
-    from scipy import stats
-
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    n = int(v.size)
-    if n == 0:
-        return float("nan"), -INF, INF, 0
-    mean = float(v.mean())
-    if n < 2:
-        return mean, -INF, INF, n
-    half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * float(v.std(ddof=1)) / math.sqrt(n)
-    return mean, mean - half, mean + half, n
+    return t_interval(values, level)
 
 
 @dataclass(frozen=True)
@@ -147,6 +151,12 @@ class Comparison:
     hi: float
     n: int
     region: tuple[float, float]  # open interval (a, b) the claim says the value lies in
+    #: equivalence margin of a difference against zero (None: no equivalence test)
+    delta: float | None = None
+    #: the difference is zero within ±delta by TOST at the comparison's share of the error
+    equivalent: bool = False
+    #: the sweep settings (point keys) whose runs the comparison uses
+    keys: frozenset = frozenset()
 
     @property
     def verdict(self) -> Verdict:
@@ -185,21 +195,28 @@ class _Ask:
     """A comparison to be made: per-seed values, label, unit and the claim's region."""
 
     label: str
-    values: np.ndarray
+    values: np.ndarray | pd.Series  # a Series carries the point keys it came from in attrs
     region: tuple[float, float]
     unit: str
 
 
 @dataclass(frozen=True)
 class ClaimSpec:
-    """A claim of the paper: where it is drawn, its words, the criterion and its test."""
+    """A claim of the paper: where it is drawn, its words, the criterion and its test.
+
+    A *comparative* claim involves trilateration; it is judged once per baseline design
+    (:data:`BASELINES`) and its test takes the design as second argument."""
 
     id: str
     figure: str
     paper: str
     criterion: str
-    #: one preset's rows -> (comparisons to make, verdict from their verdicts, prose)
-    test: Callable[[pd.DataFrame], tuple[list[_Ask], Callable, Callable]]
+    #: one preset's rows (and the trilateration design of a comparative claim) ->
+    #: (comparisons to make, verdict from their verdicts, prose)
+    test: Callable[..., tuple[list[_Ask], Callable, Callable]]
+    comparative: bool = False
+    #: a claim that reads one sentence of the paper one of several ways says which
+    reading: str = ""
 
 
 @dataclass(frozen=True)
@@ -216,19 +233,48 @@ class Claim:
     key: str = ""  # the comparison that decides the verdict, in short
     comparisons: tuple[Comparison, ...] = field(default_factory=tuple)
     preset: str = ""
+    #: the trilateration design a comparative claim is judged against ("" otherwise)
+    baseline: str = ""
+    #: how many looks the claim's intervals are shared out over (Bonferroni)
+    looks: int = 1
+    #: no look is left: a claim not resolved now stays so
+    budget_spent: bool = True
+    reading: str = ""
 
     @property
     def holds(self) -> bool | None:
-        """True: holds; False: does not hold; None: not resolved or not evaluated."""
+        """True: holds; False: does not hold; None: equivalent, not resolved or not
+        evaluated."""
         return {Verdict.HOLDS: True, Verdict.FAILS: False}.get(self.verdict)  # type: ignore[arg-type]
+
+    @property
+    def margin_text(self) -> str:
+        """The equivalence margin of the tied comparisons, e.g. ``"±0.5 m"``."""
+        tied = [c for c in self.comparisons if c.equivalent and c.delta is not None]
+        if not tied:
+            return ""
+        c = tied[0]
+        return f"±{c.delta:g} {c.unit}".rstrip()
 
     @property
     def verdict_text(self) -> str:
         if self.verdict is None:
             return "not evaluated"
         if self.verdict is Verdict.UNRESOLVED:
-            return f"not resolved at {self.seeds} seed{'s' if self.seeds != 1 else ''}"
+            n = f"{self.seeds} seed{'s' if self.seeds != 1 else ''}"
+            return f"not resolved at {n}" + (" (budget spent)" if self.budget_spent else "")
+        if self.verdict is Verdict.EQUIVALENT:
+            return f"equivalent within {self.margin_text}"
         return self.verdict.value
+
+    @property
+    def deciding_keys(self) -> frozenset:
+        """The sweep settings of the comparisons not resolved: where more seeds can help."""
+        out: frozenset = frozenset()
+        for c in self.comparisons:
+            if c.verdict is Verdict.UNRESOLVED:
+                out |= c.keys
+        return out
 
 
 # --- per-seed values from the sweep table -------------------------------------------------
@@ -264,6 +310,19 @@ def _rows(t: pd.DataFrame | _Rows, **eq: object) -> pd.DataFrame:
     return t.select(**eq) if isinstance(t, _Rows) else default_rows(t, **eq)
 
 
+def _keys(*series: pd.Series) -> frozenset:
+    """The sweep settings (point keys) the per-seed series came from."""
+    out: frozenset = frozenset()
+    for s in series:
+        out |= s.attrs.get("keys", frozenset())
+    return out
+
+
+def _with_keys(s: pd.Series, keys: frozenset) -> pd.Series:
+    s.attrs = {"keys": keys}
+    return s
+
+
 def _per_seed(t: pd.DataFrame, kpi: str, **eq: object) -> pd.Series:
     """Per-seed values of ``kpi`` of the one setting ``eq`` selects (φ and speed default)."""
     rows = _rows(t, **eq)
@@ -271,12 +330,14 @@ def _per_seed(t: pd.DataFrame, kpi: str, **eq: object) -> pd.Series:
         raise KeyError(f"no runs for {eq}")
     if rows["seed"].duplicated().any():
         raise ValueError(f"{eq} selects more than one setting")
-    return rows.set_index("seed")[kpi].astype(float).sort_index()
+    keys = frozenset(rows["point_key"]) if "point_key" in rows else frozenset()
+    return _with_keys(rows.set_index("seed")[kpi].astype(float).sort_index(), keys)
 
 
-def _diff(a: pd.Series, b: pd.Series) -> np.ndarray:
+def _diff(a: pd.Series, b: pd.Series) -> pd.Series:
+    """Per-seed differences a − b over the seeds both have (paired)."""
     both = pd.concat([a, b], axis=1, join="inner")
-    return (both.iloc[:, 0] - both.iloc[:, 1]).to_numpy()
+    return _with_keys(both.iloc[:, 0] - both.iloc[:, 1], _keys(a, b))
 
 
 def _hc(t: pd.DataFrame, kpi: str, sws: int, sigma: float, **eq: object) -> pd.Series:
@@ -287,12 +348,26 @@ def _base(t: pd.DataFrame, kpi: str, policy: str, sigma: float, **eq: object) ->
     return _per_seed(t, kpi, policy=policy, sigma_db=sigma, **eq)
 
 
+def _tri(t: pd.DataFrame, kpi: str, design: str, sigma: float, **eq: object) -> pd.Series:
+    """Per-seed values of trilateration of one ``design`` (the table's ``design`` column)."""
+    return _per_seed(t, kpi, policy="trilateration", design=design, sigma_db=sigma, **eq)
+
+
+def _mean_of(parts: list[pd.Series]) -> pd.Series:
+    """Per seed, the mean of the series (over the seeds all of them have)."""
+    return _with_keys(pd.concat(parts, axis=1, join="inner").mean(axis=1), _keys(*parts))
+
+
+def _sigmas(t: pd.DataFrame) -> list[float]:
+    return [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
+
+
 def _sigma_avg(t: pd.DataFrame, kpi: str, sws: int) -> pd.Series:
     """Per seed, the mean over σ of ``kpi`` at one SWS (what the diff figures rank)."""
-    sig = [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
+    sig = _sigmas(t)
     if not sig:
         raise KeyError("no σ")
-    return pd.concat([_hc(t, kpi, sws, s) for s in sig], axis=1, join="inner").mean(axis=1)
+    return _mean_of([_hc(t, kpi, sws, s) for s in sig])
 
 
 BELOW, ABOVE = (-INF, 0.0), (0.0, INF)
@@ -371,14 +446,19 @@ def _best_sws(kpi: str, named: tuple[int, ...], unit: str, what: str) -> Callabl
     return test
 
 
-def _speed_sws3(t: pd.DataFrame):
-    fast = max(SPEEDS)
-    values = {
-        w: _hc(t, "avg_distance_m", w, SPEED_SIGMA, robot_speed_kmh=fast)
-        for w in SWS_ALL
-        if (t["sws"] == w).any()
-    }
-    return _argmin_test(values, (3,), True, "m", "average distance")
+def _speed_best(named: tuple[int, ...], among: tuple[int, ...]) -> Callable:
+    """The best SWS at 18 km/h, σ = 2 lies in ``named``, ranked among ``among``."""
+
+    def test(t: pd.DataFrame):
+        fast = max(SPEEDS)
+        values = {
+            w: _hc(t, "avg_distance_m", w, SPEED_SIGMA, robot_speed_kmh=fast)
+            for w in among
+            if (t["sws"] == w).any()
+        }
+        return _argmin_test(values, named, True, "m", "average distance")
+
+    return test
 
 
 # --- claims made of comparisons per (σ, setting) -----------------------------------------
@@ -387,7 +467,11 @@ def _speed_sws3(t: pd.DataFrame):
 def _count(cs: list[Comparison]) -> str:
     h = sum(c.verdict is Verdict.HOLDS for c in cs)
     f = sum(c.verdict is Verdict.FAILS for c in cs)
-    return f"Of {len(cs)} comparisons {h} hold, {f} do not, {len(cs) - h - f} are not resolved"
+    e = sum(c.equivalent for c in cs if c.verdict is Verdict.UNRESOLVED)
+    tied = f" ({e} of them equivalent to zero)" if e else ""
+    return (
+        f"Of {len(cs)} comparisons {h} hold, {f} do not, {len(cs) - h - f} are not resolved" + tied
+    )
 
 
 def _decisive(cs: list[Comparison], verdict: Verdict) -> Comparison:
@@ -418,11 +502,36 @@ def _all_prose(verdict_fn: Callable) -> Callable:
     return prose
 
 
-def _beats_tri(kpi: str, region: tuple[float, float], unit: str) -> Callable:
-    def test(t: pd.DataFrame):
+def _groups(
+    groups: list[tuple[str, int, int, Callable]],
+) -> tuple[Callable, Callable]:
+    """A claim made of groups of comparisons (``(words, start, stop, all_of|any_of)``),
+    every group required: its verdict and its prose."""
+
+    def verdict(vs: list[Verdict]) -> Verdict:
+        return all_of([fn(vs[a:b]) for _, a, b, fn in groups])
+
+    def prose(cs: list[Comparison]) -> tuple[str, str]:
+        parts, keys = [], []
+        for words, a, b, fn in groups:
+            g = cs[a:b]
+            v = fn([c.verdict for c in g])
+            c = (_decisive if fn is all_of else _decisive_any)(g, v)
+            parts.append(f"{words} {_predicate(v)} ({c.text()})")
+            keys.append((v, c))
+        overall = verdict([c.verdict for c in cs])
+        key = next((c for v, c in keys if v is overall), keys[0][1])
+        text = "; ".join(parts)
+        return text[0].upper() + text[1:], key.text()
+
+    return verdict, prose
+
+
+def _beats_tri(kpi: str, region: tuple[float, float], unit: str, sigmas: tuple) -> Callable:
+    def test(t: pd.DataFrame, design: str):
         asks = []
-        for s in (1.0, 2.0, 3.0, 4.0):
-            tri = _base(t, kpi, "trilateration", s)
+        for s in sigmas:
+            tri = _tri(t, kpi, design, s)
             for w in SWS_COMPARE:
                 d = _diff(_hc(t, kpi, w, s), tri)
                 asks.append(_Ask(f"SWS {w} − trilateration at σ = {s:g} dB", d, region, unit))
@@ -431,14 +540,14 @@ def _beats_tri(kpi: str, region: tuple[float, float], unit: str) -> Callable:
     return test
 
 
-def _tri_only_sigma0(t: pd.DataFrame):
+def _tri_only_sigma0(t: pd.DataFrame, design: str):
     kpi = "avg_distance_m"
-    sig = [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
+    sig = _sigmas(t)
     if 0.0 not in sig:
         raise KeyError("σ = 0 not measured")
     asks, groups = [], []
     for s in sig:
-        tri = _base(t, kpi, "trilateration", s)
+        tri = _tri(t, kpi, design, s)
         start = len(asks)
         for w in SWS_COMPARE:
             d = _diff(tri, _hc(t, kpi, w, s))
@@ -447,35 +556,19 @@ def _tri_only_sigma0(t: pd.DataFrame):
             asks.append(
                 _Ask(f"trilateration − SWS {w} at σ = {s:g} dB", d, BELOW if s == 0 else ABOVE, "m")
             )
-        groups.append((s, start, len(asks)))
-
-    def verdict(vs: list[Verdict]) -> Verdict:
-        return all_of([(all_of if s == 0 else any_of)(vs[a:b]) for s, a, b in groups])
-
-    def prose(cs: list[Comparison]) -> tuple[str, str]:
-        parts, keys = [], []
-        for s, a, b in groups:
-            g = cs[a:b]
-            v = (all_of if s == 0 else any_of)([c.verdict for c in g])
-            if s == 0:
-                c = _decisive(g, v)
-                parts.append(
-                    f"At σ = 0 dB trilateration below every SWS 3–7 {_predicate(v)} ({c.text()})"
-                )
-            else:
-                c = _decisive_any(g, v)
-                parts.append(
-                    f"at σ = {s:g} dB some SWS below trilateration {_predicate(v)} ({c.text()})"
-                )
-            keys.append((v, c))
-        overall = verdict([c.verdict for c in cs])
-        key = next((c for v, c in keys if v is overall), keys[0][1])
-        return "; ".join(parts), key.text()
-
+        if s == 0:
+            groups.append(
+                ("at σ = 0 dB trilateration below every SWS 3–7", start, len(asks), all_of)
+            )
+        else:
+            groups.append(
+                (f"at σ = {s:g} dB some SWS below trilateration", start, len(asks), any_of)
+            )
+    verdict, prose = _groups(groups)
     return asks, verdict, prose
 
 
-def _worse_than_static(t: pd.DataFrame):
+def _worse_than_static(t: pd.DataFrame, design: str):
     kpi = "avg_distance_m"
     asks = []
     for s in (5.0, 6.0):
@@ -483,18 +576,15 @@ def _worse_than_static(t: pd.DataFrame):
         for w in SWS_COMPARE:
             d = _diff(_hc(t, kpi, w, s), ctrl)
             asks.append(_Ask(f"SWS {w} − control at σ = {s:g} dB", d, ABOVE, "m"))
-        d = _diff(_base(t, kpi, "trilateration", s), ctrl)
+        d = _diff(_tri(t, kpi, design, s), ctrl)
         asks.append(_Ask(f"trilateration − control at σ = {s:g} dB", d, ABOVE, "m"))
     return asks, all_of, _all_prose(all_of)
 
 
 def _control_30(t: pd.DataFrame):
-    sig = [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
-    per_seed = pd.concat(
-        [_base(t, "avg_distance_m", "static", s) for s in sig], axis=1, join="inner"
-    ).mean(axis=1)
+    per_seed = _mean_of([_base(t, "avg_distance_m", "static", s) for s in _sigmas(t)])
     region = (CONTROL_NOMINAL_M - CONTROL_TOLERANCE_M, CONTROL_NOMINAL_M + CONTROL_TOLERANCE_M)
-    asks = [_Ask("control's average distance (mean over σ)", per_seed.to_numpy(), region, "m")]
+    asks = [_Ask("control's average distance (mean over σ)", per_seed, region, "m")]
 
     def prose(cs: list[Comparison]) -> tuple[str, str]:
         return cs[0].text()[0].upper() + cs[0].text()[1:], cs[0].text()
@@ -504,9 +594,8 @@ def _control_30(t: pd.DataFrame):
 
 def _in_range(t: pd.DataFrame):
     kpi = "cycles_in_range"
-    sig = [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
     asks, groups = [], []
-    for s in sig:
+    for s in _sigmas(t):
         ctrl = _base(t, kpi, "static", s)
         start = len(asks)
         for w in SWS_COMPARE:
@@ -514,35 +603,98 @@ def _in_range(t: pd.DataFrame):
             asks.append(
                 _Ask(f"SWS {w} − control at σ = {s:g} dB", d, ABOVE if s < 6 else BELOW, "cycles")
             )
-        groups.append((s, start, len(asks)))
+        if s < 6:
+            groups.append((f"at σ = {s:g} dB some SWS above the control", start, len(asks), any_of))
+        else:
+            groups.append(
+                (f"at σ = {s:g} dB every SWS below the control", start, len(asks), all_of)
+            )
+    verdict, prose = _groups(groups)
+    return asks, verdict, prose
 
-    def group_verdict(s: float, vs: list[Verdict]) -> Verdict:
-        return (any_of if s < 6 else all_of)(vs)
 
-    def verdict(vs: list[Verdict]) -> Verdict:
-        return all_of([group_verdict(s, vs[a:b]) for s, a, b in groups])
+def _all_in_range_sigma0(t: pd.DataFrame, design: str):
+    """At σ = 0 every SWS 3–7 and trilateration keep the robot in range in (nearly) every
+    cycle: the mean share of cycles in range above 99 %."""
+    cycles = float(t["cycles"].iloc[0])
+    region = (ALL_IN_RANGE_PCT, INF)
+    asks = []
+    for w in SWS_COMPARE:
+        v = 100.0 * _hc(t, "cycles_in_range", w, 0.0) / cycles
+        asks.append(_Ask(f"SWS {w}: share of cycles in range at σ = 0 dB", v, region, "%"))
+    v = 100.0 * _tri(t, "cycles_in_range", design, 0.0) / cycles
+    asks.append(_Ask("trilateration: share of cycles in range at σ = 0 dB", v, region, "%"))
+    return asks, all_of, _all_prose(all_of)
 
-    def prose(cs: list[Comparison]) -> tuple[str, str]:
-        parts, keys = [], []
-        for s, a, b in groups:
-            g = cs[a:b]
-            v = group_verdict(s, [c.verdict for c in g])
-            if s < 6:
-                c = _decisive_any(g, v)
-                parts.append(
-                    f"{'At' if not parts else 'at'} σ = {s:g} dB some SWS above the control "
-                    f"{_predicate(v)} ({c.text()})"
+
+def _tri_halt_near_zero(t: pd.DataFrame, design: str):
+    """At σ = 2–6 trilateration's cycles in halt are almost zero, like the control's: below
+    1 % of the run's cycles."""
+    cycles = float(t["cycles"].iloc[0])
+    region = (-INF, NEAR_ZERO_HALT_SHARE * cycles)
+    asks = [
+        _Ask(
+            f"trilateration's cycles in halt at σ = {s:g} dB",
+            _tri(t, "cycles_in_halt", design, s),
+            region,
+            "cycles",
+        )
+        for s in _sigmas(t)
+        if s > 1
+    ]
+    return asks, all_of, _all_prose(all_of)
+
+
+def _lower_noise_shorter(t: pd.DataFrame, design: str):
+    """Every follower's average distance grows with σ: each step σ → σ + 1 lengthens it."""
+    sig = _sigmas(t)
+    asks = []
+    series = [(f"SWS {w}", lambda s, w=w: _hc(t, "avg_distance_m", w, s)) for w in SWS_COMPARE]
+    series.append(("trilateration", lambda s: _tri(t, "avg_distance_m", design, s)))
+    for name, at in series:
+        for a, b in zip(sig, sig[1:], strict=False):
+            asks.append(_Ask(f"{name}: σ = {a:g} − σ = {b:g} dB", _diff(at(a), at(b)), BELOW, "m"))
+    return asks, all_of, _all_prose(all_of)
+
+
+def _too_fast(sws: tuple[int, ...]) -> Callable:
+    """For each SWS some slower robot speed gives a shorter average distance than 18 km/h."""
+
+    def test(t: pd.DataFrame):
+        fast = max(SPEEDS)
+        asks, groups = [], []
+        for w in sws:
+            at18 = _hc(t, "avg_distance_m", w, SPEED_SIGMA, robot_speed_kmh=fast)
+            start = len(asks)
+            for v in SPEEDS:
+                if v == fast:
+                    continue
+                d = _diff(at18, _hc(t, "avg_distance_m", w, SPEED_SIGMA, robot_speed_kmh=v))
+                asks.append(_Ask(f"SWS {w}: 18 − {v:g} km/h", d, ABOVE, "m"))
+            groups.append(
+                (f"SWS {w}: some slower speed shorter than 18 km/h", start, len(asks), any_of)
+            )
+        verdict, prose = _groups(groups)
+        return asks, verdict, prose
+
+    return test
+
+
+def _effective_below_5(t: pd.DataFrame):
+    """At every σ 0–4 some SWS 3–7 keeps the robot closer than the control does."""
+    kpi = "avg_distance_m"
+    asks, groups = [], []
+    for s in [s for s in _sigmas(t) if s < 5]:
+        ctrl = _base(t, kpi, "static", s)
+        start = len(asks)
+        for w in SWS_COMPARE:
+            asks.append(
+                _Ask(
+                    f"SWS {w} − control at σ = {s:g} dB", _diff(_hc(t, kpi, w, s), ctrl), BELOW, "m"
                 )
-            else:
-                c = _decisive(g, v)
-                parts.append(
-                    f"at σ = {s:g} dB every SWS below the control {_predicate(v)} ({c.text()})"
-                )
-            keys.append((v, c))
-        overall = verdict([c.verdict for c in cs])
-        key = next((c for v, c in keys if v is overall), keys[0][1])
-        return "; ".join(parts), key.text()
-
+            )
+        groups.append((f"at σ = {s:g} dB some SWS below the control", start, len(asks), any_of))
+    verdict, prose = _groups(groups)
     return asks, verdict, prose
 
 
@@ -550,12 +702,14 @@ def _pct_per_seed(t: pd.DataFrame, **eq: object) -> pd.Series:
     rows = _rows(t, policy="hotcold", sws=EKF_SWS, **eq)
     if rows.empty:
         raise KeyError(f"no runs for {eq}")
+    keys = frozenset(rows["point_key"]) if "point_key" in rows else frozenset()
     d = rows.set_index("seed")
     dec = d["decisions"].astype(float)
-    return (100.0 * d["correct_decisions"].astype(float) / dec.where(dec > 0)).sort_index()
+    pct = (100.0 * d["correct_decisions"].astype(float) / dec.where(dec > 0)).sort_index()
+    return _with_keys(pct, keys)
 
 
-def _ekf(t: pd.DataFrame):
+def _ekf_asks(t: pd.DataFrame) -> list[_Ask]:
     asks = []
     tol = (-EKF_TOLERANCE_PP, EKF_TOLERANCE_PP)
     for s in EKF_SIGMAS:
@@ -565,6 +719,11 @@ def _ekf(t: pd.DataFrame):
             asks.append(
                 _Ask(f"EKF (R = {r:g}) − mean at σ = {s:g} dB", _diff(ekf, mean), tol, "pp")
             )
+    return asks
+
+
+def _ekf(t: pd.DataFrame):
+    asks = _ekf_asks(t)
     need = math.ceil(len(asks) / 2)
 
     def verdict(vs: list[Verdict]) -> Verdict:
@@ -585,6 +744,18 @@ def _ekf(t: pd.DataFrame):
         )
         return f"{key}, {len(cs) - h - f} not resolved; " + "; ".join(per), key
 
+    return asks, verdict, prose
+
+
+def _ekf_some_r(t: pd.DataFrame):
+    """Per σ, at some R of the grid the EKF is within ±5 pp of the window mean."""
+    asks = _ekf_asks(t)
+    n = len(KALMAN_RS)
+    groups = [
+        (f"at σ = {s:g} dB some R within ±{EKF_TOLERANCE_PP:g} pp", i * n, (i + 1) * n, any_of)
+        for i, s in enumerate(EKF_SIGMAS)
+    ]
+    verdict, prose = _groups(groups)
     return asks, verdict, prose
 
 
@@ -612,11 +783,21 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         _best_sws("cycles_in_halt", (3, 4, 5, 6), "cycles", "σ-averaged cycles in halt"),
     ),
     ClaimSpec(
+        "lower-noise-shorter",
+        "avg_distance_vs_sigma",
+        "lower noise yields shorter following distance",
+        "for every SWS 3–7 and trilateration, each step σ → σ + 1 dB lengthens the average "
+        "distance",
+        _lower_noise_shorter,
+        comparative=True,
+    ),
+    ClaimSpec(
         "beats-tri-distance",
         "avg_distance_vs_sigma",
         "Hot-Cold beats trilateration in average distance for 0 < σ < 5",
         "every SWS 3–7 below trilateration at σ = 1–4 dB",
-        _beats_tri("avg_distance_m", BELOW, "m"),
+        _beats_tri("avg_distance_m", BELOW, "m", (1.0, 2.0, 3.0, 4.0)),
+        comparative=True,
     ),
     ClaimSpec(
         "tri-only-sigma0",
@@ -624,6 +805,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "trilateration wins only at σ = 0",
         "trilateration below every SWS 3–7 at σ = 0; at every other σ some SWS 3–7 below it",
         _tri_only_sigma0,
+        comparative=True,
     ),
     ClaimSpec(
         "worse-than-static",
@@ -631,6 +813,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "for σ ≥ 5 following is worse than standing still",
         "every follower (SWS 3–7, trilateration) above the control at σ = 5, 6 dB",
         _worse_than_static,
+        comparative=True,
     ),
     ClaimSpec(
         "control-30m",
@@ -638,6 +821,14 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "the static control averages about 30 m",
         f"control's average distance within {CONTROL_NOMINAL_M:g} ± {CONTROL_TOLERANCE_M:g} m",
         _control_30,
+    ),
+    ClaimSpec(
+        "effective-below-5",
+        "avg_distance_vs_sigma",
+        "Hot-Cold follows effectively below σ = 5 (above it RSSI-based following becomes "
+        "unreliable)",
+        "at every σ = 0–4 dB some SWS 3–7 below the control in average distance",
+        _effective_below_5,
     ),
     ClaimSpec(
         "in-range-vs-control",
@@ -648,18 +839,82 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         _in_range,
     ),
     ClaimSpec(
+        "in-range-vs-tri",
+        "cycles_in_range_vs_sigma",
+        "similar conclusions for cycles in range (Hot-Cold beats trilateration for 0 < σ < 5)",
+        "every SWS 3–7 above trilateration in cycles in range at σ = 1–4 dB",
+        _beats_tri("cycles_in_range", ABOVE, "cycles", (1.0, 2.0, 3.0, 4.0)),
+        comparative=True,
+    ),
+    ClaimSpec(
+        "all-in-range-sigma0",
+        "cycles_in_range_vs_sigma",
+        "without noise both Hot-Cold and trilateration achieve 100 % of cycles in range",
+        f"at σ = 0 every SWS 3–7 and trilateration above {ALL_IN_RANGE_PCT:g} % of cycles in "
+        "range (mean over seeds)",
+        _all_in_range_sigma0,
+        comparative=True,
+    ),
+    ClaimSpec(
         "beats-tri-halt",
         "cycles_in_halt_vs_sigma",
         "Hot-Cold reaches halt distance more often than trilateration for 0 < σ < 5",
         "every SWS 3–7 above trilateration at σ = 1–4 dB",
-        _beats_tri("cycles_in_halt", ABOVE, "cycles"),
+        _beats_tri("cycles_in_halt", ABOVE, "cycles", (1.0, 2.0, 3.0, 4.0)),
+        comparative=True,
+        reading="σ = 1–4, as for average distance",
+    ),
+    ClaimSpec(
+        "beats-tri-halt-all-sigma",
+        "cycles_in_halt_vs_sigma",
+        "excluding σ = 0, Hot-Cold reaches halt distance clearly more often than trilateration",
+        "every SWS 3–7 above trilateration at σ = 1–6 dB",
+        _beats_tri("cycles_in_halt", ABOVE, "cycles", (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)),
+        comparative=True,
+        reading="every σ but 0, as the sentence on cycles in halt says",
+    ),
+    ClaimSpec(
+        "tri-halt-near-zero",
+        "cycles_in_halt_vs_sigma",
+        "for σ > 1 the trilateration curve overlaps the control at almost 0 % cycles in halt",
+        f"trilateration's cycles in halt below {100 * NEAR_ZERO_HALT_SHARE:g} % of the run at "
+        "every σ = 2–6 dB",
+        _tri_halt_near_zero,
+        comparative=True,
     ),
     ClaimSpec(
         "speed-sws3",
         "avg_distance_vs_speed",
         "at 18 km/h and σ = 2 the best SWS is 3",
         "SWS 3 below every other SWS 1–10 in average distance at 18 km/h, σ = 2 dB",
-        _speed_sws3,
+        _speed_best((3,), SWS_ALL),
+        reading="best over every simulated SWS 1–10",
+    ),
+    ClaimSpec(
+        "speed-sws3-of-3-7",
+        "avg_distance_vs_speed",
+        "at 18 km/h and σ = 2 the best SWS is 3",
+        "SWS 3 below every other SWS 4–7 in average distance at 18 km/h, σ = 2 dB",
+        _speed_best((3,), SWS_COMPARE),
+        reading="best over SWS 3–7, the set the paper carries forward",
+    ),
+    ClaimSpec(
+        "speed-too-fast",
+        "avg_distance_vs_speed",
+        "if the robot moves too fast, tracking degrades",
+        "for every SWS 1–10 some robot speed below 18 km/h gives a shorter average distance "
+        "than 18 km/h (σ = 2 dB)",
+        _too_fast(SWS_ALL),
+        reading="every SWS 1–10",
+    ),
+    ClaimSpec(
+        "speed-too-fast-3-7",
+        "avg_distance_vs_speed",
+        "if the robot moves too fast, tracking degrades",
+        "for every SWS 3–7 some robot speed below 18 km/h gives a shorter average distance "
+        "than 18 km/h (σ = 2 dB)",
+        _too_fast(SWS_COMPARE),
+        reading="every SWS 3–7, the set the paper carries forward",
     ),
     ClaimSpec(
         "ekf-similar",
@@ -668,54 +923,84 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         f"EKF within ±{EKF_TOLERANCE_PP:g} percentage points of the window mean at no fewer "
         "than half of the (σ, R) points",
         _ekf,
+        reading="over the whole R grid 0.1–64 dB²",
+    ),
+    ClaimSpec(
+        "ekf-similar-some-r",
+        "ekf_correct_vs_r",
+        "EKF and window mean perform similarly",
+        f"at each σ = 1, 2, 4 dB the EKF within ±{EKF_TOLERANCE_PP:g} percentage points of the "
+        "window mean at some R of the grid",
+        _ekf_some_r,
+        reading="at a well-chosen R (the paper gives no grid)",
     ),
 )
 
+#: the trilateration designs comparative claims are judged against: the paper's eq. 1
+#: (the zig-zag design of the trilateration follower) and the project's strongest (default)
+BASELINES = {
+    "static_lls": "paper's eq.-1 trilateration (static_lls)",
+    "moving_lsq": "strongest trilateration (moving_lsq)",
+}
 
-def _evaluate(spec: ClaimSpec, t: pd.DataFrame, preset: str) -> Claim:
+
+def equivalence_margin(unit: str, cycles: float) -> float | None:
+    """The margin ±δ within which a paired difference in ``unit`` counts as zero: 0.5 m of
+    average distance, 0.5 % of the run's cycles (10 of 2,000) of cycles in range or halt."""
+    if unit == "m":
+        return DISTANCE_MARGIN_M
+    if unit == "cycles":
+        return CYCLES_MARGIN_SHARE * cycles
+    return None
+
+
+def _evaluate(
+    spec: ClaimSpec,
+    t: pd.DataFrame,
+    preset: str,
+    design: str = "",
+    n_looks: int = 1,
+    budget_spent: bool = True,
+) -> Claim:
     seeds = int(t["seed"].nunique()) if "seed" in t and len(t) else 0
+    base = dict(id=spec.id, figure=spec.figure, paper=spec.paper, criterion=spec.criterion,
+                preset=preset, baseline=design, looks=n_looks, budget_spent=budget_spent,
+                reading=spec.reading)  # fmt: skip
     try:
-        asks, verdict_fn, prose = spec.test(t)
-        level = 1 - (1 - LEVEL) / len(asks)
+        asks, verdict_fn, prose = spec.test(t, design) if spec.comparative else spec.test(t)
+        k = len(asks)
+        level = look_level(k, n_looks)
+        alpha_each = ALPHA / (k * n_looks)
+        cycles = float(t["cycles"].iloc[0]) if "cycles" in t and len(t) else 2000.0
         cs = []
         for a in asks:
             mean, lo, hi, n = paired_interval(a.values, level)
-            cs.append(Comparison(a.label, a.unit, mean, lo, hi, n, a.region))
+            delta = equivalence_margin(a.unit, cycles) if 0.0 in a.region else None
+            tied = delta is not None and equivalent(a.values, delta, alpha_each)
+            keys = (
+                a.values.attrs.get("keys", frozenset())
+                if hasattr(a.values, "attrs")
+                else frozenset()
+            )
+            cs.append(Comparison(a.label, a.unit, mean, lo, hi, n, a.region, delta, tied, keys))
         verdict = verdict_fn([c.verdict for c in cs])
+        open_ = [c for c in cs if c.verdict is Verdict.UNRESOLVED]
+        if verdict is Verdict.UNRESOLVED and open_ and all(c.equivalent for c in open_):
+            verdict = Verdict.EQUIVALENT  # what is left undecided is a tie within ±δ
         measured, key = prose(cs)
         seeds = min((c.n for c in cs), default=seeds)
-        k = len(cs)
-        what = "values" if spec.id == "control-30m" else "paired differences"
+        what = "values" if all(0.0 not in c.region for c in cs) else "paired differences"
+        looks_words = f" shared over {n_looks} looks" if n_looks > 1 else ""
         measured += f" ({what} over {seeds} seeds; " + (
-            f"{k} simultaneous {100 * LEVEL:g} % intervals)"
-            if k > 1
+            f"{k} simultaneous intervals, each at {100 * level:.4g} %{looks_words})"
+            if k > 1 or n_looks > 1
             else f"{100 * LEVEL:g} % interval)"
         )
-        return Claim(
-            spec.id,
-            spec.figure,
-            spec.paper,
-            spec.criterion,
-            verdict,
-            seeds,
-            measured,
-            key,
-            tuple(cs),
-            preset,
-        )
+        return Claim(verdict=verdict, seeds=seeds, measured=measured, key=key,
+                     comparisons=tuple(cs), **base)  # fmt: skip
     except (KeyError, ValueError, IndexError) as exc:
-        return Claim(
-            spec.id,
-            spec.figure,
-            spec.paper,
-            spec.criterion,
-            None,
-            seeds,
-            f"not evaluated (missing data: {exc})",
-            "",
-            (),
-            preset,
-        )
+        return Claim(verdict=None, seeds=seeds, measured=f"not evaluated (missing data: {exc})",
+                     **base)  # fmt: skip
 
 
 def comparisons_table(claims: Sequence[Claim]) -> pd.DataFrame:
@@ -724,16 +1009,19 @@ def comparisons_table(claims: Sequence[Claim]) -> pd.DataFrame:
         {
             "claim": c.id,
             "preset": c.preset,
+            "baseline": c.baseline,
             "comparison": k.label,
             "unit": k.unit,
             "mean": k.mean,
             "lo": k.lo,
             "hi": k.hi,
             "seeds": k.n,
-            "level": 1 - (1 - LEVEL) / len(c.comparisons),
+            "level": look_level(len(c.comparisons), c.looks),
             "region_lo": k.region[0],
             "region_hi": k.region[1],
             "verdict": k.verdict.value,
+            "equivalence_margin": k.delta,
+            "equivalent": k.equivalent,
             "claim_verdict": c.verdict_text,
         }
         for c in claims
@@ -742,14 +1030,40 @@ def comparisons_table(claims: Sequence[Claim]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def evaluate_claims(
-    table: pd.DataFrame, preset: str, figures: Sequence[str] | None = None
-) -> list[Claim]:
-    """Test every claim (or those about ``figures``) on one preset's rows of the sweep table."""
+def claim_specs(figures: Sequence[str] | None = None) -> list[ClaimSpec]:
+    """The claims about ``figures`` (all with None)."""
+    return [s for s in CLAIMS if figures is None or s.figure in figures]
+
+
+def claim_table(table: pd.DataFrame, preset: str) -> pd.DataFrame:
+    """One preset's rows of the sweep table at the paper's φ (the φ study's runs at other
+    angles are not part of the claims)."""
     t = table[table["preset"] == preset] if "preset" in table else table
-    if "phi_deg" in t:  # the φ study's runs at other angles are not part of the claims
+    if "phi_deg" in t:
         phi = t["phi_deg"].astype(float)  # (empty in the rows of followers without a φ)
         t = t[phi.isna() | np.isclose(phi, DEFAULT_PHI)]
-    specs = [s for s in CLAIMS if figures is None or s.figure in figures]
-    rows = _Rows(t)
-    return [_evaluate(s, rows, preset) for s in specs]
+    return t
+
+
+def evaluate_claims(
+    table: pd.DataFrame,
+    preset: str,
+    figures: Sequence[str] | None = None,
+    *,
+    n_looks: int = 1,
+    budget_spent: bool = True,
+    only: set[tuple[str, str]] | None = None,
+) -> list[Claim]:
+    """Test every claim (or those about ``figures``) on one preset's rows of the sweep
+    table; a comparative claim once per baseline design (:data:`BASELINES`).
+
+    ``n_looks``: how many looks the claims' error is shared over (:mod:`sequential`);
+    ``budget_spent``: whether this is the last look; ``only``: evaluate only these
+    ``(claim id, baseline)`` pairs."""
+    rows = _Rows(claim_table(table, preset))
+    out = []
+    for s in claim_specs(figures):
+        for design in BASELINES if s.comparative else ("",):
+            if only is None or (s.id, design) in only:
+                out.append(_evaluate(s, rows, preset, design, n_looks, budget_spent))
+    return out

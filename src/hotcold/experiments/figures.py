@@ -56,6 +56,12 @@ BAR_LEVEL = 0.95
 BOOTSTRAP_RESAMPLES = 4000
 BOOTSTRAP_SEED = 20240501
 
+#: the trilateration designs of the figures: the default (the project's strongest) and the
+#: paper's eq. 1 (the zig-zag design)
+DEFAULT_DESIGN = "moving_lsq"
+TRILATERATION = "trilateration"
+TRILATERATION_EQ1 = "trilateration, eq. 1"
+
 KPI_LABELS = {
     "avg_distance_m": "average distance [m]",
     "cycles_in_range": "cycles in range [cycles]",
@@ -193,8 +199,18 @@ def _vs(t: pd.DataFrame, kpi: str, axis: str, sws_list: Sequence[int], fixed: di
         if sws in m.index.get_level_values(0):
             for x, v in m.loc[sws].iterrows():
                 rows.append((f"Hot-Cold SWS {sws}", float(x), v["mean"], v["lo"], v["hi"]))
-    for policy, label in (("trilateration", "trilateration"), ("static", "control (static)")):
-        m = _mean_ci(default_rows(t, vary=(axis,), policy=policy, **fixed), [axis], kpi)
+    baselines: list[tuple[str, dict]] = [
+        (TRILATERATION, {"policy": "trilateration", "design": DEFAULT_DESIGN}),
+        (TRILATERATION_EQ1, {"policy": "trilateration", "design": "static_lls"}),
+        ("control (static)", {"policy": "static"}),
+    ]
+    for label, eq in baselines:
+        if "design" in eq and "design" not in t:
+            continue
+        sel = default_rows(t, vary=(axis,), **eq, **fixed)
+        if sel.empty:  # the eq.-1 design is run at the σ figures' settings only
+            continue
+        m = _mean_ci(sel, [axis], kpi)
         rows.extend((label, float(x), v["mean"], v["lo"], v["hi"]) for x, v in m.iterrows())
     return pd.DataFrame(rows, columns=COLUMNS)
 
@@ -312,6 +328,9 @@ def build_figures(
 #: markers of the Hot-Cold (or σ) series, in order; the baselines have their own
 MARKERS = ("o", "v", "^", "<", ">", "p", "h", "P", "X", "d")
 TRILATERATION_STYLE = {"color": "tab:red", "marker": "s", "ls": "-", "lw": 2.0, "markersize": 5}
+TRILATERATION_EQ1_STYLE = {
+    "color": "tab:orange", "marker": "X", "ls": "--", "lw": 1.8, "markersize": 5,
+}  # fmt: skip
 CONTROL_STYLE = {"color": "black", "marker": "D", "ls": ":", "lw": 1.8, "markersize": 4}
 
 
@@ -324,7 +343,7 @@ def series_styles(series: Sequence[str]) -> dict[str, dict]:
     def key(name: str) -> str:
         return name.replace("window mean ", "EKF ")
 
-    special = ("trilateration", "control (static)", MEAN_OVER_SIGMA)
+    special = (TRILATERATION, TRILATERATION_EQ1, "control (static)", MEAN_OVER_SIGMA)
     ordered = list(dict.fromkeys(key(s) for s in series if s not in special))
     cmap = matplotlib.colormaps["viridis"]
     colours = {
@@ -333,8 +352,10 @@ def series_styles(series: Sequence[str]) -> dict[str, dict]:
     }
     styles = {}
     for name in series:
-        if name == "trilateration":
+        if name == TRILATERATION:
             styles[name] = dict(TRILATERATION_STYLE)
+        elif name == TRILATERATION_EQ1:
+            styles[name] = dict(TRILATERATION_EQ1_STYLE)
         elif name == "control (static)":
             styles[name] = dict(CONTROL_STYLE)
         elif name == MEAN_OVER_SIGMA:
