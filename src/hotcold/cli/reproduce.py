@@ -60,6 +60,18 @@ def reproduce(
         bool,
         typer.Option("--quick", help="Small run: the paper's own 5 seeds (not with --seeds)."),
     ] = False,
+    max_seeds: Annotated[
+        int | None,
+        typer.Option(
+            "--max-seeds",
+            min=1,
+            max=100_000,
+            metavar="N",
+            help="Budget for deciding the claims: a claim not resolved at the first look gets "
+            "more seeds (doubling, at most N) in the cells that decide it (default: 8 times "
+            "--seeds; with --quick: 5, no further look). At least the first look's seeds.",
+        ),
+    ] = None,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = 2,
     cycles: CyclesOption = None,
@@ -95,9 +107,19 @@ def reproduce(
             "--quick runs the paper's own 5 seeds; give either --quick or --seeds",
             param_hint="--seeds",
         )
+    first = 5 if quick else seeds
+    if max_seeds is not None and max_seeds < first:
+        raise typer.BadParameter(
+            f"{max_seeds} is below the first look's {first} seeds"
+            + (" (--quick)" if quick else " (--seeds)")
+            + f"; give at least {first}",
+            param_hint="--max-seeds",
+        )
     out = output_dir(out, "--out")
     scheduler = check_scheduler(scheduler)
     cmd = "hotcold reproduce" + (" --quick" if quick else f" --seeds {seeds}")
+    if max_seeds is not None:
+        cmd += f" --max-seeds {max_seeds}"
     from hotcold.experiments.lock import output_lock
 
     with output_lock(out, "reproduce folder"):  # a second run on --out stops in one line
@@ -106,6 +128,7 @@ def reproduce(
             out,
             seeds=seeds,
             quick=quick,
+            max_seeds=max_seeds,
             scheduler=scheduler,
             workers=workers,
             progress=progress,
@@ -116,10 +139,11 @@ def reproduce(
         )
     from hotcold.experiments.claims import verdict_counts
 
-    ref = [c for c in result.claims if c.preset == "reference"]
+    ref = [c for c in result.claims if c.preset == "reference" and c.baseline != "moving_lsq"]
     verdicts = verdict_counts([c.verdict for c in ref])
     typer.echo(
         f"{result.rows} runs, {len(result.pngs)} figures in {out / 'figures'}; "
-        f"{len(ref)} claims in the reference model: {verdicts}; report: {result.report_html} "
+        f"{len(ref)} claims in the reference model (against the paper's eq.-1 trilateration): "
+        f"{verdicts}; report: {result.report_html} "
         f"(and .md) ({result.seconds:.1f} s)"
     )

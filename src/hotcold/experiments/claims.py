@@ -281,12 +281,27 @@ class Claim:
 
 
 class _Rows:
-    """One preset's rows, split by policy once, with the selections cached."""
+    """One preset's rows, split by policy and σ once, with the selections and the per-seed
+    series cached (the claims select the same settings many times)."""
 
     def __init__(self, t: pd.DataFrame):
         self.frame = t
         self.by_policy = {p: g for p, g in t.groupby("policy")} if "policy" in t else {}
         self._cache: dict = {}
+        self._by_sigma: dict = {}
+        self.series: dict = {}
+
+    def _policy_sigma(self, policy: object, sigma: float) -> pd.DataFrame:
+        """The rows of one policy at one σ (split once per policy)."""
+        if policy not in self._by_sigma:
+            g = self.by_policy.get(policy, self.frame.iloc[:0])
+            split = {}
+            if "sigma_db" in g and len(g):
+                for value, part in g.groupby(g["sigma_db"].astype(float).round(9)):
+                    split[float(value)] = part
+            self._by_sigma[policy] = (split, g.iloc[:0])
+        split, empty = self._by_sigma[policy]
+        return split.get(round(float(sigma), 9), empty)
 
     def __getitem__(self, col: str) -> pd.Series:
         return self.frame[col]
@@ -301,7 +316,10 @@ class _Rows:
         key = tuple(sorted((k, repr(v)) for k, v in eq.items()))
         if key not in self._cache:
             policy = eq.pop("policy", None)
-            base = self.by_policy.get(policy, self.frame.iloc[:0]) if policy else self.frame
+            if policy and isinstance(eq.get("sigma_db"), float):
+                base = self._policy_sigma(policy, eq.pop("sigma_db"))
+            else:
+                base = self.by_policy.get(policy, self.frame.iloc[:0]) if policy else self.frame
             self._cache[key] = default_rows(base, **eq)
         return self._cache[key]
 
@@ -323,9 +341,18 @@ def _with_keys(s: pd.Series, keys: frozenset) -> pd.Series:
     return s
 
 
-def _per_seed(t: pd.DataFrame, kpi: str, **eq: object) -> pd.Series:
-    """Per-seed values of ``kpi`` of the one setting ``eq`` selects (φ and speed default)."""
-    rows = _rows(t, **eq)
+def _per_seed(t: pd.DataFrame | _Rows, kpi: str, **eq: object) -> pd.Series:
+    """Per-seed values of ``kpi`` of the one setting ``eq`` selects (φ and speed default);
+    the Series' ``attrs["keys"]`` holds the setting's point key."""
+    if not isinstance(t, _Rows):
+        return _series_of(default_rows(t, **eq), kpi, eq)
+    key = (kpi, tuple(sorted((k, repr(v)) for k, v in eq.items())))
+    if key not in t.series:
+        t.series[key] = _series_of(t.select(**eq), kpi, eq)
+    return t.series[key]
+
+
+def _series_of(rows: pd.DataFrame, kpi: str, eq: dict) -> pd.Series:
     if rows.empty:
         raise KeyError(f"no runs for {eq}")
     if rows["seed"].duplicated().any():
@@ -336,8 +363,11 @@ def _per_seed(t: pd.DataFrame, kpi: str, **eq: object) -> pd.Series:
 
 def _diff(a: pd.Series, b: pd.Series) -> pd.Series:
     """Per-seed differences a − b over the seeds both have (paired)."""
-    both = pd.concat([a, b], axis=1, join="inner")
-    return _with_keys(both.iloc[:, 0] - both.iloc[:, 1], _keys(a, b))
+    if not a.index.equals(b.index):
+        idx = a.index.intersection(b.index)
+        a, b = a.loc[idx], b.loc[idx]
+    d = pd.Series(a.to_numpy() - b.to_numpy(), index=a.index)
+    return _with_keys(d, _keys(a, b))
 
 
 def _hc(t: pd.DataFrame, kpi: str, sws: int, sigma: float, **eq: object) -> pd.Series:
@@ -355,19 +385,13 @@ def _tri(t: pd.DataFrame, kpi: str, design: str, sigma: float, **eq: object) -> 
 
 def _mean_of(parts: list[pd.Series]) -> pd.Series:
     """Per seed, the mean of the series (over the seeds all of them have)."""
-    return _with_keys(pd.concat(parts, axis=1, join="inner").mean(axis=1), _keys(*parts))
-
-
-def _sigmas(t: pd.DataFrame) -> list[float]:
-    return [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
-
-
-def _sigma_avg(t: pd.DataFrame, kpi: str, sws: int) -> pd.Series:
-    """Per seed, the mean over σ of ``kpi`` at one SWS (what the diff figures rank)."""
-    sig = _sigmas(t)
-    if not sig:
-        raise KeyError("no σ")
-    return _mean_of([_hc(t, kpi, sws, s) for s in sig])
+    idx = parts[0].index
+    for p in parts[1:]:
+        if not p.index.equals(idx):
+            idx = idx.intersection(p.index)
+    stacked = np.vstack(
+        [p.to_numpy() if p.index.equals(idx) else p.loc[idx].to_numpy() for p in parts]
+    )
 
 
 BELOW, ABOVE = (-INF, 0.0), (0.0, INF)

@@ -57,6 +57,8 @@ MARKED_PHIS = (90.0, 135.0, 137.0)
 #: a φ is "near the best" if its KPI is within this share of the best φ's value
 NEAR_BEST = 0.05
 KPIS = {"avg_distance_m": "average distance [m]", "cycles_in_range": "cycles in range [cycles]"}
+#: error of the simultaneous intervals of the set of φ indistinguishable from the best
+PLAUSIBLE_ERROR = 0.05
 #: per KPI: True if lower is better
 LOWER_IS_BETTER = {"avg_distance_m": True, "cycles_in_range": False}
 PRESET_NAMES = {"reference": "reference model", "paper": "paper's equation"}
@@ -168,7 +170,33 @@ def _kpi_table(table: pd.DataFrame, phis: Sequence[float]) -> pd.DataFrame:
             v = g[kpi].to_numpy(dtype=float)
             sem = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else np.nan
             rows.append((preset, kpi, f"σ = {sigma:g} dB", float(sigma), float(phi), v.mean(), sem))
-    return pd.DataFrame(rows, columns=["preset", "kpi", "series", "sigma_db", "x", "y", "yerr"])
+    out = pd.DataFrame(rows, columns=["preset", "kpi", "series", "sigma_db", "x", "y", "yerr"])
+    out["plausible"] = _plausible_best(t, out)
+    return out
+
+
+def _plausible_best(t: pd.DataFrame, kpis: pd.DataFrame) -> np.ndarray:
+    """Per (preset, KPI, σ), the φ statistically indistinguishable from the best simulated
+    φ: those whose paired per-seed difference from the best (the runs of one seed share
+    their random numbers across φ) has a Student-t interval reaching the best's side of
+    zero, the intervals simultaneous at 95 % over the grid (Bonferroni over its other φ)."""
+    from hotcold.experiments.sequential import t_interval
+
+    flags = np.zeros(len(kpis), dtype=bool)
+    for (preset, kpi, sigma), g in kpis.groupby(["preset", "kpi", "sigma_db"]):
+        sign = 1.0 if LOWER_IS_BETTER[kpi] else -1.0
+        best = float(g.loc[(sign * g["y"]).idxmin(), "x"])
+        runs = t[(t["preset"] == preset) & np.isclose(t["sigma_db"].astype(float), sigma)]
+        per_seed = runs.pivot_table(index="seed", columns="phi_deg", values=kpi, aggfunc="first")
+        level = 1 - PLAUSIBLE_ERROR / max(1, len(g) - 1)
+        for i, row in g.iterrows():
+            if row["x"] == best:
+                flags[kpis.index.get_loc(i)] = True
+                continue
+            d = sign * (per_seed[row["x"]] - per_seed[best]).to_numpy(dtype=float)
+            _, lo, _, _ = t_interval(d, level)
+            flags[kpis.index.get_loc(i)] = bool(lo <= 0)  # not significantly worse
+    return flags
 
 
 def dynamic_optima(kpis: pd.DataFrame) -> pd.DataFrame:
@@ -181,6 +209,7 @@ def dynamic_optima(kpis: pd.DataFrame) -> pd.DataFrame:
         at = {p: float(g.loc[np.isclose(g["x"], p), "y"].iloc[0]) for p in MARKED_PHIS}
         gap137 = abs(at[137.0] - best) / abs(best) if best else 0.0
         tied = int(np.isclose(g["y"], best, rtol=0, atol=1e-9).sum()) - 1
+        near = g[g["plausible"]]["x"] if "plausible" in g else g.loc[[i], "x"]
         rows.append(
             {
                 "preset": preset,
@@ -188,6 +217,8 @@ def dynamic_optima(kpis: pd.DataFrame) -> pd.DataFrame:
                 "sigma_db": sigma,
                 "best_phi": float(g.loc[i, "x"]),
                 "tied": tied,
+                "indistinguishable": tuple(float(x) for x in near),
+                "137_indistinguishable": bool(np.isclose(near, 137.0).any()),
                 "best": best,
                 "at_90": at[90.0],
                 "at_135": at[135.0],
@@ -214,18 +245,34 @@ class PhiStudy:
     kpis: pd.DataFrame
     optima: pd.DataFrame
     seeds: int
+    #: the static analyses were reused from an earlier run of the same code
+    static_reused: bool = False
 
 
 def build_phi_study(
-    table: pd.DataFrame, phis: Sequence[float], static_phis: Sequence[int], static_label: str
+    table: pd.DataFrame,
+    phis: Sequence[float],
+    static_phis: Sequence[int],
+    static_label: str,
+    cache_dir: str | Path | None = None,
 ) -> PhiStudy:
-    """Reduce the sweep table (simulated side); run the static analyses at ``static_phis``."""
+    """Reduce the sweep table (simulated side); run the static analyses at ``static_phis``
+    (or, with ``cache_dir``, reuse those a run of the same code stored there)."""
     kpis = _kpi_table(table, phis)
     missing = {float(p) for p in phis} - set(kpis["x"])
     if kpis.empty or missing:
         raise ValueError(f"phi study: the sweep table has no runs for phi {sorted(missing)}")
     seeds = int(table["seed"].nunique())
-    return PhiStudy(_static_optima(static_phis), static_label, kpis, dynamic_optima(kpis), seeds)
+    if cache_dir is None:
+        static, reused = _static_optima(static_phis), False
+    else:
+        from hotcold.experiments.cache import cached
+
+        static, reused = cached(
+            cache_dir, "phi-static", [int(p) for p in static_phis],
+            lambda: _static_optima(static_phis),
+        )  # fmt: skip
+    return PhiStudy(static, static_label, kpis, dynamic_optima(kpis), seeds, reused)
 
 
 def _draw(study: PhiStudy, preset: str, path: Path) -> None:
@@ -253,8 +300,11 @@ def _draw(study: PhiStudy, preset: str, path: Path) -> None:
                 capsize=2,
                 label=f"σ = {series:g} dB",
             )
-            best = g.loc[g["y"].idxmin() if LOWER_IS_BETTER[kpi] else g["y"].idxmax()]
-            ax.plot([best["x"]], [best["y"]], "*", ms=13, color=color, mec="black", zorder=5)
+            near = g[g["plausible"]]
+            ax.plot(
+                near["x"], near["y"], "o", ms=9, mfc="none", mec=color, mew=1.6, zorder=5,
+                label=None if j else "φ indistinguishable from the best (95 %)",
+            )  # fmt: skip
         for phi, style, label in (
             (ex.best_phi, ":", f"static optimum (exhaustive, {ex.best_phi}°)"),
             (137, "--", "paper's choice (137°)"),
@@ -277,7 +327,8 @@ def _draw(study: PhiStudy, preset: str, path: Path) -> None:
     fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=4, frameon=False)
     fig.suptitle(
         f"Hot-Cold SWS {PHI_SWS}, moving target: simulated KPIs vs rotation angle "
-        f"(mean ± s.e. over {study.seeds} seeds; ★ best φ per σ)\n{PRESET_NAMES[preset]}",
+        f"(mean ± s.e. over {study.seeds} seeds; rings: the φ not significantly worse "
+        f"than the best, per σ)\n{PRESET_NAMES[preset]}",
         fontsize=10,
     )
     fig.tight_layout(rect=(0, 0.1, 1, 1))
@@ -309,12 +360,21 @@ def _dynamic_rows(study: PhiStudy) -> list[str]:
         nd = 2 if r.kpi == "avg_distance_m" else 1
         rows.append(
             f"| simulation, {PRESET_NAMES[r.preset]}, σ = {r.sigma_db:g} dB | "
-            f"{KPIS[r.kpi]} ({better} is better) | grid | **{r.best_phi:g}°**"
-            f"{f' (tied with {r.tied} more)' if r.tied else ''} | "
+            f"{KPIS[r.kpi]} ({better} is better) | grid | {r.best_phi:g}°"
+            f"{f' (tied with {r.tied} more)' if r.tied else ''}; indistinguishable: "
+            f"{_phi_set(r.indistinguishable)} | "
             f"{_fmt(r.best, nd)} | {_fmt(r.at_90, nd)} | {_fmt(r.at_135, nd)} | "
             f"{_fmt(r.at_137, nd)} |"
         )
     return rows
+
+
+def _phi_set(phis: Sequence[float]) -> str:
+    """A set of φ in words: ``"120°–150° (4 φ)"`` when it is a run of the grid, else listed."""
+    vals = sorted(phis)
+    if len(vals) > 4:
+        return f"{len(vals)} φ, {vals[0]:g}°–{vals[-1]:g}°"
+    return ", ".join(f"{v:g}°" for v in vals)
 
 
 def _verdict(study: PhiStudy) -> list[str]:
@@ -373,7 +433,11 @@ def _verdict(study: PhiStudy) -> list[str]:
         f"average distance is {best_phis}.{ex_line}",
         "",
         f"Over the {n} simulated (model, σ, KPI) cases, 137° is within {100 * NEAR_BEST:.0f}% "
-        f"of the best simulated φ in {near} and better than 90° in {over_90}.",
+        f"of the best simulated φ in {near}, statistically indistinguishable from the best "
+        f"(its paired interval against the best φ reaches zero; 95 % simultaneous over the "
+        f"grid) in {int(opt['137_indistinguishable'].sum())}, and better than 90° in "
+        f"{over_90}. The observed best φ of a case is one of the indistinguishable set; "
+        "among overlapping intervals it is a winner of noise, not an optimum.",
         "",
         meaning,
     ]
@@ -396,7 +460,9 @@ def _section_md(study: PhiStudy) -> str:
         f"{', '.join(f'{s:g}' for s in PHI_SIGMAS)} dB, {study.seeds} seeds per setting, φ "
         f"grid {', '.join(f'{p:g}' for p in sorted(study.kpis['x'].unique()))}°. Static "
         f"analyses at φ {study.static_phis} (exhaustive {ex.seconds:.1f} s, numerical "
-        f"{study.static[1].seconds:.1f} s; data in [phi_static.csv](figures/phi_static.csv)).",
+        f"{study.static[1].seconds:.1f} s"
+        + ("; reused from an earlier run of the same code" if study.static_reused else "")
+        + "; data in [phi_static.csv](figures/phi_static.csv)).",
         "",
         "| analysis | measure | φ | optimum | value | at 90° | at 135° | at 137° |",
         "|---|---|---|---|---|---|---|---|",
@@ -426,7 +492,11 @@ def study_grids(seeds: Sequence[int], quick: bool, cycles: int | None = None) ->
 
 
 def run_phi_study(
-    table: pd.DataFrame, fig_dir: str | Path, quick: bool, whole_range: bool | None = None
+    table: pd.DataFrame,
+    fig_dir: str | Path,
+    quick: bool,
+    whole_range: bool | None = None,
+    cache_dir: str | Path | None = None,
 ) -> tuple[PhiStudy, list[Path], str, str]:
     """Build and write the study from a sweep table that holds :func:`study_grids`' runs.
 
@@ -437,7 +507,7 @@ def run_phi_study(
     whole = (not quick) if whole_range is None else whole_range
     static = list(range(1, 360)) if whole else sorted({int(p) for p in phis if p.is_integer()})
     label = "1–359 (every whole degree)" if whole else "the simulated grid"
-    study = build_phi_study(table, phis, static, label)
+    study = build_phi_study(table, phis, static, label, cache_dir)
     paths, md, page = write_phi_study(study, fig_dir)
     return study, paths, md, page
 
@@ -452,9 +522,9 @@ def write_phi_study(study: PhiStudy, fig_dir: str | Path) -> tuple[list[Path], s
         if d.empty:
             continue
         csv = fig_dir / f"kpi_vs_phi-{preset}.csv"
-        d[["kpi", "series", "x", "y", "yerr"]].sort_values(["kpi", "series", "x"]).to_csv(
-            csv, index=False
-        )
+        d[["kpi", "series", "x", "y", "yerr", "plausible"]].sort_values(
+            ["kpi", "series", "x"]
+        ).to_csv(csv, index=False)
         png = fig_dir / f"kpi_vs_phi-{preset}.png"
         _draw(study, preset, png)
         paths += [png, png.with_suffix(".pdf"), csv]

@@ -14,9 +14,18 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hotcold.experiments.claims import LEVEL, Claim, Verdict
+from hotcold.experiments.claims import (
+    BASELINES,
+    CLAIMS,
+    CYCLES_MARGIN_SHARE,
+    DISTANCE_MARGIN_M,
+    LEVEL,
+    Claim,
+    Verdict,
+)
 from hotcold.experiments.figures import FIGURES, FigureData, model_details
 from hotcold.experiments.grid import PRESETS
+from hotcold.experiments.sequential import ALPHA
 
 __all__ = [
     "MATERIAL_DIFFERENCE",
@@ -64,6 +73,8 @@ def verdict_md(c: Claim | None) -> str:
         return f"**{c.verdict_text}**"
     if c.verdict is Verdict.UNRESOLVED or c.verdict is None:
         return f"*{c.verdict_text}*"
+    if c.verdict is Verdict.EQUIVALENT:
+        return f"_{c.verdict_text}_"
     return c.verdict_text
 
 
@@ -141,6 +152,30 @@ def _setup_lines(
     return lines
 
 
+def _looks_lines(seed_looks: Sequence[int], record: Sequence[Mapping]) -> list[str]:
+    """What the looks at the claims did: seeds, claims open, cells given more seeds."""
+    budget = seed_looks[-1]
+    if len(seed_looks) == 1:
+        return [
+            f"Claims are looked at once, at {seed_looks[0]} seeds (the budget, `--max-seeds`, "
+            "allows no further look).",
+            "",
+        ]
+    lines = [
+        f"Claims not resolved at the first look get more seeds, up to a budget of {budget} "
+        f"per cell (`--max-seeds`); looks at {', '.join(map(str, seed_looks))} seeds. "
+    ]
+    if not record:
+        lines[0] += "No further look was needed."
+    for r in record:
+        lines[0] += (
+            f"Look {r['look']} ({r['seeds']} seeds): {r['claims_open']} claims open, "
+            f"{r['cells']} cells given more seeds, {r['runs_computed']} runs simulated "
+            f"({_seconds(float(r['seconds']))}). "
+        )
+    return [lines[0].rstrip(), ""]
+
+
 def provenance_lines(
     prov: Mapping,
     rows_computed: int,
@@ -185,41 +220,159 @@ def provenance_lines(
     return lines + [""]
 
 
-def _verdict_rules() -> list[str]:
+def _verdict_rules(seed_looks: Sequence[int]) -> list[str]:
+    n_looks = len(seed_looks)
+    looks = ", ".join(map(str, seed_looks))
     return [
         "Each claim is tested on the per-seed results. Runs with the same seed share their "
         "random numbers (the same target path and fading) whatever the policy or setting, so "
         "a comparison A − B is the Student-t interval of the per-seed differences. A claim "
-        "made of k comparisons uses k simultaneous intervals (each at "
-        f"1 − {1 - LEVEL:g}/k, Bonferroni), so that all of them cover with probability at "
-        f"least {100 * LEVEL:g} %. A comparison holds when its whole interval is on the "
-        "claim's side of the criterion, does not hold when it is wholly on the other side, "
-        "and is not resolved otherwise; a claim combines its comparisons as its words say "
-        "(every, some, at least half). Claims about the best SWS hold when some named SWS is "
-        "significantly better than every other one, do not hold when every named SWS is "
-        "significantly worse than some other one, and are not resolved otherwise; the "
-        "*plausible best* are the SWS not significantly worse than the observed best "
-        "(docs/reproduce.md).",
+        "made of k comparisons is looked at up to L times, at a number of seeds fixed before "
+        f"any data is seen (here L = {n_looks}: {looks} seeds); every interval is at level "
+        f"1 − {ALPHA:g}/(k·L) (Bonferroni over the comparisons and the looks), so that with "
+        f"probability at least {100 * (1 - ALPHA):g} % every interval the claim ever shows "
+        "covers its true value, at whichever look it stopped. A claim not resolved at a look "
+        "gets more seeds at the next one, only in the cells (settings) of its comparisons not "
+        "resolved. A comparison holds when its whole interval is on the claim's side of the "
+        "criterion, does not hold when it is wholly on the other side, and is not resolved "
+        "otherwise; a claim combines its comparisons as its words say (every, some, at least "
+        "half). A claim left unresolved only by differences that are zero within a stated "
+        f"margin (±{DISTANCE_MARGIN_M:g} m of average distance, ±{100 * CYCLES_MARGIN_SHARE:g} "
+        "% of the run's cycles of cycles in range or halt; two one-sided t-tests at the "
+        "comparison's share of the error) is *equivalent within ±δ*: a tie more seeds "
+        "cannot break. Claims about the best SWS hold when some named SWS is significantly "
+        "better than every other one, do not hold when every named SWS is significantly "
+        "worse than some other one; the *plausible best* are the SWS not significantly worse "
+        "than the observed best (docs/reproduce.md).",
     ]
 
 
-def _claims_md(claims: Sequence[Claim], claims_csv: str | None) -> list[str]:
+def _cell(c: Claim | None) -> str:
+    if c is None:
+        return "n/a"
+    n = "" if c.verdict in (Verdict.UNRESOLVED, None) else f" (N = {c.seeds})"
+    return verdict_md(c) + n
+
+
+def _model_cell(by: Mapping, cid: str, preset: str, comparative: bool) -> str:
+    if not comparative:
+        return _cell(by.get((cid, preset, "")))
+    return "<br>".join(
+        f"{'eq. 1' if b == 'static_lls' else 'strongest'}: {_cell(by.get((cid, preset, b)))}"
+        for b in BASELINES
+    )
+
+
+def _ids_words(ids: Sequence[str]) -> str:
+    return ", ".join(f"[{i}](#claim-{i})" for i in ids) if ids else "none"
+
+
+def summary_lines(claims: Sequence[Claim], table: pd.DataFrame) -> list[str]:
+    """The report's opening: what holds, what does not, and why, in plain words."""
+    if not claims:
+        return []
+    first_baseline = next(iter(BASELINES))
+    strongest = list(BASELINES)[-1]
+
+    def main(c: Claim) -> bool:
+        return c.baseline in ("", first_baseline)
+
+    ref = [c for c in claims if c.preset == "reference" and main(c)]
+    by_verdict: dict[str, list[str]] = {}
+    for c in ref:
+        word = "not evaluated" if c.verdict is None else c.verdict.value
+        by_verdict.setdefault(word, []).append(c.id)
+    parts = []
+    for v in [*(x.value for x in Verdict), "not evaluated"]:
+        if v in by_verdict:
+            parts.append(f"**{v}** ({len(by_verdict[v])}): {_ids_words(by_verdict[v])}")
+    lines = [
+        "## In short",
+        "",
+        f"{len(ref)} readings of the paper's claims, judged in the reference model (the "
+        "published simulator's link budget: the model whose figures match the paper's) and, "
+        "for claims about trilateration, against the paper's own eq.-1 trilateration: "
+        + "; ".join(parts)
+        + ".",
+        "",
+    ]
+    idx = {(c.id, c.preset, c.baseline): c for c in claims}
+    flips = [
+        f"[{c.id}](#claim-{c.id}) {c.verdict_text} → {o.verdict_text}"
+        for c in ref
+        if c.baseline == first_baseline
+        and (o := idx.get((c.id, "reference", strongest))) is not None
+        and o.verdict is not c.verdict
+    ]
+    lines += [
+        "Against the project's strongest trilateration (`moving_lsq`: a least-squares fit of "
+        "the target's position and velocity over 24 readings, with probing legs) instead of "
+        "the paper's eq. 1 over three anchors: "
+        + ("; ".join(flips) if flips else "no comparative verdict changes")
+        + ". Where a verdict changes, Hot-Cold's advantage is one over the paper's baseline, "
+        "not over trilateration as such.",
+        "",
+    ]
+    model_flips = [
+        f"[{c.id}](#claim-{c.id}) {c.verdict_text} → {o.verdict_text}"
+        for c in ref
+        if (o := idx.get((c.id, "paper", c.baseline))) is not None and o.verdict is not c.verdict
+    ]
+    ranges = {
+        p: float(table.loc[table["preset"] == p, "range_m"].iloc[0])
+        for p in PRESETS
+        if (table["preset"] == p).any()
+    }
+    why = (
+        f" Why: the paper's printed equation gives a range of {ranges['paper']:.1f} m against "
+        f"{ranges['reference']:.1f} m, so in its model the arena is almost always in range "
+        "and the static control, the KPIs counted in range and the noise that matters all "
+        "differ; the paper's figures can only come from the reference budget."
+        if {"paper", "reference"} <= ranges.keys()
+        else ""
+    )
+    lines += [
+        "In the paper's printed equation (eq. 2 with Friis at 1 m) instead of the reference "
+        "model: " + ("; ".join(model_flips) if model_flips else "no verdict changes") + "." + why,
+        "",
+    ]
+    return lines
+
+
+def _claims_md(
+    claims: Sequence[Claim], claims_csv: str | None, seed_looks: Sequence[int]
+) -> list[str]:
     ids = list(dict.fromkeys(c.id for c in claims))
-    by = {(c.id, c.preset): c for c in claims}
+    by = {(c.id, c.preset, c.baseline): c for c in claims}
+    specs = {s.id: s for s in CLAIMS}
+    first = next(iter(BASELINES))
+
+    def any_of(cid: str) -> Claim:
+        return next(c for c in claims if c.id == cid)
+
     lines = [
         "## Claims",
         "",
-        "| claim | the paper says | criterion | reference model | paper's equation |",
-        "|---|---|---|---|---|",
+        "Claims about trilateration are judged twice: against the paper's eq.-1 "
+        "trilateration (`static_lls`, *eq. 1*) and against the project's strongest "
+        "(`moving_lsq`, *strongest*, the one the figures draw as *trilateration*).",
+        "",
+        "| claim | the paper says | figure | criterion | reference model | paper's equation "
+        "| estimate, reference model |",
+        "|---|---|---|---|---|---|---|",
     ]
     for cid in ids:
-        c = by.get((cid, "reference")) or by.get((cid, "paper"))
-        assert c is not None
+        c = any_of(cid)
+        comparative = specs[cid].comparative if cid in specs else bool(c.baseline)
+        reading = f" (reading: {c.reading})" if c.reading else ""
+        est = by.get((cid, "reference", first if comparative else ""))
+        est_text = f"{est.key} (N = {est.seeds})" if est is not None and est.key else "–"
         lines.append(
-            f"| [{cid}](#claim-{cid}) | {c.paper} | {c.criterion} | "
-            f"{verdict_md(by.get((cid, 'reference')))} | {verdict_md(by.get((cid, 'paper')))} |"
+            f"| [{cid}](#claim-{cid}) | {c.paper}{reading} | [{c.figure}](#{c.figure}) | "
+            f"{c.criterion} | {_model_cell(by, cid, 'reference', comparative)} | "
+            f"{_model_cell(by, cid, 'paper', comparative)} | {est_text} |"
         )
-    lines += [""] + _verdict_rules() + [""]
+    lines += [""] + _verdict_rules(seed_looks) + [""]
     if claims_csv:
         lines += [
             f"Every comparison of every claim, with its interval and verdict: "
@@ -228,15 +381,18 @@ def _claims_md(claims: Sequence[Claim], claims_csv: str | None) -> list[str]:
         ]
     lines += ["### What was measured", ""]
     for cid in ids:
-        c = by.get((cid, "reference")) or by.get((cid, "paper"))
+        c = any_of(cid)
+        reading = f" (reading: {c.reading})" if c.reading else ""
         lines.append(
-            f'- <a id="claim-{cid}"></a>**{cid}** ([{c.figure}](#{c.figure})): {c.paper}. '
-            f"Criterion: {c.criterion}."
+            f'- <a id="claim-{cid}"></a>**{cid}** ([{c.figure}](#{c.figure})): {c.paper}'
+            f"{reading}. Criterion: {c.criterion}."
         )
         for preset in PRESETS:
-            o = by.get((cid, preset))
-            if o is not None:
-                lines.append(f"  - {_PRESET_NAMES[preset]}: {verdict_md(o)}. {o.measured}.")
+            for o in (x for x in claims if x.id == cid and x.preset == preset):
+                against = f", against {BASELINES[o.baseline]}" if o.baseline else ""
+                lines.append(
+                    f"  - {_PRESET_NAMES[preset]}{against}: {verdict_md(o)}. {o.measured}."
+                )
     return lines + [""]
 
 
@@ -256,7 +412,8 @@ def _details(f: FigureData) -> str:
 
 
 def _figures_md(sections: Sequence[_Section], claims: Sequence[Claim]) -> list[str]:
-    by = {(c.id, c.preset): c for c in claims}
+    first = next(iter(BASELINES))
+    by = {(c.id, c.preset): c for c in claims if c.baseline in ("", first)}
     lines = ["## Figures", ""]
     for s in sections:
         lines += [f'<a id="{s.name}"></a>', "", f"### {s.title}", "", s.caption, ""]
@@ -279,8 +436,9 @@ def _figures_md(sections: Sequence[_Section], claims: Sequence[Claim]) -> list[s
         lines += ["</div>", ""]
         for cid in s.claims:
             r, p = by.get((cid, "reference")), by.get((cid, "paper"))
+            vs = " (against eq.-1 trilateration)" if r is not None and r.baseline else ""
             lines.append(
-                f"- [{cid}](#claim-{cid}): reference model {verdict_md(r)}"
+                f"- [{cid}](#claim-{cid}){vs}: reference model {verdict_md(r)}"
                 + (f" ({r.key})" if r is not None and r.key else "")
                 + f"; paper's equation {verdict_md(p)}"
                 + (f" ({p.key})" if p is not None and p.key else "")
@@ -341,12 +499,17 @@ def report_markdown(
     appendix: Sequence[str] = (),
     partial: Sequence[str] | None = None,
     claims_csv: str | None = None,
+    seed_looks: Sequence[int] | None = None,
+    look_record: Sequence[Mapping] = (),
 ) -> str:
     """The whole report as Markdown."""
+    seed_looks = list(seed_looks or [len(seeds)])
     lines = [f"# {TITLE}", ""]
+    lines += summary_lines(claims, table)
     lines += _setup_lines(table, seeds, rows_computed, rows_reused, partial) + [""]
+    lines += _looks_lines(seed_looks, look_record)
     if claims:
-        lines += _claims_md(claims, claims_csv)
+        lines += _claims_md(claims, claims_csv, seed_looks)
     lines += _figures_md(_sections(figs, claims), claims)
     lines += [md.rstrip() + "\n" for md in appendix]
     lines += provenance_lines(provenance, rows_computed, rows_reused, timings, earlier)

@@ -19,13 +19,16 @@ import json
 import shlex
 import sys
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
 
+import pandas as pd
+
 from hotcold.errors import ConfigError
-from hotcold.experiments.claims import Claim, comparisons_table, evaluate_claims
+from hotcold.experiments.cache import cached
+from hotcold.experiments.claims import Claim, Verdict, comparisons_table, evaluate_claims
 from hotcold.experiments.figures import (
     EKF_SIGMAS,
     EKF_SWS,
@@ -39,9 +42,10 @@ from hotcold.experiments.figures import (
     build_figures,
     render,
 )
-from hotcold.experiments.grid import PRESETS, Grid, expand
+from hotcold.experiments.grid import PRESETS, Grid, Point, expand
 from hotcold.experiments.phi_study import PhiStudy, run_phi_study, study_grids
 from hotcold.experiments.report import write_report
+from hotcold.experiments.sequential import check_budget, looks
 from hotcold.experiments.sweep import run_sweep
 from hotcold.experiments.trilateration_study import run_study as run_trilateration_study
 from hotcold.provenance import provenance
@@ -51,6 +55,7 @@ __all__ = [
     "QUICK_SEEDS",
     "ReproduceResult",
     "check_figures",
+    "default_budget",
     "reproduce",
     "reproduce_grids",
 ]
@@ -59,6 +64,9 @@ __all__ = [
 QUICK_SEEDS = 5
 #: seeds of the trilateration design-space study in a full run (it scans ~60 settings)
 TRILATERATION_SEEDS = 20
+#: the default budget of seeds per deciding cell, as a multiple of the first look's seeds
+#: (``--quick``: no further look)
+BUDGET_FACTOR = 8
 #: every figure ``--figure`` can name: the section 5.1 figures and the two studies
 ALL_FIGURES = (*FIGURES, "kpi_vs_phi", "trilateration-scan")
 LOG = "provenance.jsonl"
@@ -81,6 +89,8 @@ class ReproduceResult:
     rows_reused: int = 0
     timings: dict[str, float] = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
+    #: the looks at the claims: seeds, claims still open before it, cells given more seeds
+    looks: list[dict] = field(default_factory=list)
 
 
 def reproduce_grids(
@@ -94,6 +104,13 @@ def reproduce_grids(
         Grid(policy=["hotcold"], sws=list(SWS_ALL), sigma_db=sig, **common),
         # trilateration and the static control vs σ
         Grid(policy=["trilateration", "static"], sigma_db=sig, **common),
+        # the paper's own baseline: eq. 1 trilateration (the zig-zag design) vs σ
+        Grid(
+            policy=["trilateration"],
+            sigma_db=sig,
+            overrides={"policy": {"name": "trilateration", "design": "static_lls"}},
+            **common,
+        ),
         # robot speed at σ = 2
         Grid(
             policy=["hotcold", "trilateration", "static"],
@@ -150,11 +167,77 @@ def _earlier(out_dir: Path) -> list[dict]:
     return out
 
 
+def default_budget(seeds: int, quick: bool) -> int:
+    """The seeds a deciding cell may get at most: ``BUDGET_FACTOR`` × the first look's
+    (``--quick``: the first look's own, so no further look)."""
+    return seeds if quick else BUDGET_FACTOR * seeds
+
+
+def _decide(
+    claims: list[Claim],
+    points: list[Point],
+    seed_looks: Sequence[int],
+    run_more: Callable[[list[Point]], pd.DataFrame],
+    names: Sequence[str] | None,
+) -> tuple[list[Claim], pd.DataFrame | None, list[dict]]:
+    """Look again at the claims not resolved, each time with more seeds in the cells that
+    decide them (the settings of their comparisons not resolved), until every claim is
+    decided or the looks are spent. Returns the claims, the last table (None if no look was
+    needed) and one record per look."""
+    by_key = {p.key: p for p in points}
+    extended: dict[str, int] = {}
+    table = None
+    rows_before = sum(len(p.seeds) for p in points)
+    record = []
+    n_looks = len(seed_looks)
+    for j, n in enumerate(seed_looks[1:], start=2):
+        open_ = [c for c in claims if c.verdict is Verdict.UNRESOLVED]
+        keys = set().union(*(c.deciding_keys for c in open_)) & by_key.keys() if open_ else set()
+        if not keys:
+            break
+        for k in keys:
+            extended[k] = n
+        more = [
+            replace(p, seeds=tuple(range(1, extended[p.key] + 1))) if p.key in extended else p
+            for p in points
+        ]
+        t0 = time.perf_counter()
+        table = run_more(more)
+        rows_before_look, rows_before = rows_before, len(table)
+        redo = {(c.preset, c.id, c.baseline) for c in open_}
+        new: dict[tuple[str, str, str], Claim] = {}
+        for preset in PRESETS:
+            only = {(i, b) for pr, i, b in redo if pr == preset}
+            for c in evaluate_claims(
+                table, preset, names, n_looks=n_looks, budget_spent=j == n_looks, only=only
+            ):
+                new[(c.preset, c.id, c.baseline)] = c
+        claims = [new.get((c.preset, c.id, c.baseline), c) for c in claims]
+        record.append(
+            {
+                "look": j,
+                "seeds": n,
+                "claims_open": len(open_),
+                "cells": len(keys),
+                "runs_computed": int(table.attrs.get("runs_computed", 0)),
+                # found in the parts of an earlier invocation (not those of the look before)
+                "runs_reused": int(table.attrs.get("runs_reused", 0)) - rows_before_look,
+                "seconds": time.perf_counter() - t0,
+            }
+        )
+    # a claim left open because no cell of it can take more seeds has spent its budget too
+    claims = [
+        replace(c, budget_spent=True) if c.verdict is Verdict.UNRESOLVED else c for c in claims
+    ]
+    return claims, table, record
+
+
 def reproduce(
     out_dir: str | Path,
     *,
     seeds: int = 50,
     quick: bool = False,
+    max_seeds: int | None = None,
     scheduler: str | None = None,
     workers: int = 2,
     progress: bool = True,
@@ -165,6 +248,8 @@ def reproduce(
 ) -> ReproduceResult:
     """Run the sweep (resumable) and write the figures, their CSVs and the report.
 
+    ``max_seeds``: the budget of seeds per cell for deciding the claims not resolved at the
+    first look (default :func:`default_budget`); see :mod:`hotcold.experiments.sequential`.
     ``phi_whole_range``: run the static φ analyses of the φ study at every whole degree
     (default: unless ``quick``), see :mod:`hotcold.experiments.phi_study`. ``figures``:
     redraw only these (names of :data:`ALL_FIGURES`) and test only their claims; the report
@@ -176,22 +261,31 @@ def reproduce(
     timings: dict[str, float] = {}
     out_dir = Path(out_dir)
     n = QUICK_SEEDS if quick else seeds
+    try:
+        budget = check_budget(n, default_budget(n, quick) if max_seeds is None else max_seeds)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    seed_looks = looks(n, budget)
     seed_list = list(range(1, n + 1))
     grids = reproduce_grids(seed_list, cycles=cycles) + study_grids(seed_list, quick, cycles)
     points = expand(grids)
     sweep_out = out_dir / "sweep.parquet"
-    table = run_sweep(
-        points,
-        sweep_out,
-        scheduler=scheduler,
-        workers=workers,
-        seed_block=max(1, -(-n // 4)),
-        progress=progress,
-        description="reproduce",
-    )
+
+    def sweep(pts: Sequence[Point], description: str = "reproduce") -> pd.DataFrame:
+        return run_sweep(
+            pts,
+            sweep_out,
+            scheduler=scheduler,
+            workers=workers,
+            seed_block=max(1, -(-n // 4)),
+            progress=progress,
+            description=description,
+        )
+
+    full = sweep(points)
     timings["sweep"] = time.perf_counter() - t0
-    reused = table.attrs["runs_reused"]
-    computed = table.attrs["runs_computed"]
+    reused = full.attrs["runs_reused"]
+    computed = full.attrs["runs_computed"]
 
     t1 = time.perf_counter()
     wanted = [f for f in FIGURES if names is None or f in names]
@@ -200,29 +294,56 @@ def reproduce(
     claims: list[Claim] = []
     fig_dir = out_dir / "figures"
     for preset in PRESETS:
-        these = build_figures(table, preset, wanted)
+        these = build_figures(full, preset, wanted)
         for f in these:
             pngs.append(render(f, fig_dir)[0])
         figs.extend(these)
         if wanted:
-            claims.extend(evaluate_claims(table, preset, wanted))
+            claims.extend(
+                evaluate_claims(
+                    full, preset, wanted, n_looks=len(seed_looks), budget_spent=len(seed_looks) == 1
+                )
+            )
     timings["figures and claims"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    claims, _, look_record = _decide(
+        claims, points, seed_looks, lambda pts: sweep(pts, "more seeds"), wanted
+    )
+    if look_record:
+        timings["more seeds"] = time.perf_counter() - t1
+        computed += sum(r["runs_computed"] for r in look_record)
+        reused += sum(r["runs_reused"] for r in look_record)
     appendix: list[str] = []
     phi = None
+    cache_dir = out_dir / ".cache"
     if names is None or "kpi_vs_phi" in names:
         t1 = time.perf_counter()
-        phi, phi_files, phi_md, _ = run_phi_study(table, fig_dir, quick, phi_whole_range)
+        phi, phi_files, phi_md, _ = run_phi_study(
+            full, fig_dir, quick, phi_whole_range, cache_dir=cache_dir
+        )
         pngs += [p for p in phi_files if p.suffix == ".png"]
         appendix.append(phi_md)
         timings["φ study"] = time.perf_counter() - t1
     if names is None or "trilateration-scan" in names:
         t1 = time.perf_counter()
         tri_seeds = seed_list[: QUICK_SEEDS if quick else TRILATERATION_SEEDS]
-        appendix.append(
-            run_trilateration_study(
+        scan_files = [fig_dir / f"trilateration-{x}" for x in ("scan.png", "scan.csv", "sigma.csv")]
+        if not all(f.exists() for f in scan_files):
+            (cache_dir / "trilateration-study.pkl").unlink(missing_ok=True)
+        tri_md, tri_reused = cached(
+            cache_dir,
+            "trilateration-study",
+            {"seeds": tri_seeds, "cycles": cycles or 2000},
+            lambda: run_trilateration_study(
                 fig_dir, tri_seeds, cycles or 2000, figure_href="figures/trilateration-scan.png"
-            )
+            ),
         )
+        if tri_reused:
+            tri_md += (
+                "\n\n(The study was reused from an earlier run of the same code with the "
+                "same seeds and cycles.)\n"
+            )
+        appendix.append(tri_md)
         pngs.append(fig_dir / "trilateration-scan.png")
         timings["trilateration study"] = time.perf_counter() - t1
     stem = "report" if names is None else "report-figures"
@@ -235,7 +356,7 @@ def reproduce(
         out_dir,
         figs,
         claims,
-        table,
+        full,
         stem=stem,
         claims_csv=claims_csv,
         seeds=seed_list,
@@ -246,6 +367,8 @@ def reproduce(
         earlier=earlier,
         appendix=appendix,
         partial=names,
+        seed_looks=seed_looks,
+        look_record=look_record,
     )
     entry = {
         "time": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -253,6 +376,7 @@ def reproduce(
         "rows_computed": computed,
         "rows_reused": reused,
         "figures": list(names) if names else "all",
+        "looks": list(seed_looks),
     }
     with open(out_dir / LOG, "a", encoding="utf-8") as fh:
         fh.write(json.dumps(entry, ensure_ascii=False) + "\n")
@@ -263,11 +387,12 @@ def reproduce(
         claims,
         md,
         html,
-        len(table),
+        len(full),
         seconds,
         phi,
         computed,
         reused,
         timings,
         prov,
+        look_record,
     )
