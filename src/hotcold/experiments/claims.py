@@ -392,6 +392,19 @@ def _mean_of(parts: list[pd.Series]) -> pd.Series:
     stacked = np.vstack(
         [p.to_numpy() if p.index.equals(idx) else p.loc[idx].to_numpy() for p in parts]
     )
+    return _with_keys(pd.Series(stacked.mean(axis=0), index=idx), _keys(*parts))
+
+
+def _sigmas(t: pd.DataFrame) -> list[float]:
+    return [s for s in SIGMAS if (np.isclose(t["sigma_db"].astype(float), s)).any()]
+
+
+def _sigma_avg(t: pd.DataFrame, kpi: str, sws: int) -> pd.Series:
+    """Per seed, the mean over σ of ``kpi`` at one SWS (what the diff figures rank)."""
+    sig = _sigmas(t)
+    if not sig:
+        raise KeyError("no σ")
+    return _mean_of([_hc(t, kpi, sws, s) for s in sig])
 
 
 BELOW, ABOVE = (-INF, 0.0), (0.0, INF)
