@@ -13,6 +13,7 @@ import pytest
 from scipy import stats
 
 from hotcold.experiments.claims import (
+    BASELINES,
     Verdict,
     all_of,
     any_of,
@@ -22,39 +23,61 @@ from hotcold.experiments.claims import (
 )
 from hotcold.experiments.figures import SIGMAS, SPEEDS, SWS_ALL
 
-H, F, U = Verdict.HOLDS, Verdict.FAILS, Verdict.UNRESOLVED
+H, F, U, E = Verdict.HOLDS, Verdict.FAILS, Verdict.UNRESOLVED, Verdict.EQUIVALENT
+CYCLES = 2000
 KPIS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 
 
-def table(effect, seeds: int = 12, noise: float = 0.2, shared: float = 40.0) -> pd.DataFrame:
-    """``effect(policy, sws, sigma, speed, kpi)`` + a shared per-seed offset + noise."""
-    rng = np.random.default_rng(7)
-    settings = [("hotcold", w, s, 7.2) for w in SWS_ALL for s in SIGMAS]
-    settings += [("hotcold", w, 2.0, v) for w in SWS_ALL for v in SPEEDS if v != 7.2]
-    settings += [(p, 4, s, 7.2) for p in ("trilateration", "static") for s in SIGMAS]
+def table(
+    effect,
+    seeds: int = 12,
+    noise: float = 0.2,
+    shared: float = 40.0,
+    eq1_shift: float = 0.0,
+    first_seed: int = 1,
+) -> pd.DataFrame:
+    """``effect(policy, sws, sigma, speed, kpi)`` + a shared per-seed offset + noise; the
+    trilateration rows twice, once per design, the eq.-1 design's shifted by ``eq1_shift``."""
+    rng = np.random.default_rng(7 + first_seed)
+    settings = [("hotcold", w, s, 7.2, None) for w in SWS_ALL for s in SIGMAS]
+    settings += [("hotcold", w, 2.0, v, None) for w in SWS_ALL for v in SPEEDS if v != 7.2]
+    settings += [("static", 4, s, 7.2, None) for s in SIGMAS]
+    settings += [("trilateration", 4, s, 7.2, d) for d in BASELINES for s in SIGMAS]
     rows = []
-    for seed in range(1, seeds + 1):
+    for seed in range(first_seed, first_seed + seeds):
         offset = shared * rng.standard_normal()
-        for policy, sws, sigma, speed in settings:
+        for policy, sws, sigma, speed, design in settings:
             row = {
                 "preset": "reference",
                 "policy": policy,
+                "design": design,
                 "estimator": "mean",
                 "sws": sws,
                 "sigma_db": sigma,
                 "robot_speed_kmh": speed,
                 "phi_deg": 137.0,
+                "cycles": CYCLES,
                 "seed": seed,
+                "point_key": f"{policy}-{design}-{sws}-{sigma:g}-{speed:g}",
             }
             for kpi in KPIS:
                 base = effect(policy, sws, sigma, speed, kpi)
+                base += eq1_shift if design == "static_lls" else 0.0
                 row[kpi] = base + offset + noise * rng.standard_normal()
             rows.append(row)
     return pd.DataFrame(rows)
 
 
-def verdict(t: pd.DataFrame, claim: str) -> Verdict | None:
-    return next(c for c in evaluate_claims(t, "reference") if c.id == claim).verdict
+def claim(t: pd.DataFrame, claim_id: str, baseline: str = "static_lls", **kw):
+    return next(
+        c
+        for c in evaluate_claims(t, "reference", **kw)
+        if c.id == claim_id and c.baseline in ("", baseline)
+    )
+
+
+def verdict(t: pd.DataFrame, claim_id: str, baseline: str = "static_lls") -> Verdict | None:
+    return claim(t, claim_id, baseline).verdict
 
 
 def test_paired_interval_is_the_t_interval() -> None:
