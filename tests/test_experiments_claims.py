@@ -207,3 +207,96 @@ def test_missing_data_is_not_evaluated() -> None:
     empty = evaluate_claims(t.iloc[:0], "reference", ["avg_distance_vs_sigma"])
     assert {c.figure for c in empty} == {"avg_distance_vs_sigma"}
     assert all(c.verdict is None for c in empty)
+
+
+def test_a_tie_is_equivalent_not_unresolved() -> None:
+    """SWS 1, 2 and 3 tie in cycles in halt (the rest worse): the best-in-3–6 claim cannot
+    be decided by seeds, and with enough seeds it is equivalent within the margin."""
+
+    def effect(policy, sws, sigma, speed, kpi):
+        if kpi != "cycles_in_halt":
+            return 0.0
+        return 160.0 if sws <= 3 else 100.0
+
+    c = claim(table(effect, seeds=40, noise=2.0), "sws-halt")
+    assert c.verdict is E and c.verdict_text == "equivalent within ±10 cycles"
+    assert {k.label for k in c.comparisons if k.equivalent} >= {"SWS 3 − SWS 1", "SWS 3 − SWS 2"}
+
+    # a real gap of 30 cycles is no tie: SWS 1 is better, the claim does not hold
+    def gap(policy, sws, sigma, speed, kpi):
+        return (
+            (190.0 if sws == 1 else 160.0 if sws <= 3 else 100.0)
+            if kpi == "cycles_in_halt"
+            else 0.0
+        )
+
+    assert verdict(table(gap, seeds=40, noise=2.0), "sws-halt") is F
+    # too few seeds and too much noise: neither decided nor shown equivalent
+    few = claim(table(effect, seeds=4, noise=20.0), "sws-halt")
+    assert few.verdict is U and few.verdict_text == "not resolved at 4 seeds (budget spent)"
+
+
+def test_comparative_claims_are_judged_against_each_baseline() -> None:
+    """Hot-Cold 20 m, the strongest trilateration 10 m, the eq.-1 design 30 m further."""
+
+    def effect(policy, sws, sigma, speed, kpi):
+        return {"hotcold": 20.0, "trilateration": 10.0, "static": 30.0}[policy]
+
+    t = table(effect, noise=1.0, eq1_shift=30.0)
+    by = {c.baseline: c for c in evaluate_claims(t, "reference") if c.id == "beats-tri-distance"}
+    assert set(by) == set(BASELINES)
+    assert by["static_lls"].verdict is H and by["moving_lsq"].verdict is F
+    # a claim without trilateration is judged once
+    assert [c.baseline for c in evaluate_claims(t, "reference") if c.id == "control-30m"] == [""]
+
+
+def test_deciding_keys_are_the_cells_of_open_comparisons() -> None:
+    """Only the settings of the comparisons not resolved are offered more seeds."""
+
+    def effect(policy, sws, sigma, speed, kpi):  # SWS 3 and 4 tie at the top, 7 far behind
+        return 20.0 + (0.0 if sws in (3, 4) else 5.0 * abs(sws - 3)) if policy == "hotcold" else 30
+
+    c = claim(table(effect, noise=1.0, seeds=6), "speed-sws3-of-3-7")
+    assert c.verdict is U
+    open_ = [k for k in c.comparisons if k.verdict is U]
+    assert open_ and all("SWS 4" in k.label for k in open_)
+    assert c.deciding_keys == {"hotcold-None-3-2-18", "hotcold-None-4-2-18"}
+
+
+def test_the_speed_claim_has_one_row_per_reading() -> None:
+    """SWS 2 is best over 1–10, SWS 3 best over 3–7: the two readings disagree."""
+
+    def effect(policy, sws, sigma, speed, kpi):
+        return 10.0 + (abs(sws - 2) if speed == 18.0 else 0.0)
+
+    t = table(effect)
+    assert verdict(t, "speed-sws3") is F and verdict(t, "speed-sws3-of-3-7") is H
+
+
+def test_lower_noise_shorter_and_too_fast() -> None:
+    def monotone(policy, sws, sigma, speed, kpi):
+        return 10.0 + 3.0 * sigma + (5.0 if speed == 18.0 else 0.0)
+
+    t = table(monotone)
+    assert verdict(t, "lower-noise-shorter") is H
+    assert verdict(t, "speed-too-fast") is H and verdict(t, "speed-too-fast-3-7") is H
+
+    def dip(policy, sws, sigma, speed, kpi):  # distance drops from σ = 3 to 4; 18 km/h best
+        return 10.0 + 3.0 * sigma - (8.0 if sigma >= 4 else 0.0) - (5.0 if speed == 18.0 else 0)
+
+    t = table(dip)
+    assert verdict(t, "lower-noise-shorter") is F and verdict(t, "speed-too-fast") is F
+
+
+def test_all_in_range_at_sigma_zero() -> None:
+    def effect(short: float):
+        def f(policy, sws, sigma, speed, kpi):
+            if kpi != "cycles_in_range":
+                return 0.0
+            return CYCLES - (short if (policy, sws) == ("hotcold", 7) else 0.0)
+
+        return f
+
+    # no shared offset: the share itself is measured, not a difference
+    assert verdict(table(effect(0.0), shared=0.0, noise=1.0), "all-in-range-sigma0") is H
+    assert verdict(table(effect(300.0), shared=0.0, noise=1.0), "all-in-range-sigma0") is F
