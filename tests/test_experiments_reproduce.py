@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from hotcold import __version__
 from hotcold.cli import app
-from hotcold.experiments.claims import CLAIMS, Verdict
+from hotcold.experiments.claims import BASELINES, CLAIMS, Verdict
 from hotcold.experiments.figures import (
     EKF_SIGMAS,
     FIGURES,
@@ -28,8 +28,12 @@ from hotcold.experiments.figures import (
 )
 from hotcold.experiments.grid import PRESETS
 from hotcold.experiments.reproduce import reproduce
+from hotcold.experiments.sweep import parts_dir, read_parts
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+VERDICT_WORDS = re.compile(
+    r"holds|does not hold|equivalent within ±[\d.]+ \w+|not resolved at [24] seeds \(budget spent\)"
+)
 
 
 @pytest.fixture(scope="module")
@@ -39,6 +43,7 @@ def run(tmp_path_factory: pytest.TempPathFactory):
     return reproduce(
         out,
         seeds=2,
+        max_seeds=4,
         cycles=300,
         workers=0,
         progress=False,
@@ -54,6 +59,7 @@ def rerun(run):
     again = reproduce(
         run.out_dir,
         seeds=2,
+        max_seeds=4,
         cycles=300,
         workers=0,
         progress=False,
@@ -93,6 +99,7 @@ def test_figures_have_the_expected_series(run) -> None:
         d = _series(run, name)
         expected = {f"Hot-Cold SWS {w}" for w in SWS_COMPARE} | {
             "trilateration",
+            "trilateration, eq. 1",
             "control (static)",
         }
         assert set(d.series) == expected
@@ -112,7 +119,8 @@ def test_figures_have_the_expected_series(run) -> None:
 def test_plotted_values_are_seed_means_at_the_papers_phi(run) -> None:
     """The φ study's runs (SWS 4 at other φ) must not leak into the SWS figures."""
     table = pd.read_parquet(run.out_dir / "sweep.parquet")
-    ref = table[(table.preset == "reference") & (table.robot_speed_kmh == 7.2)]
+    # the figures are the first look's: seeds 1 and 2, whatever the looks added
+    ref = table[(table.preset == "reference") & (table.robot_speed_kmh == 7.2) & (table.seed <= 2)]
     assert (ref.phi_deg != 137.0).any()  # the φ study is in the same table
     d = _series(run, "avg_distance_vs_sigma")
     for series, rows in (
@@ -179,11 +187,19 @@ def test_report_lists_every_figure_and_claim(run) -> None:
         assert spec.id in md and spec.paper in md
         assert f'id="claim-{spec.id}"' in page
     assert {c.id for c in run.claims if c.preset == "reference"} == {s.id for s in CLAIMS}
+    # a claim about trilateration is judged against both designs, in both models
+    for spec in CLAIMS:
+        got = {(c.preset, c.baseline) for c in run.claims if c.id == spec.id}
+        bases = set(BASELINES) if spec.comparative else {""}
+        assert got == {(p, b) for p in PRESETS for b in bases}
     assert all(c.verdict is not None for c in run.claims)
-    # two seeds cannot resolve much; every verdict is one of the three, spelled out
-    words = {"holds", "does not hold", "not resolved at 2 seeds"}
-    assert {c.verdict_text for c in run.claims} <= words
-    assert "| claim | the paper says | criterion | reference model | paper's equation |" in md
+    # few seeds cannot resolve much; every verdict is one of the four, spelled out
+    assert all(VERDICT_WORDS.fullmatch(c.verdict_text) for c in run.claims)
+    assert (
+        "| claim | the paper says | figure | criterion | reference model | paper's equation "
+        "| estimate, reference model |" in md
+    )
+    assert md.index("## In short") < md.index("## Claims")
     assert page.startswith("<!DOCTYPE html>") and page.rstrip().endswith("</html>")
 
 
@@ -199,10 +215,13 @@ def test_report_reads_cleanly(run) -> None:
     assert "**" not in page and "*reference model*" not in page and "](" not in page
     assert "<table>" in page and "<strong>" in page and "<em>not resolved" in page
     # the claims table has short verdict cells; the measurements are in the prose below it
-    table = md.split("## Claims", 1)[1].split("\n\n", 2)[1]
+    table = md.split("## Claims", 1)[1].split("\n\n", 3)[2]
     for row in table.splitlines()[2:]:
         cells = [c.strip() for c in row.strip("|").split("|")]
-        assert cells[3].strip("*") in {"holds", "does not hold", "not resolved at 2 seeds"}
+        for cell in cells[4:6]:  # the two models' verdicts, one per baseline where compared
+            for part in cell.split("<br>"):
+                word = part.split(": ", 1)[-1].split(" (N = ")[0].strip("*_")
+                assert VERDICT_WORDS.fullmatch(word), cell
     comparisons = pd.read_csv(run.out_dir / "claims.csv")
     assert set(comparisons.claim) == {s.id for s in CLAIMS}
     assert (comparisons.lo <= comparisons["mean"]).all()
@@ -216,26 +235,29 @@ def test_report_records_provenance(run) -> None:
         assert f"| {key} |" in md
     assert "`hotcold reproduce --seeds 2`" in md
     assert f"{run.rows_computed} runs simulated in the sweep" in md
-    assert run.rows_computed == run.rows and run.rows_reused == 0
-    assert set(run.timings) == {"sweep", "figures and claims", "φ study", "trilateration study"}
+    more = sum(r["runs_computed"] for r in run.looks)
+    assert run.rows_computed == run.rows + more and run.rows_reused == 0
+    assert set(run.timings) == {
+        "sweep", "figures and claims", "more seeds", "φ study", "trilateration study"
+    }  # fmt: skip
     log = [json.loads(x) for x in (run.out_dir / "provenance.jsonl").read_text().splitlines()]
-    assert log[0]["rows_computed"] == run.rows and log[0]["hotcold"] == __version__
+    assert log[0]["rows_computed"] == run.rows_computed and log[0]["hotcold"] == __version__
     assert log[0]["compute_seconds"] == pytest.approx(run.seconds, abs=0.01)
 
 
 def test_rerun_with_figure_reuses_and_says_so(run, rerun) -> None:
     again, before = rerun
-    assert again.rows_computed == 0 and again.rows_reused == run.rows
+    assert again.rows_computed == 0 and again.rows_reused >= run.rows
     assert again.report_md.name == "report-figures.md"
     assert run.report_md.read_text() == before  # the whole report is left alone
     assert {f.name for f in again.figures} == {"avg_distance_vs_sigma"}
     assert {c.figure for c in again.claims} == {"avg_distance_vs_sigma"}
-    assert set(again.timings) == {"sweep", "figures and claims"}
+    assert set(again.timings) <= {"sweep", "figures and claims", "more seeds"}
     md = again.report_md.read_text()
     assert "Partial report" in md and "`avg_distance_vs_sigma`" in md
-    assert "0 runs simulated in the sweep" in md and f"{run.rows} runs were reused" in md
+    assert "0 runs simulated in the sweep" in md and f"{again.rows_reused} runs were reused" in md
     # which earlier invocation computed the reused runs
-    assert f"{run.rows} runs by hotcold {__version__}" in md
+    assert f"{run.rows_computed} runs by hotcold {__version__}" in md
     assert "diff_avg_distance" not in md.split("## Figures", 1)[1].split("## Provenance")[0]
 
 
@@ -253,20 +275,22 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
             "--workers",
             "0",
             "--no-progress",
+            "--max-seeds",
+            "1",
             "--figure",
             "ekf_correct_vs_r",
         ],
     )
     assert r.exit_code == 0, r.output
     assert (
-        "claims in the reference model:" in r.output and (tmp_path / "report-figures.html").exists()
+        "claims in the reference model" in r.output and (tmp_path / "report-figures.html").exists()
     )
-    m = re.search(r"(\d+) claims in the reference model: (.*?); report", r.output)
+    m = re.search(r"(\d+) claims in the reference model \(.*?\): (.*?); report", r.output)
     parts = [p.split(" ", 1) for p in m.group(2).split(", ")]
     assert sum(int(n) for n, _ in parts) == int(m.group(1))
     for n, verdict in parts:  # "1 holds", "2 hold", "1 does not hold", "3 do not hold"
-        singular = {"holds", "does not hold", "not resolved", "not evaluated"}
-        plural = {"hold", "do not hold", "not resolved", "not evaluated"}
+        singular = {"holds", "does not hold", "equivalent", "not resolved", "not evaluated"}
+        plural = {"hold", "do not hold", "equivalent", "not resolved", "not evaluated"}
         assert verdict in (singular if n == "1" else plural), m.group(0)
     assert not (tmp_path / "report.md").exists()
     assert (tmp_path / "figures" / "ekf_correct_vs_r-paper.pdf").exists()
@@ -274,7 +298,7 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
     assert np.isfinite(pd.read_parquet(tmp_path / "sweep.parquet").avg_distance_m).all()
     md = (tmp_path / "report-figures.md").read_text()
     # one seed gives no interval: the EKF claim cannot be resolved, in either model
-    assert md.count("not resolved at 1 seed*") >= 2
+    assert md.count("not resolved at 1 seed (budget spent)*") >= 2
 
 
 def test_cli_rejects_an_unknown_figure(tmp_path: Path) -> None:
@@ -297,4 +321,46 @@ def test_verdict_counts_agree_in_number_and_keep_their_order() -> None:
 
 
 def test_verdict_enum_is_the_report_vocabulary() -> None:
-    assert [v.value for v in Verdict] == ["holds", "does not hold", "not resolved"]
+    assert [v.value for v in Verdict] == ["holds", "does not hold", "equivalent", "not resolved"]
+
+
+def test_cli_rejects_a_budget_below_the_first_look(tmp_path: Path) -> None:
+    r = CliRunner().invoke(app, ["reproduce", "--out", str(tmp_path), "--seeds", "10",
+                                 "--max-seeds", "4"])  # fmt: skip
+    assert r.exit_code == 2
+    assert "--max-seeds" in r.output and "below the first look's 10 seeds" in r.output
+    assert not (tmp_path / "sweep.parquet").exists()
+
+
+def test_looks_add_seeds_only_in_deciding_cells(run) -> None:
+    """The looks at 2 and 4 seeds: the cells given more seeds are those of open claims,
+    the figures keep the first look's seeds, the claims say how many they used."""
+    # every run computed so far (a later --figure run rewrites sweep.parquet with its own)
+    table = read_parts(parts_dir(run.out_dir / "sweep.parquet"))
+    per_cell = table.groupby("point_key").seed.nunique()
+    assert set(per_cell) <= {2, 4}
+    assert len(run.looks) == 1 and (per_cell == 4).sum() == run.looks[0]["cells"]
+    assert (per_cell == 2).any()  # not every cell: only the deciding ones
+    assert all(c.seeds in (2, 4) for c in run.claims)
+    assert any(c.seeds == 4 for c in run.claims)
+    log = [json.loads(x) for x in (run.out_dir / "provenance.jsonl").read_text().splitlines()]
+    assert log[0]["looks"] == [2, 4]
+
+
+def test_resume_reuses_the_studies(run, rerun) -> None:
+    """A second run of the same code and options recomputes neither study."""
+    again = reproduce(
+        run.out_dir,
+        seeds=2,
+        max_seeds=4,
+        cycles=300,
+        workers=0,
+        progress=False,
+        phi_whole_range=False,
+        figures=["kpi_vs_phi", "trilateration-scan"],
+        command="hotcold reproduce --seeds 2 --figure kpi_vs_phi --figure trilateration-scan",
+    )
+    assert again.phi_study is not None and again.phi_study.static_reused
+    md = again.report_md.read_text()
+    assert "reused from an earlier run of the same code" in md
+    assert "(The study was reused from an earlier run of the same code" in md
