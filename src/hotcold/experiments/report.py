@@ -501,11 +501,14 @@ def report_markdown(
     claims_csv: str | None = None,
     seed_looks: Sequence[int] | None = None,
     look_record: Sequence[Mapping] = (),
+    summary_extra: Sequence[str] = (),
 ) -> str:
-    """The whole report as Markdown."""
+    """The whole report as Markdown (``summary_extra``: further paragraphs of the opening)."""
     seed_looks = list(seed_looks or [len(seeds)])
     lines = [f"# {TITLE}", ""]
     lines += summary_lines(claims, table)
+    for para in summary_extra:
+        lines += [para, ""]
     lines += _setup_lines(table, seeds, rows_computed, rows_reused, partial) + [""]
     lines += _looks_lines(seed_looks, look_record)
     if claims:

@@ -346,6 +346,19 @@ def reproduce(
         appendix.append(tri_md)
         pngs.append(fig_dir / "trilateration-scan.png")
         timings["trilateration study"] = time.perf_counter() - t1
+    summary_extra: list[str] = []
+    if names is None:
+        from hotcold.experiments.analyses_table import (
+            analyses_md,
+            analyses_rows,
+            analyses_summary,
+        )
+
+        t1 = time.perf_counter()
+        rows, _ = cached(cache_dir, "analyses", {}, analyses_rows)
+        appendix.append(analyses_md(rows))
+        summary_extra.append(analyses_summary(rows))
+        timings["analyses"] = time.perf_counter() - t1
     stem = "report" if names is None else "report-figures"
     claims_csv = f"{stem}-claims.csv" if names else "claims.csv"
     comparisons_table(claims).to_csv(out_dir / claims_csv, index=False)
@@ -369,6 +382,7 @@ def reproduce(
         partial=names,
         seed_looks=seed_looks,
         look_record=look_record,
+        summary_extra=summary_extra,
     )
     entry = {
         "time": datetime.now(UTC).isoformat(timespec="seconds"),
