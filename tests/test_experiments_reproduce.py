@@ -200,6 +200,8 @@ def test_report_lists_every_figure_and_claim(run) -> None:
         "| estimate, reference model |" in md
     )
     assert md.index("## In short") < md.index("## Claims")
+    assert "## The analyses of φ (section 4): the paper's numbers beside ours" in md
+    assert "numbers of the paper's analyses of φ" in md.split("## Claims")[0]
     assert page.startswith("<!DOCTYPE html>") and page.rstrip().endswith("</html>")
 
 

@@ -442,3 +442,16 @@ def test_a_replay_delivers_at_the_received_times_then_ends(tmp_path: Path) -> No
         src.poll(11.5)
     with pytest.raises(ReadingError, match="cannot read"):
         ReplaySource(tmp_path / "nope.csv")
+
+
+def test_ev3_top_speed_and_the_warning_above_it() -> None:
+    """170 rpm on 8 cm wheels: π · 0.08 m · 170 / 60 s = 0.712 m/s; above it a warning
+    names the top speed, at or below it none."""
+    from hotcold.runtime.adapters.ev3 import max_speed_mps, speed_warning
+
+    top = 3.141592653589793 * 0.08 * 170.0 / 60.0
+    assert max_speed_mps() == pytest.approx(top) and top == pytest.approx(0.712, abs=1e-3)
+    assert max_speed_mps(wheel_mm=56.0) == pytest.approx(top * 56.0 / 80.0)
+    assert speed_warning(top) is None and speed_warning(0.5) is None
+    words = speed_warning(10.0 / 3.6)
+    assert words is not None and "2.56 km/h" in words and "10 km/h" in words

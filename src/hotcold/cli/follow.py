@@ -317,8 +317,11 @@ def _run(
             drv = world.drive
             rangers = world.rangers()
         else:
-            from hotcold.runtime.adapters.ev3 import Ev3Drive, Ev3Rangers
+            from hotcold.runtime.adapters.ev3 import Ev3Drive, Ev3Rangers, speed_warning
 
+            too_fast = speed_warning(cfg.robot.speed_kmh / 3.6)
+            if too_fast:
+                typer.echo(f"hotcold: warning: --speed: {too_fast}", err=True)
             drv = Ev3Drive()
             parts.append(drv)
             rangers = Ev3Rangers()

@@ -283,7 +283,8 @@ def build_figures(
                 ylabel=KPI_LABELS[kpi],
                 data=_vs(t, kpi, "sigma_db", SWS_COMPARE, {"robot_speed_kmh": DEFAULT_SPEED}),
                 caption=f"{what.capitalize()} versus σ, Hot-Cold with SWS 3–7, "
-                "trilateration and the static control (robot speed 7.2 km/h); bars: "
+                "trilateration (the project's strongest, moving_lsq; dashed orange: the "
+                "paper's eq. 1, static_lls) and the static control (robot speed 7.2 km/h); bars: "
                 f"{100 * BAR_LEVEL:g} % bootstrap interval of the mean over seeds (points "
                 "shifted sideways so that the bars do not overlap).",
             )

@@ -20,12 +20,39 @@ from hotcold.errors import HotColdError
 from hotcold.policies.controller import Pose
 from hotcold.runtime.adapters import require
 
-__all__ = ["Ev3Drive", "Ev3Rangers", "PROTOTYPE_TRACK_MM", "PROTOTYPE_WHEEL_MM"]
+__all__ = [
+    "Ev3Drive",
+    "Ev3Rangers",
+    "MAX_RPM",
+    "PROTOTYPE_TRACK_MM",
+    "PROTOTYPE_WHEEL_MM",
+    "max_speed_mps",
+    "speed_warning",
+]
 
 PROTOTYPE_WHEEL_MM = 80.0  # wheel diameter
 PROTOTYPE_TRACK_MM = 175.0  # track width
 NO_ECHO_CM = 255.0
 MAX_RPM = 170.0  # the EV3 large motor's top speed (1050 °/s)
+
+
+def max_speed_mps(wheel_mm: float = PROTOTYPE_WHEEL_MM) -> float:
+    """The fastest the drive goes straight: the large motor's top speed on these wheels
+    (170 rpm × π × 8 cm = 0.712 m/s, 2.56 km/h, on the prototype's wheels)."""
+    return MAX_RPM / 60.0 * math.pi * wheel_mm / 1000.0
+
+
+def speed_warning(speed_mps: float, wheel_mm: float = PROTOTYPE_WHEEL_MM) -> str | None:
+    """A warning when ``speed_mps`` is more than the drive can do (it is then driven at its
+    top speed, and the follower's steps are shorter than its configuration says), else None."""
+    top = max_speed_mps(wheel_mm)
+    if speed_mps <= top * (1 + 1e-9):
+        return None
+    return (
+        f"the EV3 drive goes at most {top:.2f} m/s ({top * 3.6:.2f} km/h: the large motor's "
+        f"{MAX_RPM:g} rpm on {wheel_mm:g} mm wheels); the configured {speed_mps * 3.6:g} km/h "
+        f"is driven at {top * 3.6:.2f} km/h (give --speed {top * 3.6:.2f} or less to match)"
+    )
 
 
 def _device_error(what: str, exc: BaseException) -> HotColdError:
