@@ -23,10 +23,12 @@ def test_the_section_names_what_disagrees() -> None:
             "convergence, Lemma 2", "r1 = a·s + b·t at φ = 137°", "0.7304s", "0.7331s", False,
             "the printed coefficients are attained at φ = 136.80°, 136.78°",
         ),
+        AnalysisRow("convergence, Lemma 2", "the lemma's conclusion at φ = 137°", "holds",
+                    "does not hold", False, "with our coefficients"),
     ]  # fmt: skip
     md = analyses_md(rows)
     assert "| numerical (4.2) | best φ | 139° | 139° | yes |" in md
     assert "| **no** |" in md and "near φ = 136.8°" in md
     words = analyses_summary(rows)
-    assert words.startswith("Of the 2 numbers") and "1 agree" in words
+    assert words.startswith("Of the 3 numbers") and "1 agree" in words
     assert "not: convergence, Lemma 2" in words

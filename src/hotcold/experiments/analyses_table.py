@@ -19,6 +19,7 @@ __all__ = ["AnalysisRow", "analyses_md", "analyses_rows", "analyses_summary"]
 PAPER_INTERVAL = (120.0, 144.0)
 PAPER_NUMERICAL = (139, 16.78)
 PAPER_EXHAUSTIVE = (135, 75.87639, 7_534_800)
+ATTAINED_AT = "the printed coefficients are attained at φ = "
 
 
 @dataclass(frozen=True)
@@ -95,10 +96,7 @@ def analyses_rows() -> list[AnalysisRow]:
                 f"{printed['s']:.4f}s {printed['t']:+.4f}t",
                 f"{a:.4f}s {b:+.4f}t",
                 _rounds_to(a, printed["s"]) and _rounds_to(b, printed["t"]),
-                "the printed coefficients are attained at φ = "
-                + ", ".join(f"{w:.2f}°" for w in where)
-                if where
-                else "",
+                ATTAINED_AT + ", ".join(f"{w:.2f}°" for w in where) if where else "",
             )
         )
     rows.append(
@@ -142,21 +140,18 @@ def analyses_md(rows: list[AnalysisRow]) -> str:
             f"| {r.analysis} | {r.quantity} | {r.paper} | {r.ours} | "
             f"{'yes' if r.agrees else '**no**'} | {r.note} |"
         )
-    lemma = [r for r in rows if r.analysis.startswith("convergence") and "=" in r.quantity]
-    if lemma and not all(r.agrees for r in lemma):
-        phis = [
-            float(w.rstrip("°"))
-            for r in lemma
-            for w in r.note.removeprefix("the printed coefficients are attained at φ = ").split(
-                ", "
-            )
-            if r.note
+    prefix = ATTAINED_AT
+    phis = [
+        float(w.rstrip("°"))
+        for r in rows
+        if not r.agrees and r.note.startswith(prefix)
+        for w in r.note.removeprefix(prefix).split(", ")
+    ]
+    if phis:
+        lines += [
+            "",
+            f"Lemma 2's printed coefficients are not those of 137°: they are attained near "
+            f"φ = {np.mean(phis):.1f}° (the mean of the φ above), not at 137° "
+            "(docs/analysis.md).",
         ]
-        if phis:
-            lines += [
-                "",
-                f"Lemma 2's printed coefficients are not those of 137°: they are attained near "
-                f"φ = {np.mean(phis):.1f}° (the mean of the φ above), not at 137° "
-                "(docs/analysis.md).",
-            ]
     return "\n".join(lines) + "\n"
