@@ -66,7 +66,7 @@ def test_section_and_figures_exist(run) -> None:
 
 def test_csv_has_the_right_series(run) -> None:
     d = pd.read_csv(run.out_dir / "figures" / "kpi_vs_phi-reference.csv")
-    assert list(d.columns) == ["kpi", "series", "x", "y", "yerr"]
+    assert list(d.columns) == ["kpi", "series", "x", "y", "yerr", "plausible"]
     assert set(d.kpi) == {"avg_distance_m", "cycles_in_range"}
     assert set(d.series) == {f"σ = {s:g} dB" for s in PHI_SIGMAS}
     assert sorted(d.x.unique()) == list(phi_values(QUICK_STEP))
@@ -100,7 +100,7 @@ def test_dynamic_optimum_is_what_the_data_says(run) -> None:
         assert row.best_phi == dist.loc[dist.y.idxmin(), "x"]
         assert row.best == pytest.approx(dist.y.min())
         line = f"| simulation, reference model, σ = {sigma:g} dB | average distance [m]"
-        assert f"{line} (lower is better) | grid | **{row.best_phi:g}°**" in md
+        assert f"{line} (lower is better) | grid | {row.best_phi:g}°" in md
         inr = d[(d.kpi == "cycles_in_range") & (d.series == f"σ = {sigma:g} dB")]
         row = opt[
             (opt.preset == "reference") & (opt.kpi == "cycles_in_range") & (opt.sigma_db == sigma)
@@ -127,3 +127,33 @@ def test_dynamic_optima_follow_the_data() -> None:
         assert opt.loc["cycles_in_range", "best_phi"] == best
         assert bool(opt.loc["avg_distance_m", "better_137_than_90"]) is (best == 137.0)
         rows = []
+
+
+def test_the_marked_set_is_the_phi_indistinguishable_from_the_best(run) -> None:
+    """A plain recomputation: per σ, the paired per-seed difference of each φ from the
+    observed best, a scipy Student-t interval at 1 − 0.05/(grid − 1); marked iff it reaches
+    the best's side of zero. The best itself is always marked."""
+    from scipy import stats
+
+    d = pd.read_csv(run.out_dir / "figures" / "kpi_vs_phi-reference.csv")
+    table = pd.read_parquet(run.out_dir / "sweep.parquet")
+    t = table[
+        (table.preset == "reference") & (table.policy == "hotcold") & (table.sws == PHI_SWS)
+        & (table.estimator == "mean") & (table.robot_speed_kmh == 7.2)
+    ]  # fmt: skip
+    for (kpi, series), g in d.groupby(["kpi", "series"]):
+        sigma = float(series.split(" ")[2])
+        sign = 1.0 if kpi == "avg_distance_m" else -1.0
+        best = g.loc[(sign * g.y).idxmin(), "x"]
+        runs = t[t.sigma_db == sigma].pivot_table(index="seed", columns="phi_deg", values=kpi)
+        level = 1 - 0.05 / (len(g) - 1)
+        for _, r in g.iterrows():
+            diff = sign * (runs[r.x] - runs[best]).to_numpy()
+            if r.x == best:
+                expected = True
+            elif diff.std(ddof=1) == 0:
+                expected = diff.mean() <= 0
+            else:
+                lo = stats.t.interval(level, len(diff) - 1, diff.mean(), stats.sem(diff))[0]
+                expected = lo <= 0
+            assert bool(r.plausible) == bool(expected), (kpi, series, r.x)

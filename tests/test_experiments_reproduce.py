@@ -240,7 +240,7 @@ def test_report_records_provenance(run) -> None:
     more = sum(r["runs_computed"] for r in run.looks)
     assert run.rows_computed == run.rows + more and run.rows_reused == 0
     assert set(run.timings) == {
-        "sweep", "figures and claims", "more seeds", "φ study", "trilateration study"
+        "sweep", "figures and claims", "more seeds", "φ study", "trilateration study", "analyses"
     }  # fmt: skip
     log = [json.loads(x) for x in (run.out_dir / "provenance.jsonl").read_text().splitlines()]
     assert log[0]["rows_computed"] == run.rows_computed and log[0]["hotcold"] == __version__
