@@ -10,10 +10,17 @@ claim says the true quantity lies in: below 0, above 0, within a tolerance). One
 *holds* when its whole interval lies in the region, *does not hold* when the whole interval
 lies outside, *not resolved* otherwise. The comparisons are combined with three-valued logic
 (:func:`all_of`, :func:`any_of`, :func:`at_least`). The intervals of one claim are
-simultaneous: with k comparisons each is a 1 − 0.05/k interval (Bonferroni), so with
-probability at least 95 % every interval of the claim covers its true value, and then the
-verdict, whichever it is, is right. "Not resolved at N seeds" is the honest answer where the
-seeds cannot tell.
+simultaneous over its k comparisons and the L looks at the seeds
+(:mod:`hotcold.experiments.sequential`): each is a 1 − 0.05/(k·L) interval (Bonferroni), so
+with probability at least 95 % every interval the claim ever shows covers its true value, and
+then the verdict, whichever it is, is right. A claim left open only by differences that are
+zero within a margin ±δ (:func:`equivalence_margin`; two one-sided t-tests at the
+comparison's share of the error) is *equivalent within ±δ*: a tie that more seeds cannot
+break. "Not resolved at N seeds" is the honest answer where the seeds cannot tell.
+
+Claims about trilateration (``comparative``) are judged once per baseline design
+(:data:`BASELINES`): the paper's eq. 1 (``static_lls``) and the project's strongest
+(``moving_lsq``). Where the paper can be read several ways, each reading is its own claim.
 
 Claims about an argmin ("the best SWS is 3", "the best SWS lies in 3–7") compare every
 candidate a in the named set A with every setting b outside it: the claim holds if some a is
