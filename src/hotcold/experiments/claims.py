@@ -1032,10 +1032,15 @@ def _evaluate(
         if verdict is Verdict.UNRESOLVED and open_ and all(c.equivalent for c in open_):
             verdict = Verdict.EQUIVALENT  # what is left undecided is a tie within ±δ
         measured, key = prose(cs)
-        seeds = min((c.n for c in cs), default=seeds)
+        # N: the most seeds a comparison reached (the comparisons left open when a claim is
+        # not resolved: those are the ones that were given more seeds)
+        counted = [c.n for c in open_ if verdict is Verdict.UNRESOLVED] or [c.n for c in cs]
+        seeds = max(counted, default=seeds)
+        fewest = min((c.n for c in cs), default=seeds)
+        span = f"{fewest}–{max(c.n for c in cs)}" if cs and fewest != max(c.n for c in cs) else ""
         what = "values" if all(0.0 not in c.region for c in cs) else "paired differences"
         looks_words = f" shared over {n_looks} looks" if n_looks > 1 else ""
-        measured += f" ({what} over {seeds} seeds; " + (
+        measured += f" ({what} over {span or seeds} seeds; " + (
             f"{k} simultaneous intervals, each at {100 * level:.4g} %{looks_words})"
             if k > 1 or n_looks > 1
             else f"{100 * LEVEL:g} % interval)"
