@@ -1038,12 +1038,12 @@ def _evaluate(
         seeds = max(counted, default=seeds)
         fewest = min((c.n for c in cs), default=seeds)
         span = f"{fewest}–{max(c.n for c in cs)}" if cs and fewest != max(c.n for c in cs) else ""
-        what = "values" if all(0.0 not in c.region for c in cs) else "paired differences"
+        what = "paired differences" if any(" − " in c.label for c in cs) else "values"
         looks_words = f" shared over {n_looks} looks" if n_looks > 1 else ""
         measured += f" ({what} over {span or seeds} seeds; " + (
             f"{k} simultaneous intervals, each at {100 * level:.4g} %{looks_words})"
-            if k > 1 or n_looks > 1
-            else f"{100 * LEVEL:g} % interval)"
+            if k > 1
+            else f"one interval at {100 * level:.4g} %{looks_words})"
         )
         return Claim(verdict=verdict, seeds=seeds, measured=measured, key=key,
                      comparisons=tuple(cs), **base)  # fmt: skip
