@@ -13,6 +13,7 @@ import pytest
 from scipy import stats
 
 from hotcold.experiments.claims import (
+    BASELINES,
     Verdict,
     all_of,
     any_of,
@@ -22,39 +23,61 @@ from hotcold.experiments.claims import (
 )
 from hotcold.experiments.figures import SIGMAS, SPEEDS, SWS_ALL
 
-H, F, U = Verdict.HOLDS, Verdict.FAILS, Verdict.UNRESOLVED
+H, F, U, E = Verdict.HOLDS, Verdict.FAILS, Verdict.UNRESOLVED, Verdict.EQUIVALENT
+CYCLES = 2000
 KPIS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 
 
-def table(effect, seeds: int = 12, noise: float = 0.2, shared: float = 40.0) -> pd.DataFrame:
-    """``effect(policy, sws, sigma, speed, kpi)`` + a shared per-seed offset + noise."""
-    rng = np.random.default_rng(7)
-    settings = [("hotcold", w, s, 7.2) for w in SWS_ALL for s in SIGMAS]
-    settings += [("hotcold", w, 2.0, v) for w in SWS_ALL for v in SPEEDS if v != 7.2]
-    settings += [(p, 4, s, 7.2) for p in ("trilateration", "static") for s in SIGMAS]
+def table(
+    effect,
+    seeds: int = 12,
+    noise: float = 0.2,
+    shared: float = 40.0,
+    eq1_shift: float = 0.0,
+    first_seed: int = 1,
+) -> pd.DataFrame:
+    """``effect(policy, sws, sigma, speed, kpi)`` + a shared per-seed offset + noise; the
+    trilateration rows twice, once per design, the eq.-1 design's shifted by ``eq1_shift``."""
+    rng = np.random.default_rng(7 + first_seed)
+    settings = [("hotcold", w, s, 7.2, None) for w in SWS_ALL for s in SIGMAS]
+    settings += [("hotcold", w, 2.0, v, None) for w in SWS_ALL for v in SPEEDS if v != 7.2]
+    settings += [("static", 4, s, 7.2, None) for s in SIGMAS]
+    settings += [("trilateration", 4, s, 7.2, d) for d in BASELINES for s in SIGMAS]
     rows = []
-    for seed in range(1, seeds + 1):
+    for seed in range(first_seed, first_seed + seeds):
         offset = shared * rng.standard_normal()
-        for policy, sws, sigma, speed in settings:
+        for policy, sws, sigma, speed, design in settings:
             row = {
                 "preset": "reference",
                 "policy": policy,
+                "design": design,
                 "estimator": "mean",
                 "sws": sws,
                 "sigma_db": sigma,
                 "robot_speed_kmh": speed,
                 "phi_deg": 137.0,
+                "cycles": CYCLES,
                 "seed": seed,
+                "point_key": f"{policy}-{design}-{sws}-{sigma:g}-{speed:g}",
             }
             for kpi in KPIS:
                 base = effect(policy, sws, sigma, speed, kpi)
+                base += eq1_shift if design == "static_lls" else 0.0
                 row[kpi] = base + offset + noise * rng.standard_normal()
             rows.append(row)
     return pd.DataFrame(rows)
 
 
-def verdict(t: pd.DataFrame, claim: str) -> Verdict | None:
-    return next(c for c in evaluate_claims(t, "reference") if c.id == claim).verdict
+def claim(t: pd.DataFrame, claim_id: str, baseline: str = "static_lls", **kw):
+    return next(
+        c
+        for c in evaluate_claims(t, "reference", **kw)
+        if c.id == claim_id and c.baseline in ("", baseline)
+    )
+
+
+def verdict(t: pd.DataFrame, claim_id: str, baseline: str = "static_lls") -> Verdict | None:
+    return claim(t, claim_id, baseline).verdict
 
 
 def test_paired_interval_is_the_t_interval() -> None:
@@ -184,3 +207,96 @@ def test_missing_data_is_not_evaluated() -> None:
     empty = evaluate_claims(t.iloc[:0], "reference", ["avg_distance_vs_sigma"])
     assert {c.figure for c in empty} == {"avg_distance_vs_sigma"}
     assert all(c.verdict is None for c in empty)
+
+
+def test_a_tie_is_equivalent_not_unresolved() -> None:
+    """SWS 1, 2 and 3 tie in cycles in halt (the rest worse): the best-in-3–6 claim cannot
+    be decided by seeds, and with enough seeds it is equivalent within the margin."""
+
+    def effect(policy, sws, sigma, speed, kpi):
+        if kpi != "cycles_in_halt":
+            return 0.0
+        return 160.0 if sws <= 3 else 100.0
+
+    c = claim(table(effect, seeds=40, noise=2.0), "sws-halt")
+    assert c.verdict is E and c.verdict_text == "equivalent within ±10 cycles"
+    assert {k.label for k in c.comparisons if k.equivalent} >= {"SWS 3 − SWS 1", "SWS 3 − SWS 2"}
+
+    # a real gap of 30 cycles is no tie: SWS 1 is better, the claim does not hold
+    def gap(policy, sws, sigma, speed, kpi):
+        return (
+            (190.0 if sws == 1 else 160.0 if sws <= 3 else 100.0)
+            if kpi == "cycles_in_halt"
+            else 0.0
+        )
+
+    assert verdict(table(gap, seeds=40, noise=2.0), "sws-halt") is F
+    # too few seeds and too much noise: neither decided nor shown equivalent
+    few = claim(table(effect, seeds=4, noise=20.0), "sws-halt")
+    assert few.verdict is U and few.verdict_text == "not resolved at 4 seeds (budget spent)"
+
+
+def test_comparative_claims_are_judged_against_each_baseline() -> None:
+    """Hot-Cold 20 m, the strongest trilateration 10 m, the eq.-1 design 30 m further."""
+
+    def effect(policy, sws, sigma, speed, kpi):
+        return {"hotcold": 20.0, "trilateration": 10.0, "static": 30.0}[policy]
+
+    t = table(effect, noise=1.0, eq1_shift=30.0)
+    by = {c.baseline: c for c in evaluate_claims(t, "reference") if c.id == "beats-tri-distance"}
+    assert set(by) == set(BASELINES)
+    assert by["static_lls"].verdict is H and by["moving_lsq"].verdict is F
+    # a claim without trilateration is judged once
+    assert [c.baseline for c in evaluate_claims(t, "reference") if c.id == "control-30m"] == [""]
+
+
+def test_deciding_keys_are_the_cells_of_open_comparisons() -> None:
+    """Only the settings of the comparisons not resolved are offered more seeds."""
+
+    def effect(policy, sws, sigma, speed, kpi):  # SWS 3 and 4 tie at the top, 7 far behind
+        return 20.0 + (0.0 if sws in (3, 4) else 5.0 * abs(sws - 3)) if policy == "hotcold" else 30
+
+    c = claim(table(effect, noise=1.0, seeds=6), "speed-sws3-of-3-7")
+    assert c.verdict is U
+    open_ = [k for k in c.comparisons if k.verdict is U]
+    assert open_ and all("SWS 4" in k.label for k in open_)
+    assert c.deciding_keys == {"hotcold-None-3-2-18", "hotcold-None-4-2-18"}
+
+
+def test_the_speed_claim_has_one_row_per_reading() -> None:
+    """SWS 2 is best over 1–10, SWS 3 best over 3–7: the two readings disagree."""
+
+    def effect(policy, sws, sigma, speed, kpi):
+        return 10.0 + (abs(sws - 2) if speed == 18.0 else 0.0)
+
+    t = table(effect)
+    assert verdict(t, "speed-sws3") is F and verdict(t, "speed-sws3-of-3-7") is H
+
+
+def test_lower_noise_shorter_and_too_fast() -> None:
+    def monotone(policy, sws, sigma, speed, kpi):
+        return 10.0 + 3.0 * sigma + (5.0 if speed == 18.0 else 0.0)
+
+    t = table(monotone)
+    assert verdict(t, "lower-noise-shorter") is H
+    assert verdict(t, "speed-too-fast") is H and verdict(t, "speed-too-fast-3-7") is H
+
+    def dip(policy, sws, sigma, speed, kpi):  # distance drops from σ = 3 to 4; 18 km/h best
+        return 10.0 + 3.0 * sigma - (8.0 if sigma >= 4 else 0.0) - (5.0 if speed == 18.0 else 0)
+
+    t = table(dip)
+    assert verdict(t, "lower-noise-shorter") is F and verdict(t, "speed-too-fast") is F
+
+
+def test_all_in_range_at_sigma_zero() -> None:
+    def effect(short: float):
+        def f(policy, sws, sigma, speed, kpi):
+            if kpi != "cycles_in_range":
+                return 0.0
+            return CYCLES - (short if (policy, sws) == ("hotcold", 7) else 0.0)
+
+        return f
+
+    # no shared offset: the share itself is measured, not a difference
+    assert verdict(table(effect(0.0), shared=0.0, noise=1.0), "all-in-range-sigma0") is H
+    assert verdict(table(effect(300.0), shared=0.0, noise=1.0), "all-in-range-sigma0") is F

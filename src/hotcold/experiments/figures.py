@@ -56,6 +56,12 @@ BAR_LEVEL = 0.95
 BOOTSTRAP_RESAMPLES = 4000
 BOOTSTRAP_SEED = 20240501
 
+#: the trilateration designs of the figures: the default (the project's strongest) and the
+#: paper's eq. 1 (the zig-zag design)
+DEFAULT_DESIGN = "moving_lsq"
+TRILATERATION = "trilateration"
+TRILATERATION_EQ1 = "trilateration, eq. 1"
+
 KPI_LABELS = {
     "avg_distance_m": "average distance [m]",
     "cycles_in_range": "cycles in range [cycles]",
@@ -193,8 +199,18 @@ def _vs(t: pd.DataFrame, kpi: str, axis: str, sws_list: Sequence[int], fixed: di
         if sws in m.index.get_level_values(0):
             for x, v in m.loc[sws].iterrows():
                 rows.append((f"Hot-Cold SWS {sws}", float(x), v["mean"], v["lo"], v["hi"]))
-    for policy, label in (("trilateration", "trilateration"), ("static", "control (static)")):
-        m = _mean_ci(default_rows(t, vary=(axis,), policy=policy, **fixed), [axis], kpi)
+    baselines: list[tuple[str, dict]] = [
+        (TRILATERATION, {"policy": "trilateration", "design": DEFAULT_DESIGN}),
+        (TRILATERATION_EQ1, {"policy": "trilateration", "design": "static_lls"}),
+        ("control (static)", {"policy": "static"}),
+    ]
+    for label, eq in baselines:
+        if "design" in eq and "design" not in t:
+            continue
+        sel = default_rows(t, vary=(axis,), **eq, **fixed)
+        if sel.empty:  # the eq.-1 design is run at the σ figures' settings only
+            continue
+        m = _mean_ci(sel, [axis], kpi)
         rows.extend((label, float(x), v["mean"], v["lo"], v["hi"]) for x, v in m.iterrows())
     return pd.DataFrame(rows, columns=COLUMNS)
 
@@ -267,7 +283,8 @@ def build_figures(
                 ylabel=KPI_LABELS[kpi],
                 data=_vs(t, kpi, "sigma_db", SWS_COMPARE, {"robot_speed_kmh": DEFAULT_SPEED}),
                 caption=f"{what.capitalize()} versus σ, Hot-Cold with SWS 3–7, "
-                "trilateration and the static control (robot speed 7.2 km/h); bars: "
+                "trilateration (the project's strongest, moving_lsq; dashed orange: the "
+                "paper's eq. 1, static_lls) and the static control (robot speed 7.2 km/h); bars: "
                 f"{100 * BAR_LEVEL:g} % bootstrap interval of the mean over seeds (points "
                 "shifted sideways so that the bars do not overlap).",
             )
@@ -312,6 +329,9 @@ def build_figures(
 #: markers of the Hot-Cold (or σ) series, in order; the baselines have their own
 MARKERS = ("o", "v", "^", "<", ">", "p", "h", "P", "X", "d")
 TRILATERATION_STYLE = {"color": "tab:red", "marker": "s", "ls": "-", "lw": 2.0, "markersize": 5}
+TRILATERATION_EQ1_STYLE = {
+    "color": "tab:orange", "marker": "X", "ls": "--", "lw": 1.8, "markersize": 5,
+}  # fmt: skip
 CONTROL_STYLE = {"color": "black", "marker": "D", "ls": ":", "lw": 1.8, "markersize": 4}
 
 
@@ -324,7 +344,7 @@ def series_styles(series: Sequence[str]) -> dict[str, dict]:
     def key(name: str) -> str:
         return name.replace("window mean ", "EKF ")
 
-    special = ("trilateration", "control (static)", MEAN_OVER_SIGMA)
+    special = (TRILATERATION, TRILATERATION_EQ1, "control (static)", MEAN_OVER_SIGMA)
     ordered = list(dict.fromkeys(key(s) for s in series if s not in special))
     cmap = matplotlib.colormaps["viridis"]
     colours = {
@@ -333,8 +353,10 @@ def series_styles(series: Sequence[str]) -> dict[str, dict]:
     }
     styles = {}
     for name in series:
-        if name == "trilateration":
+        if name == TRILATERATION:
             styles[name] = dict(TRILATERATION_STYLE)
+        elif name == TRILATERATION_EQ1:
+            styles[name] = dict(TRILATERATION_EQ1_STYLE)
         elif name == "control (static)":
             styles[name] = dict(CONTROL_STYLE)
         elif name == MEAN_OVER_SIGMA:
