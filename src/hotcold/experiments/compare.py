@@ -199,8 +199,13 @@ def compare_grids(
 
     hall = hall_overrides()
     grids.append(
-        Grid(policy=["hotcold"], sws=list(HOTCOLD_SWS), sigma_db=[HALL_SIGMA], overrides=hall,
-             **common)  # fmt: skip
+        Grid(
+            policy=["hotcold"],
+            sws=list(HOTCOLD_SWS),
+            sigma_db=[HALL_SIGMA],
+            overrides=hall,
+            **common,
+        )  # fmt: skip
     )
     for names, over in ((rest, {}), ([n for n in others if n not in rest], pf)):
         if names:
