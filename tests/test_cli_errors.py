@@ -117,6 +117,10 @@ IOT_BAD_INPUTS = [
     (["follow", "--rssi", "node:http://127.0.0.1:99999/"], "--rssi"),
     (["follow", "--rssi", "node:http://127.0.0.1:0/"], "--rssi"),
     (["demo", "--http", "127.0.0.1:{busy}"], "--http"),
+    (["node", "--keys", "{tmp}/keys.json", "--max-streams-per-token", "0"],
+     "--max-streams-per-token"),  # fmt: skip
+    (["biospace", "--token-file", "{tmp}/token", "--max-streams-per-token", "0"],
+     "--max-streams-per-token"),  # fmt: skip
 ]
 BAD_INPUTS += IOT_BAD_INPUTS
 

@@ -54,6 +54,9 @@ def test_schema_is_the_contract(node) -> None:
         "readings",
         "robot",
         "target",
+        "verified_by",
+        "relayed_by",
+        "provenance",
     } == set(obs)
     params = {p["name"] for p in paths["/v1/things/{thing}/observations"]["get"]["parameters"]}
     assert params == {"thing", "since", "until", "after_id", "limit"}

@@ -8,6 +8,8 @@ from typing import Annotated
 
 import typer
 
+from hotcold.iot.auth import DEFAULT_STREAMS_PER_TOKEN
+
 __all__ = ["biospace", "parse_http"]
 
 
@@ -77,6 +79,10 @@ def biospace(
         Path | None,
         typer.Option(help="CA certificate that https nodes and peers are verified against."),
     ] = None,
+    max_streams_per_token: Annotated[
+        int,
+        typer.Option(min=1, help="Open streams one token may hold at once (more: 429)."),
+    ] = DEFAULT_STREAMS_PER_TOKEN,
 ) -> None:
     """Run a Biospace until Ctrl-C: a Biobot per sensor node, the service registry,
     federation with other Biospaces, and the web dashboard at http://HOST:PORT/."""
@@ -106,6 +112,7 @@ def biospace(
         tls_cert=tls_cert,
         tls_key=tls_key,
         tls_ca=tls_ca,
+        max_streams_per_token=max_streams_per_token,
     )
     tls = server_options(tls_cert, tls_key)
     client_verify(tls_ca)

@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from hotcold.cli.lists import plural
+from hotcold.iot.auth import DEFAULT_STREAMS_PER_TOKEN
 
 __all__ = ["keys_app", "node", "platform", "tokens_app"]
 
@@ -119,6 +120,14 @@ def node(
         Path | None,
         typer.Option(help="CA certificate an https --relay is verified against (keys tls)."),
     ] = None,
+    relay_verified_only: Annotated[
+        bool,
+        typer.Option(help="Relay only what a node verified (not relayed-unverified posts)."),
+    ] = False,
+    max_streams_per_token: Annotated[
+        int,
+        typer.Option(min=1, help="Open streams one token may hold at once (more: 429)."),
+    ] = DEFAULT_STREAMS_PER_TOKEN,
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
@@ -146,14 +155,15 @@ def node(
     if relay is not None:
         if not relay.startswith(("http://", "https://")):
             raise typer.BadParameter("must be an http(s):// URL", param_hint="--relay")
-        relays.append(RelayConfig(relay, read_token_file(relay_token_file), verify=verify))
+        relays.append(RelayConfig(relay, read_token_file(relay_token_file), verify=verify,
+                                  verified_only=relay_verified_only))  # fmt: skip
     _warn_if_exposed(udp_host, "the UDP receiver")
     _warn_if_exposed(http_host, "the REST API")
     config = NodeConfig(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
         announce=announce, realm=realm, deployment_key=secret, tls_cert=tls_cert,
-        tls_key=tls_key,
+        tls_key=tls_key, max_streams_per_token=max_streams_per_token,
     )  # fmt: skip
 
     async def main() -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import asyncio
 import json
 import time
+from dataclasses import replace
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
@@ -159,7 +160,8 @@ def build_app(node) -> FastAPI:
                 "description": "server-sent events: `event: observation`, `id: <observation "
                 "id>`, `data: <Observation JSON>`; a comment heartbeat every 15 s",
                 "content": {"text/event-stream": {"schema": {"type": "string"}}},
-            }
+            },
+            429: {"description": "this token holds as many open streams as it may"},
         },
     )
     async def stream(
@@ -171,7 +173,10 @@ def build_app(node) -> FastAPI:
         ] = None,
     ) -> StreamingResponse:
         token = request.headers.get("authorization", "").partition(" ")[2].strip()
-        return StreamingResponse(
+        if not node.streams.open(token):
+            return node.streams.refusal()
+        return node.streams.response(
+            token,
             _events(node, thing, last_event_id, token),
             media_type="text/event-stream",
             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
@@ -209,6 +214,9 @@ def build_app(node) -> FastAPI:
             return JSONResponse(
                 {"detail": f"forbidden: this token may not write platform {foreign[0]!r}"}, 403
             )
+        # recorded: which token posted them (the node that checked each one's HMAC, if any,
+        # is the relaying node's claim, ``verified_by``)
+        obs = [replace(ob, relayed_by=principal.name) for ob in obs]
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
 

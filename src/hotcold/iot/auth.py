@@ -44,6 +44,9 @@ SCOPES = ("read", "ingest", "admin")
 #: how often the token of every open stream is checked again [s]: a revoked or expired
 #: token's streams end within this period plus a check (documented: within 5 s)
 REVALIDATE_S = 1.0
+#: open streams one token may hold on one node or Biospace (``limits.StreamCap``; a dashboard
+#: holds one per tab)
+DEFAULT_STREAMS_PER_TOKEN = 8
 TOKEN_PREFIX = "hct_"
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._@-]{0,63}")
 _TOKEN_RE = re.compile(r"hct_[A-Za-z0-9_-]{43}")

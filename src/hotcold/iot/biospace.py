@@ -54,7 +54,7 @@ from hotcold.iot.discovery import (
     check_name,
     parse_peer_url,
 )
-from hotcold.iot.limits import BodyLimit
+from hotcold.iot.limits import DEFAULT_STREAMS_PER_TOKEN, BodyLimit, StreamCap
 from hotcold.iot.services import ServiceRegistry, UnknownService
 from hotcold.iot.tls import client_verify, server_options
 from hotcold.iot.trust import address_of, answer, verify_peer
@@ -105,9 +105,11 @@ class BiospaceConfig:
     tls_cert: Path | None = None
     tls_key: Path | None = None
     tls_ca: Path | None = None
+    max_streams_per_token: int = DEFAULT_STREAMS_PER_TOKEN  # open streams per client token
 
     def __post_init__(self) -> None:
         check_name("name", self.name)
+        StreamCap(self.max_streams_per_token)  # validated
         check_name("realm", self.realm)
         object.__setattr__(self, "tokens", Path(self.tokens))
         if not self.token:
@@ -163,6 +165,7 @@ class Biospace:
         #: peers that proved they belong to the deployment, and those refused (``/health``)
         self.discovery = {"verified": 0, "refused": 0}
         self.streams_revoked = 0  # streams ended because their token was revoked or expired
+        self.streams = StreamCap(config.max_streams_per_token)  # open streams per token
 
     # --- life ----------------------------------------------------------------------------
     def serve_at(self, url: str, port: int) -> None:
@@ -496,6 +499,10 @@ def create_app(biospace: Biospace):
             "biospace": biospace.name,
             "services": len(biospace.bots),
             "peers": sum(p.ok for p in biospace.peers.values()),
+            "streams": {
+                "max_per_token": biospace.streams.per_token,
+                "refused": biospace.streams.refused,
+            },
             "discovery": {
                 **biospace.discovery,
                 "ignored": getattr(biospace._browser, "ignored", 0),
@@ -523,8 +530,9 @@ def create_app(biospace: Biospace):
             for p in biospace.peers.values()
         ]
 
-    async def forward(request: Request, sid: str, rest: str):
-        """Relay a request for a service hosted by a peer to that peer."""
+    async def forward(request: Request, sid: str, rest: str, counted: str | None = None):
+        """Relay a request for a service hosted by a peer to that peer; a stream's response
+        gives the stream of token ``counted`` back when it ends (``StreamCap``)."""
         base = biospace.remote_url(sid)
         if base is None:
             return not_found(f"service {sid!r}")
@@ -575,6 +583,11 @@ def create_app(biospace: Biospace):
                     await upstream.aclose()
                     await client.aclose()
 
+            if counted is not None:
+                return biospace.streams.response(
+                    counted, relay(), status_code=upstream.status_code,
+                    media_type="text/event-stream",
+                )  # fmt: skip
             return StreamingResponse(
                 relay(), status_code=upstream.status_code, media_type="text/event-stream"
             )
@@ -642,9 +655,19 @@ def create_app(biospace: Biospace):
         after_id: Annotated[int | None, Query(ge=0, le=MAX_ID)] = None,
         last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0, le=MAX_ID)] = None,
     ):
+        token = request.headers.get("authorization", "").partition(" ")[2].strip()
+        if not biospace.streams.open(token):  # counted from here until its response ends
+            return biospace.streams.refusal()
         bot = local_bot(sid)
         if bot is None:
-            return await forward(request, sid, "/stream")
+            try:
+                response = await forward(request, sid, "/stream", counted=token)
+            except BaseException:
+                biospace.streams.close(token)
+                raise
+            if not isinstance(response, StreamingResponse):  # an error: no stream was opened
+                biospace.streams.close(token)
+            return response
         if after_id is None:
             after_id = last_event_id
 
@@ -678,7 +701,8 @@ def create_app(biospace: Biospace):
                 with contextlib.suppress(RuntimeError):
                     await items.aclose()
 
-        return StreamingResponse(
+        return biospace.streams.response(
+            token,
             events(),
             media_type="text/event-stream",
             headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},

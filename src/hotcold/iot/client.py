@@ -241,6 +241,8 @@ COLUMNS = (
     "robot_y",
     "target_x",
     "target_y",
+    "verified_by",
+    "provenance",
 )
 
 
@@ -254,4 +256,5 @@ def flatten(obs: dict) -> dict:
     for who in ("robot", "target"):
         p = obs.get(who) or {}
         row[f"{who}_x"], row[f"{who}_y"] = p.get("x"), p.get("y")
+    row["verified_by"], row["provenance"] = obs.get("verified_by"), obs.get("provenance")
     return row

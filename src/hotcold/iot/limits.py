@@ -10,22 +10,30 @@
   stored or echoed), the item count checked before any item is validated, then the items one
   by one, so that the thread gives the interpreter back to the event loop between items (a
   single validation call on a whole batch would hold it for the whole batch).
+* :class:`StreamCap`, the most streams (SSE) one token may hold open at once on a node or a
+  Biospace: one more gets ``429 {"detail": "too many open streams for this token: at most N
+  at once ..."}`` (and ``Retry-After``) before any of its body is sent.
 """
 
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Callable
 
 from fastapi import HTTPException
+from fastapi.responses import JSONResponse, StreamingResponse
 
-from hotcold.errors import HotColdError, ReadingError
+from hotcold.errors import ConfigError, HotColdError, ReadingError
+from hotcold.iot.auth import DEFAULT_STREAMS_PER_TOKEN
 
 __all__ = [
     "DEFAULT_MAX_BODY",
     "INGEST_MAX_BODY",
     "BodyLimit",
     "BodyTooLarge",
+    "DEFAULT_STREAMS_PER_TOKEN",
+    "StreamCap",
     "IngestInvalid",
     "parse_ingest",
 ]
@@ -187,3 +195,60 @@ def _pydantic_errors(exc: ValueError) -> list[dict]:
         {"type": e["type"], "loc": list(e["loc"]), "msg": e["msg"]}
         for e in errors(include_url=False, include_input=False, include_context=False)
     ]
+
+
+class StreamCap:
+    """Counts the open streams of every token (on one event loop) and refuses one over
+    ``per_token``. ``open`` is called in the handler, before the response: a stream is counted
+    from the moment it is granted, so a burst of requests cannot pass the check together."""
+
+    def __init__(self, per_token: int = DEFAULT_STREAMS_PER_TOKEN) -> None:
+        if isinstance(per_token, bool) or not isinstance(per_token, int) or per_token < 1:
+            raise ConfigError(
+                f"max_streams_per_token: must be a whole number >= 1, got {per_token!r}"
+            )
+        self.per_token = per_token
+        self._open: Counter[str] = Counter()
+        self.refused = 0  # streams refused for their token's cap
+
+    def count(self, token: str) -> int:
+        return self._open[token]
+
+    def refusal(self) -> JSONResponse:
+        self.refused += 1
+        detail = (
+            f"too many open streams for this token: at most {self.per_token} at once "
+            "(close one, or use another token)"
+        )
+        return JSONResponse({"detail": detail}, 429, headers={"Retry-After": "1"})
+
+    def open(self, token: str) -> bool:
+        """Count one more stream of ``token``; False (nothing counted) over the cap."""
+        if self._open[token] >= self.per_token:
+            return False
+        self._open[token] += 1
+        return True
+
+    def close(self, token: str) -> None:
+        self._open[token] -= 1
+        if self._open[token] <= 0:
+            del self._open[token]
+
+    def response(self, token: str, body, **kwargs) -> StreamingResponse:
+        """A streaming response of ``body`` that gives the stream of ``token`` back when it
+        ends, however it ends (finished, client gone, server stopping)."""
+        return _CountedStream(body, release=lambda: self.close(token), **kwargs)
+
+
+class _CountedStream(StreamingResponse):
+    def __init__(self, content, *, release: Callable[[], None], **kwargs) -> None:
+        super().__init__(content, **kwargs)
+        self._release = release
+
+    async def __call__(self, scope, receive, send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            release, self._release = self._release, None
+            if release is not None:
+                release()

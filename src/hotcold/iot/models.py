@@ -91,16 +91,40 @@ class _ObservationFields(BaseModel):
     target: Point | None = None
 
 
+NodeName = Annotated[
+    str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,62}$", description="a node's id")
+]
+TokenName = Annotated[str, Field(min_length=1, max_length=64, description="a token's name")]
+
+
 class ObservationModel(_ObservationFields):
     """One stored observation; ``id`` is its place in the node's store (the SSE event id)."""
 
     id: int = Field(ge=1)
+    verified_by: NodeName | None = Field(
+        default=None, description="the node that checked the platform's HMAC (null: none did)"
+    )
+    relayed_by: TokenName | None = Field(
+        default=None, description="the ingest token that posted it here (null: received here)"
+    )
+    provenance: Literal["verified", "relayed-unverified"] = Field(
+        default="relayed-unverified",
+        description="verified: a node checked its HMAC (verified_by); relayed-unverified: "
+        "posted with no node's check behind it",
+    )
 
 
 class IngestedObservation(_ObservationFields):
-    """An observation posted by a relaying node (its upstream id, if any, is ignored)."""
+    """An observation posted by a relaying node (its upstream id, ``relayed_by`` and
+    ``provenance``, if any, are ignored: this node records the token that posted it, and the
+    provenance follows from ``verified_by``)."""
 
     id: int | None = Field(default=None, ge=0)
+    verified_by: NodeName | None = Field(
+        default=None, description="the node that checked the platform's HMAC, if one did"
+    )
+    relayed_by: TokenName | None = None
+    provenance: Literal["verified", "relayed-unverified"] | None = None
 
 
 class ObservationPage(BaseModel):

@@ -39,6 +39,7 @@ from hotcold.iot.auth import REVALIDATE_S, TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
 from hotcold.iot.hub import Hub, sse_frame
 from hotcold.iot.keys import load_keys
+from hotcold.iot.limits import DEFAULT_STREAMS_PER_TOKEN, StreamCap
 from hotcold.iot.rssi import NoRssi, RssiProvider
 from hotcold.iot.store import Observation, ObservationStore, SqliteStore
 
@@ -84,6 +85,7 @@ class NodeConfig:
     deployment_key: bytes | None = None  # proves to a Biospace that the node is the deployment's
     tls_cert: Path | None = None  # serve HTTPS with this PEM certificate (iot.tls) ...
     tls_key: Path | None = None  # ... and its key; both or neither
+    max_streams_per_token: int = DEFAULT_STREAMS_PER_TOKEN  # open /v1/stream per token
 
 
 class SensorNode:
@@ -97,8 +99,10 @@ class SensorNode:
         keys: dict[str, bytes],
         rssi: RssiProvider | None = None,
         heartbeat_s: float = 15.0,
+        max_streams_per_token: int = DEFAULT_STREAMS_PER_TOKEN,
     ) -> None:
         self.node_id = node_id
+        self.streams = StreamCap(max_streams_per_token)  # open streams per token
         self.store = store
         self.tokens = tokens
         self.keys = dict(keys)
@@ -150,6 +154,7 @@ class SensorNode:
             readings=p.readings.as_dict(),
             robot=robot,
             target=target,
+            verified_by=self.node_id,  # its HMAC was checked here (pk.decode)
         )
         self.submit([ob])
 
@@ -339,6 +344,7 @@ async def serve(
     from hotcold.iot.tls import server_options
 
     tls = server_options(config.tls_cert, config.tls_key)  # a bad file: before anything is made
+    StreamCap(config.max_streams_per_token)  # a bad cap: refused before anything is made
     scheme = "https" if tls else "http"
     keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
     if config.announce:
@@ -361,7 +367,10 @@ async def serve(
         raise
     tokens = TokenStore(config.db)
     admin = tokens.ensure_admin()
-    node = SensorNode(config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s)
+    node = SensorNode(
+        config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s,
+        config.max_streams_per_token,
+    )  # fmt: skip
     node.start()
     loop = asyncio.get_running_loop()
     transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)

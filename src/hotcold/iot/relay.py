@@ -14,6 +14,11 @@ If the link is down, step 2 fails and is retried with back-off (0.1 s doubling t
 the batch is sent again and the upstream drops the duplicates. Hence: nothing accepted is lost
 while a link is down and nothing is duplicated when it returns. Chains (A → B → C) and even
 cycles work, since a duplicate is not stored again and so not forwarded again.
+
+Each observation goes up as stored, with ``verified_by`` (the node that checked its
+platform's HMAC, which the upstream keeps) and the upstream records the token that posted it
+(``relayed_by``); one posted to this node with no check behind it stays
+``relayed-unverified`` upstream. ``verified_only`` forwards only what some node verified.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ class RelayConfig:
     max_backoff_s: float = 2.0
     timeout_s: float = 10.0
     verify: object = True  # httpx's verify: an https upstream's CA (tls.client_verify)
+    verified_only: bool = False  # forward only observations some node verified (verified_by)
 
 
 class Relay:
@@ -61,6 +67,7 @@ class Relay:
         self.cursor_name = f"relay:{config.upstream.rstrip('/')}"
         self.cursor = node.store.get_cursor(self.cursor_name)
         self.sent = 0  # observations acknowledged by the upstream (this run)
+        self.withheld = 0  # relayed-unverified observations not forwarded (verified_only)
         self.failures = 0  # failed rounds (link down, upstream error)
         self.connected = False
 
@@ -84,7 +91,17 @@ class Relay:
                     with contextlib.suppress(TimeoutError):
                         await asyncio.wait_for(wake.wait(), 1.0)
                     continue
-                body = {"observations": [ob.to_json() for ob in batch]}
+                send = batch
+                if cfg.verified_only:
+                    send = [ob for ob in batch if ob.verified_by is not None]
+                    if not send:  # nothing of it may go up: move on past it
+                        self.withheld += len(batch)
+                        self.cursor = batch[-1].id
+                        await self.node.read(
+                            self.node.store.set_cursor, self.cursor_name, self.cursor
+                        )
+                        continue
+                body = {"observations": [ob.to_json() for ob in send]}
                 try:
                     r = await client.post("/v1/ingest", json=body)
                     ok = r.status_code == 200
@@ -102,4 +119,5 @@ class Relay:
                 backoff = 0.1
                 self.cursor = batch[-1].id
                 await self.node.read(self.node.store.set_cursor, self.cursor_name, self.cursor)
-                self.sent += len(batch)
+                self.sent += len(send)
+                self.withheld += len(batch) - len(send)

@@ -51,6 +51,17 @@ class Observation:
     robot: tuple[float, float] | None = None  # [m]
     target: tuple[float, float] | None = None  # [m]
     id: int = 0
+    #: the node that checked the platform's HMAC (None: nobody did, as far as is known)
+    verified_by: str | None = None
+    #: the ingest token that posted it to this store (None: received here over the air)
+    relayed_by: str | None = None
+
+    @property
+    def provenance(self) -> str:
+        """``verified`` (its HMAC checked by the node that received it, and, if relayed,
+        forwarded as such), or ``relayed-unverified`` (posted by a token with no node's
+        check behind it, or stored by a version that did not record one)."""
+        return "verified" if self.verified_by is not None else "relayed-unverified"
 
     def to_json(self) -> dict:
         """The REST contract's Observation object."""
@@ -64,6 +75,9 @@ class Observation:
             "readings": self.readings,
             "robot": None if self.robot is None else {"x": self.robot[0], "y": self.robot[1]},
             "target": None if self.target is None else {"x": self.target[0], "y": self.target[1]},
+            "verified_by": self.verified_by,
+            "relayed_by": self.relayed_by,
+            "provenance": self.provenance,
         }
 
     @classmethod
@@ -79,6 +93,8 @@ class Observation:
             readings=dict(d["readings"]),
             robot=None if robot is None else (float(robot["x"]), float(robot["y"])),
             target=None if target is None else (float(target["x"]), float(target["y"])),
+            verified_by=d.get("verified_by"),
+            relayed_by=d.get("relayed_by"),
         )
 
 
@@ -143,8 +159,10 @@ _SCALARS = tuple(v.name for v in VITALS)
 _COLUMNS = (
     "id, thing, seq, time, received, rssi_dbm, robot_x, robot_y, target_x, target_y, "
     + ", ".join(_SCALARS)
-    + ", body_position, ecg_mv"
+    + ", body_position, ecg_mv, verified_by, relayed_by"
 )
+#: columns added after the first schema: (name, type), added to an older database on open
+_ADDED_COLUMNS = (("verified_by", "TEXT"), ("relayed_by", "TEXT"))
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS observations (
     id INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -157,6 +175,8 @@ CREATE TABLE IF NOT EXISTS observations (
     {", ".join(f"{name} REAL NOT NULL" for name in _SCALARS)},
     body_position TEXT NOT NULL,
     ecg_mv TEXT NOT NULL,
+    verified_by TEXT,
+    relayed_by TEXT,
     UNIQUE (thing, seq)
 );
 CREATE INDEX IF NOT EXISTS observations_thing_time ON observations (thing, time);
@@ -198,6 +218,10 @@ class SqliteStore:
             try:
                 for stmt in filter(str.strip, _SCHEMA.split(";")):
                     self._db.execute(stmt)
+                have = {r[1] for r in self._db.execute("PRAGMA table_info(observations)")}
+                for name, kind in _ADDED_COLUMNS:
+                    if name not in have:
+                        self._db.execute(f"ALTER TABLE observations ADD COLUMN {name} {kind}")
                 self._db.execute("COMMIT")
             except BaseException:
                 self._db.execute("ROLLBACK")
@@ -218,7 +242,7 @@ class SqliteStore:
     def insert(self, observations: Sequence[Observation]) -> list[Observation]:
         if not observations:
             return []
-        placeholders = ", ".join("?" * (len(_SCALARS) + 11))
+        placeholders = ", ".join("?" * (len(_SCALARS) + 13))
         sql = f"INSERT OR IGNORE INTO observations ({_COLUMNS[4:]}) VALUES ({placeholders})"
         stored: list[Observation] = []
         with self._lock:
@@ -242,6 +266,8 @@ class SqliteStore:
                             *(r[name] for name in _SCALARS),
                             r["body_position"],
                             json.dumps(list(r["ecg_mv"])),
+                            ob.verified_by,
+                            ob.relayed_by,
                         ),
                     )
                     if cur.rowcount == 1:
@@ -337,7 +363,7 @@ class SqliteStore:
 
 def _row(row: tuple) -> Observation:
     (oid, thing, seq, t, received, rssi, rx, ry, tx, ty, *rest) = row
-    scalars, position, ecg = rest[: len(_SCALARS)], rest[-2], rest[-1]
+    scalars, (position, ecg, verified_by, relayed_by) = rest[: len(_SCALARS)], rest[-4:]
     readings = dict(zip(_SCALARS, scalars, strict=True))
     readings["ecg_mv"] = json.loads(ecg)
     readings["body_position"] = position
@@ -351,4 +377,6 @@ def _row(row: tuple) -> Observation:
         readings=readings,
         robot=None if rx is None else (float(rx), float(ry)),
         target=None if tx is None else (float(tx), float(ty)),
+        verified_by=verified_by,
+        relayed_by=relayed_by,
     )
