@@ -11,6 +11,7 @@ import typer
 
 from hotcold.cli.lists import plural
 from hotcold.iot.auth import DEFAULT_STREAMS_PER_TOKEN
+from hotcold.iot.udpstats import UDP_RCVBUF
 
 __all__ = ["keys_app", "node", "platform", "tokens_app"]
 
@@ -128,6 +129,12 @@ def node(
         int,
         typer.Option(min=1, help="Open streams one token may hold at once (more: 429)."),
     ] = DEFAULT_STREAMS_PER_TOKEN,
+    udp_rcvbuf: Annotated[
+        int,
+        typer.Option(
+            min=1024, max=1 << 30, help="UDP receive buffer to ask the kernel for [bytes]."
+        ),
+    ] = UDP_RCVBUF,
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
@@ -163,7 +170,7 @@ def node(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
         announce=announce, realm=realm, deployment_key=secret, tls_cert=tls_cert,
-        tls_key=tls_key, max_streams_per_token=max_streams_per_token,
+        tls_key=tls_key, max_streams_per_token=max_streams_per_token, udp_rcvbuf=udp_rcvbuf,
     )  # fmt: skip
 
     async def main() -> None:

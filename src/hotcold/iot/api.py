@@ -7,9 +7,10 @@ token check runs before any parameter is looked at (``auth.require``).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
@@ -33,11 +34,14 @@ from hotcold.iot.models import (
     IngestResult,
     ObservationModel,
     ObservationPage,
+    StreamHealth,
     Thing,
+    UdpHealth,
 )
 from hotcold.iot.packet import ECG_RATE_HZ, VITALS
 from hotcold.iot.store import Observation
 from hotcold.iot.trust import answer
+from hotcold.iot.udpstats import udp_stats
 
 __all__ = ["DATASTREAMS", "build_app"]
 
@@ -89,11 +93,21 @@ def build_app(node) -> FastAPI:
 
     @router.get("/health", response_model=Health, dependencies=[read])
     async def health() -> Health:
+        udp = None
+        if node.udp_socket is not None:
+            with contextlib.suppress(OSError):  # closed: the node is stopping
+                udp = UdpHealth(**asdict(await node.read(udp_stats, node.udp_socket)))
         return Health(
             node_id=node.node_id,
             platforms=len(node.last_seen),
             stored=node.stored,
             rejected=dict(node.rejected),
+            udp=udp,
+            streams=StreamHealth(
+                open=node.hub.subscribers,
+                max_per_token=node.streams.per_token,
+                refused=node.streams.refused,
+            ),
         )
 
     @router.get("/v1/things", response_model=list[Thing], dependencies=[read])

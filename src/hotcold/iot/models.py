@@ -32,12 +32,31 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 EcgSample = Annotated[float, Field(ge=-ECG_LIMIT_MV, le=ECG_LIMIT_MV, allow_inf_nan=False)]
 
 
+class UdpHealth(BaseModel):
+    rcvbuf_bytes: int = Field(description="the socket's receive buffer (SO_RCVBUF) [bytes]")
+    kernel_drops: int | None = Field(
+        description="datagrams the kernel dropped on a full buffer since the socket was made "
+        "(Linux: /proc/net/udp; null where unknown)"
+    )
+    queued_bytes: int | None = Field(description="bytes waiting in the receive queue [bytes]")
+
+
+class StreamHealth(BaseModel):
+    open: int = Field(description="open streams")
+    max_per_token: int = Field(description="open streams one token may hold")
+    refused: int = Field(description="streams refused since start: their token held the cap")
+
+
 class Health(BaseModel):
     status: Literal["ok"] = "ok"
     node_id: str
     platforms: int = Field(description="platforms with stored observations")
     stored: int = Field(description="observations in the store")
     rejected: dict[str, int] = Field(description="datagrams rejected since start, by reason")
+    udp: UdpHealth | None = Field(
+        default=None, description="the kernel's view of the node's UDP socket"
+    )
+    streams: StreamHealth | None = None
 
 
 class Thing(BaseModel):

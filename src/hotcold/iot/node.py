@@ -42,6 +42,7 @@ from hotcold.iot.keys import load_keys
 from hotcold.iot.limits import DEFAULT_STREAMS_PER_TOKEN, StreamCap
 from hotcold.iot.rssi import NoRssi, RssiProvider
 from hotcold.iot.store import Observation, ObservationStore, SqliteStore
+from hotcold.iot.udpstats import UDP_RCVBUF
 
 __all__ = ["NodeConfig", "RunningNode", "SensorNode", "serve", "start_node"]
 
@@ -60,7 +61,6 @@ def seq_limit(now: float) -> int:
     return int(now * 1000) + SEQ_AHEAD_MS
 
 
-UDP_RCVBUF = 4 << 20  # receive buffer [bytes]: absorbs bursts while a batch is committed
 
 
 @dataclass
@@ -86,6 +86,7 @@ class NodeConfig:
     tls_cert: Path | None = None  # serve HTTPS with this PEM certificate (iot.tls) ...
     tls_key: Path | None = None  # ... and its key; both or neither
     max_streams_per_token: int = DEFAULT_STREAMS_PER_TOKEN  # open /v1/stream per token
+    udp_rcvbuf: int = UDP_RCVBUF  # the UDP socket's receive buffer asked for [bytes]
 
 
 class SensorNode:
@@ -114,6 +115,7 @@ class SensorNode:
         self.relays: list = []
         self.deployment_key: bytes | None = None  # set by serve (trust: GET /v1/prove)
         self.prove_address = ""
+        self.udp_socket: socket.socket | None = None  # the bound receiver (set by serve)
         self.hub: Hub | None = None  # made on the loop in start()
         self._last_seq: dict[str, int] = store.max_seqs()  # the newest epoch's newest seq
         self._max_seq: dict[str, int] = dict(self._last_seq)  # the highest ever stored
@@ -296,7 +298,9 @@ class _Datagrams(asyncio.DatagramProtocol):
         log.debug("UDP error: %s", exc)
 
 
-def _bind(kind: int, host: str, port: int, option: str = "--http") -> socket.socket:
+def _bind(
+    kind: int, host: str, port: int, option: str = "--http", rcvbuf: int = UDP_RCVBUF
+) -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     # proto given: asyncio sets TCP_NODELAY only on sockets whose proto is IPPROTO_TCP (an
     # accepted socket inherits it), and without it every response waits ~40 ms (Nagle and
@@ -305,7 +309,7 @@ def _bind(kind: int, host: str, port: int, option: str = "--http") -> socket.soc
     sock = socket.socket(family, kind, proto)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     if kind == socket.SOCK_DGRAM:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
     try:
         sock.bind((host, port))
     except OSError as exc:
@@ -353,7 +357,12 @@ async def serve(
         check_name("realm", config.realm)
     # the sockets first: a busy port is refused before the database (and an admin token that
     # would never be shown) is created
-    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp")
+    if isinstance(config.udp_rcvbuf, bool) or not isinstance(config.udp_rcvbuf, int) or not (
+        1024 <= config.udp_rcvbuf <= 1 << 30
+    ):
+        raise ConfigError(f"udp_rcvbuf: must be 1024 to 2**30 bytes, got {config.udp_rcvbuf!r}")
+    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp",
+                config.udp_rcvbuf)  # fmt: skip
     try:
         tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port, "--http")
     except BaseException:
@@ -375,6 +384,7 @@ async def serve(
     loop = asyncio.get_running_loop()
     transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)
     node.deployment_key = config.deployment_key
+    node.udp_socket = udp
     host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
     node.prove_address = f"{host}:{tcp.getsockname()[1]}"  # as announced (trust.proof)
     app = build_app(node)
