@@ -57,6 +57,10 @@ def platform(
     duration: Annotated[
         float | None, typer.Option(min=0.0, help="Stop after this many seconds.")
     ] = None,
+    bind: Annotated[
+        str | None,
+        typer.Option(help="Local IP to send from (default: loopback for a loopback --to)."),
+    ] = None,
 ) -> None:
     """The sensor platform: broadcast generated e-health readings to a node every 0.5 s."""
     import threading
@@ -67,6 +71,12 @@ def platform(
     from hotcold.iot.vitals import parse_events
 
     dest = parse_address(to, "--to")
+    if bind is not None:
+        try:
+            ipaddress.ip_address(bind)
+        except ValueError:
+            msg = f"{bind!r} is not an IP address"
+            raise typer.BadParameter(msg, param_hint="--bind") from None
     keys = load_keys(key_file)
     if platform_id not in keys:
         raise KeyFileError(f"key file {key_file} has no key for platform {platform_id!r}")
@@ -74,7 +84,7 @@ def platform(
     stop = threading.Event()
     typer.echo(f"platform {platform_id}: broadcasting to {dest[0]}:{dest[1]} every {interval} s")
     sent = run_platform(sensor, dest, interval_s=interval, count=count, duration_s=duration,
-                        stop=stop)  # fmt: skip
+                        stop=stop, bind=bind)  # fmt: skip
     typer.echo(f"platform {platform_id}: sent {plural(sent, 'packet')}")
 
 

@@ -8,16 +8,37 @@ restarts (``packet``); the packet's time is the platform's clock (Unix seconds).
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import socket
 import threading
 import time
 
+from hotcold.errors import ConfigError
 from hotcold.iot import packet as pk
 from hotcold.iot.vitals import Event, VitalsGenerator
 
-__all__ = ["SensorPlatform", "run_platform"]
+__all__ = ["SensorPlatform", "run_platform", "source_address"]
 
 INTERVAL_S = 0.5  # the prototype's broadcast period [s]
+
+
+def source_address(dest_host: str) -> str:
+    """The local address a platform sends to ``dest_host`` from: loopback for a loopback
+    destination (nothing of the platform is then reachable from beyond this machine), else
+    the address of the interface the kernel routes ``dest_host`` through (found with a
+    connected UDP socket, which sends nothing)."""
+    family = socket.AF_INET6 if ":" in dest_host else socket.AF_INET
+    loopback = False
+    with contextlib.suppress(ValueError):  # a host name: routed like any other
+        loopback = ipaddress.ip_address(dest_host).is_loopback
+    if loopback:
+        return "::1" if family == socket.AF_INET6 else "127.0.0.1"
+    with socket.socket(family, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect((dest_host, 9))
+        except OSError as exc:
+            raise ConfigError(f"--to: no route to {dest_host}: {exc.strerror or exc}") from None
+        return probe.getsockname()[0]
 
 
 class SensorPlatform:
@@ -58,15 +79,24 @@ def run_platform(
     duration_s: float | None = None,
     stop: threading.Event | None = None,
     on_send=None,
+    bind: str | None = None,
 ) -> int:
     """Broadcast ``platform``'s packets to ``dest`` every ``interval_s`` on an absolute
     schedule (no drift) until ``count`` packets, ``duration_s`` or ``stop``; returns the number
-    sent. ``on_send(packet)`` is called after each send."""
+    sent. ``on_send(packet)`` is called after each send. The sending socket is bound to
+    ``bind`` (default: :func:`source_address` of ``dest``), never left to the OS's wildcard."""
     if count is None and duration_s is None and stop is None:
         raise ValueError("give count, duration_s or stop: the broadcast must end")
     family = socket.AF_INET6 if ":" in dest[0] else socket.AF_INET
     sent = 0
     with socket.socket(family, socket.SOCK_DGRAM) as sock:
+        local = source_address(dest[0]) if bind is None else bind
+        try:
+            sock.bind((local, 0))
+        except OSError as exc:
+            raise ConfigError(
+                f"--bind: cannot send from {local}: {exc.strerror or exc}"
+            ) from None
         start = time.monotonic()
         while count is None or sent < count:
             if stop is not None and stop.is_set():
