@@ -262,8 +262,12 @@ class SimWorld:
         self._fkey = np.uint64(stream_key(seed, STREAM_FADING))
         self._ikey = np.uint64(stream_key(seed, STREAM_INTERFERENCE))
         self._chunk = 256
-        self._targets = np.empty((0, 2))
-        self._k0 = 0  # cycle of self._targets[0]
+        #: the target's positions, one array per chunk of cycles: ``_targets[i][r]`` is cycle
+        #: ``i * _chunk + r`` (its last row, the next chunk's first, is not used). Every chunk
+        #: made is kept (16 bytes a cycle, 115 KiB an hour at 0.5 s): callers on several
+        #: threads ask at times read a little apart, and one whose time was read before
+        #: another's crossed into a new chunk must still get its cycle
+        self._targets: list[np.ndarray] = []
         self.link = config.radio.link_budget()
         self.radio = pack_radio(config.radio, self.link)[None]
         r = config.robot
@@ -298,19 +302,18 @@ class SimWorld:
         return max(0, int(math.floor((t - self.t0) / self.period_s + 1e-9)))
 
     def target_at_cycle(self, k: int) -> tuple[float, float]:
-        """The target's position at the start of cycle ``k`` (``k`` never decreasing by
-        more than one chunk)."""
-        if k < self._k0:
-            raise ConfigError(f"cycle {k}: the simulated target has moved on past it")
-        while k >= self._k0 + self._targets.shape[0] - 1:
-            start = self._k0 + max(self._targets.shape[0] - 1, 0)
+        """The target's position at the start of cycle ``k >= 0`` (any order)."""
+        if k < 0:
+            raise ConfigError(f"cycle {k}: cycles start at 0")
+        i, r = divmod(k, self._chunk)
+        while len(self._targets) <= i:  # the walk goes on, chunk by chunk, from where it is
             out = np.empty((self._chunk + 1, 2))
+            start = len(self._targets) * self._chunk
             self._advance_target(
                 self._mob, self._script, self._mkey, self._tstate, start, self._chunk, out
             )
-            self._targets = out
-            self._k0 = start
-        row = self._targets[k - self._k0]
+            self._targets.append(out)
+        row = self._targets[i][r]
         return float(row[0]), float(row[1])
 
     def target(self, t: float) -> tuple[float, float]:
