@@ -266,16 +266,26 @@ class Demo:
             )
 
     def stop(self) -> None:
-        """Stop everything, newest first; safe to call twice."""
+        """Stop everything, newest first; safe to call twice. A second Ctrl-C or SIGTERM
+        (``KeyboardInterrupt``, ``cli.signals``) while it runs does not cut it short: every
+        part is still stopped and the temporary folder (keys, database) removed, and the
+        interruption is raised after."""
         self._stop.set()
+        interrupted: BaseException | None = None
         while self._parts:
             closer = self._parts.pop()
-            with contextlib.suppress(Exception):
+            try:
                 closer()
+            except KeyboardInterrupt as exc:
+                interrupted = exc
+            except Exception:  # noqa: BLE001, S110 - one part's failure stops no other
+                pass
         if self._tmp is not None:
             with contextlib.suppress(OSError):
                 self._tmp.cleanup()
             self._tmp = None
+        if interrupted is not None:
+            raise interrupted
 
     def __enter__(self) -> Demo:
         return self.start()
