@@ -403,3 +403,23 @@ def test_the_client_exports_what_the_node_stored_as_csv_and_parquet(
     capsys.readouterr()
     assert run(["client", "export", "P7", "--biospace", server.url]) == 2
     assert "no service in the federation offers platform 'P7'" in capsys.readouterr().err
+    # a full disk (issue 18, item 7): one line, the earlier export intact, no temporary file
+    import errno
+
+    before = {p.name: p.read_bytes() for p in d.tmp.iterdir() if p.is_file()}
+
+    def no_space(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", no_space)
+    assert run([*base, "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"hotcold: error: no space left on {out}\n"
+
+    def half_written(self, path, **kwargs):
+        Path(path).write_bytes(b"PAR1")  # what pyarrow wrote before the disk filled up
+        no_space()
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", half_written)
+    assert run([*base, "--format", "parquet", "--out", str(pq)]) == 2
+    assert capsys.readouterr().err == f"hotcold: error: no space left on {pq}\n"
+    assert {p.name: p.read_bytes() for p in d.tmp.iterdir() if p.is_file()} == before

@@ -6,6 +6,7 @@ The token comes from ``--token-file`` or ``$HOTCOLD_TOKEN``, never from the comm
 from __future__ import annotations
 
 import math
+import os
 import sys
 from datetime import datetime
 from enum import StrEnum
@@ -203,20 +204,26 @@ def export(
     with _client(biospace, token_file, realm, tls_ca) as c:
         service = c.find(platform)
         rows = [flatten(o) for o in c.observations(service["id"], platform, since=t0, until=t1)]
-    if fmt is Format.parquet:
-        import pandas as pd
+    import csv
 
-        pd.DataFrame(rows, columns=list(COLUMNS)).to_parquet(out, index=False)
-    else:
-        import csv
+    from hotcold.iot.files import atomic_output
 
-        handle = open(out, "w", newline="", encoding="utf-8") if out else sys.stdout  # noqa: SIM115
-        try:
-            w = csv.DictWriter(handle, fieldnames=list(COLUMNS))
-            w.writeheader()
-            w.writerows(rows)
-        finally:
-            if out:
-                handle.close()
+    if out is None:  # csv to standard output
+        w = csv.DictWriter(sys.stdout, fieldnames=list(COLUMNS))
+        w.writeheader()
+        w.writerows(rows)
+    else:  # whole or not at all: a full disk is one line, and no partial file is left
+        with atomic_output(out) as tmp:
+            if fmt is Format.parquet:
+                import pandas as pd
+
+                pd.DataFrame(rows, columns=list(COLUMNS)).to_parquet(tmp, index=False)
+            else:
+                with open(tmp, "w", newline="", encoding="utf-8") as handle:
+                    w = csv.DictWriter(handle, fieldnames=list(COLUMNS))
+                    w.writeheader()
+                    w.writerows(rows)
+                    handle.flush()
+                    os.fsync(handle.fileno())
     if out is not None:
         typer.echo(f"{plural(len(rows), 'observation')} of {platform} written to {out}", err=True)

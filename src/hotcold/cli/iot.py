@@ -183,6 +183,8 @@ def node(
         tls_key=tls_key, max_streams_per_token=max_streams_per_token, udp_rcvbuf=udp_rcvbuf,
     )  # fmt: skip
 
+    new_db = not db.exists()  # made by this run (removed if its admin token cannot be saved)
+
     async def main() -> None:
         loop = asyncio.get_running_loop()
         started = loop.create_future()
@@ -195,9 +197,16 @@ def node(
         bound = started.result()
         if bound.admin_token is not None:
             if admin_token_file is not None:
-                from hotcold.iot.files import write_private
+                from hotcold.iot.files import SQLITE_SIDE_FILES, remove_quietly, write_private
 
-                write_private(admin_token_file, bound.admin_token + "\n", exclusive=True)
+                try:
+                    write_private(admin_token_file, bound.admin_token + "\n", exclusive=True)
+                except BaseException:  # e.g. a full disk: no admin token that nobody knows
+                    stop.set()
+                    await asyncio.gather(task, return_exceptions=True)
+                    if new_db:
+                        remove_quietly(db, *(f"{db}{s}" for s in SQLITE_SIDE_FILES))
+                    raise
                 typer.echo(f"admin token written to {admin_token_file}")
             else:
                 typer.echo(f"admin token (shown once, keep it): {bound.admin_token}")

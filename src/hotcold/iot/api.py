@@ -102,6 +102,7 @@ def build_app(node) -> FastAPI:
             platforms=len(node.last_seen),
             stored=node.stored,
             rejected=dict(node.rejected),
+            store_failures=node.store_failures,
             udp=udp,
             streams=StreamHealth(
                 open=node.hub.subscribers,

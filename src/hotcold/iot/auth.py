@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hotcold.errors import ConfigError
-from hotcold.iot.files import not_a_database, secure_sqlite
+from hotcold.iot.files import disk_full, open_sqlite, write_failed
 
 __all__ = ["ALL_THINGS", "SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
 
@@ -100,23 +100,22 @@ class TokenStore:
 
     def __init__(self, path: str | Path) -> None:
         self._lock = threading.Lock()
-        path = secure_sqlite(path, "token database")  # 0600, and so its WAL and SHM files
-        self._db = sqlite3.connect(
-            str(path), isolation_level=None, check_same_thread=False, timeout=30.0
-        )
-        not_a_database(self._db, path, "token database")
-        secure_sqlite(path, "token database")
-        self._db.execute(
-            "CREATE TABLE IF NOT EXISTS tokens (name TEXT PRIMARY KEY, digest BLOB NOT NULL "
-            "UNIQUE, scopes TEXT NOT NULL, created REAL NOT NULL, revoked REAL)"
-        )
-        # added columns (a database of an earlier version gains them, NULL: its tokens stay
-        # unbound and never expire): the platforms an ingest token may write, the expiry
-        columns = {row[1] for row in self._db.execute("PRAGMA table_info(tokens)")}
-        for column in ("things TEXT", "expires REAL"):
-            if column.split()[0] not in columns:
-                with contextlib.suppress(sqlite3.OperationalError):  # added by a neighbour
-                    self._db.execute(f"ALTER TABLE tokens ADD COLUMN {column}")
+
+        def schema(db) -> None:
+            db.execute(
+                "CREATE TABLE IF NOT EXISTS tokens (name TEXT PRIMARY KEY, digest BLOB NOT "
+                "NULL UNIQUE, scopes TEXT NOT NULL, created REAL NOT NULL, revoked REAL)"
+            )
+            # added columns (a database of an earlier version gains them, NULL: its tokens
+            # stay unbound and never expire): the platforms an ingest token may write, expiry
+            columns = {row[1] for row in db.execute("PRAGMA table_info(tokens)")}
+            for column in ("things TEXT", "expires REAL"):
+                if column.split()[0] not in columns:
+                    with contextlib.suppress(sqlite3.OperationalError):  # added by a neighbour
+                        db.execute(f"ALTER TABLE tokens ADD COLUMN {column}")
+
+        # 0600 (and so its WAL and SHM files); a full disk: one line, nothing left behind
+        self._db, self.path = open_sqlite(path, "token database", schema)
 
     def create(
         self,
@@ -169,6 +168,10 @@ class TokenStore:
                 )
             except sqlite3.IntegrityError:
                 raise ConfigError(f"a token named {name!r} exists already") from None
+            except sqlite3.Error as exc:
+                if disk_full(exc):  # one line, and no token: the insert was rolled back
+                    raise write_failed(self.path, exc) from None
+                raise
         return token
 
     def ensure_admin(self) -> str | None:

@@ -94,8 +94,5 @@ def add_platform(path: str | os.PathLike, platform_id: str, key: bytes | None = 
         raise KeyFileError(f"a platform key must be at least {KEY_BYTES} bytes")
     keys[platform_id] = key
     doc = {"format": FORMAT, "platforms": {pid: k.hex() for pid, k in sorted(keys.items())}}
-    tmp = path.with_name(path.name + ".tmp")
-    # 0600 whatever the umask, and whatever mode a .tmp left over by a crash had
-    write_private(tmp, json.dumps(doc, indent=2) + "\n")
-    os.replace(tmp, path)
+    write_private(path, json.dumps(doc, indent=2) + "\n")  # 0600, whole or not at all
     return key

@@ -53,6 +53,11 @@ class Health(BaseModel):
     platforms: int = Field(description="platforms with stored observations")
     stored: int = Field(description="observations in the store")
     rejected: dict[str, int] = Field(description="datagrams rejected since start, by reason")
+    store_failures: int = Field(
+        default=0,
+        description="observations lost since start: the store refused their batch "
+        "(e.g. a full disk)",
+    )
     udp: UdpHealth | None = Field(
         default=None, description="the kernel's view of the node's UDP socket"
     )

@@ -37,6 +37,7 @@ from hotcold.errors import ConfigError
 from hotcold.iot import packet as pk
 from hotcold.iot.auth import REVALIDATE_S, TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
+from hotcold.iot.files import WriteFailed
 from hotcold.iot.hub import Hub, sse_frame
 from hotcold.iot.keys import load_keys
 from hotcold.iot.limits import DEFAULT_STREAMS_PER_TOKEN, StreamCap
@@ -59,8 +60,6 @@ RESTART_CONFIRM = 3
 def seq_limit(now: float) -> int:
     """The highest seq a node accepts at Unix time ``now`` (``SEQ_AHEAD_MS`` ahead)."""
     return int(now * 1000) + SEQ_AHEAD_MS
-
-
 
 
 @dataclass
@@ -112,6 +111,7 @@ class SensorNode:
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self.accepted = 0
         self.store_failures = 0  # observations whose batch could not be committed
+        self._store_failure_logged_at = -float("inf")
         self.relays: list = []
         self.deployment_key: bytes | None = None  # set by serve (trust: GET /v1/prove)
         self.prove_address = ""
@@ -220,8 +220,8 @@ class SensorNode:
                         self._writer, self._insert_and_frame, batch
                     )
                 except Exception as exc:  # noqa: BLE001 - e.g. a full disk: not accepted
-                    log.exception("could not store a batch of %d observations", len(batch))
                     self.store_failures += len(batch)
+                    self._report_store_failure(exc, len(batch))
                     for _, done in items:
                         if done is not None and not done.done():
                             done.set_exception(exc)
@@ -238,6 +238,23 @@ class SensorNode:
         finally:
             self._flushing = False
             self._idle.set()
+
+    STORE_FAILURE_LOG_S = 10.0  # a failing store is logged at most once in this period [s]
+
+    def _report_store_failure(self, exc: Exception, n: int) -> None:
+        """Log a batch the store refused: a full disk as one line (``no space left on
+        PATH``), anything else with its traceback; while it keeps failing, once per
+        ``STORE_FAILURE_LOG_S`` with the count since (``/health``'s ``store_failures``)."""
+        now = time.monotonic()
+        if now - self._store_failure_logged_at < self.STORE_FAILURE_LOG_S:
+            return
+        self._store_failure_logged_at = now
+        what = f"{n} observation{'' if n == 1 else 's'}"
+        total = f" ({self.store_failures} refused since start)"
+        if isinstance(exc, WriteFailed):
+            log.error("could not store %s: %s%s", what, exc, total)
+        else:
+            log.error("could not store %s%s", what, total, exc_info=exc)
 
     async def insert(self, observations: list[Observation]) -> list[Observation]:
         """Store observations from elsewhere (ingest) in the same batches as the receive path;
@@ -357,8 +374,10 @@ async def serve(
         check_name("realm", config.realm)
     # the sockets first: a busy port is refused before the database (and an admin token that
     # would never be shown) is created
-    if isinstance(config.udp_rcvbuf, bool) or not isinstance(config.udp_rcvbuf, int) or not (
-        1024 <= config.udp_rcvbuf <= 1 << 30
+    if (
+        isinstance(config.udp_rcvbuf, bool)
+        or not isinstance(config.udp_rcvbuf, int)
+        or not (1024 <= config.udp_rcvbuf <= 1 << 30)
     ):
         raise ConfigError(f"udp_rcvbuf: must be 1024 to 2**30 bytes, got {config.udp_rcvbuf!r}")
     udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp",

@@ -94,9 +94,7 @@ def run_platform(
         try:
             sock.bind((local, 0))
         except OSError as exc:
-            raise ConfigError(
-                f"--bind: cannot send from {local}: {exc.strerror or exc}"
-            ) from None
+            raise ConfigError(f"--bind: cannot send from {local}: {exc.strerror or exc}") from None
         start = time.monotonic()
         while count is None or sent < count:
             if stop is not None and stop.is_set():

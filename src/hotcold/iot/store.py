@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-from hotcold.iot.files import not_a_database, secure_sqlite
+from hotcold.iot.files import disk_full, open_sqlite, write_failed
 from hotcold.iot.packet import VITALS
 
 __all__ = ["Observation", "ObservationStore", "SqliteStore", "ThingSummary"]
@@ -196,36 +196,35 @@ class SqliteStore:
     def __init__(self, path: str | Path, *, synchronous: str = "FULL") -> None:
         if synchronous not in ("FULL", "NORMAL"):
             raise ValueError("synchronous must be 'FULL' or 'NORMAL'")
-        self.path = secure_sqlite(path)  # created 0600 (the WAL and SHM files inherit it)
         self._lock = threading.Lock()
-        self._db = sqlite3.connect(
-            str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
-        )
-        not_a_database(self._db, self.path, "database")
-        secure_sqlite(self.path)  # the WAL and SHM files exist now
-        self._db.execute(f"PRAGMA synchronous={synchronous}")
-        # the WAL is copied back into the database by a thread of its own (a PASSIVE
-        # checkpoint never blocks a writer), not by whichever commit crosses 1000 pages:
-        # that commit would wait for the copy and its fsyncs, a stall of the whole stream
-        self._db.execute("PRAGMA wal_autocheckpoint=0")
+
+        def schema(db) -> None:
+            db.execute(f"PRAGMA synchronous={synchronous}")
+            # the WAL is copied back into the database by a thread of its own (a PASSIVE
+            # checkpoint never blocks a writer), not by whichever commit crosses 1000 pages:
+            # that commit would wait for the copy and its fsyncs, a stall of the whole stream
+            db.execute("PRAGMA wal_autocheckpoint=0")
+            db.execute("PRAGMA foreign_keys=ON")
+            db.execute("BEGIN IMMEDIATE")
+            try:
+                for stmt in filter(str.strip, _SCHEMA.split(";")):
+                    db.execute(stmt)
+                have = {r[1] for r in db.execute("PRAGMA table_info(observations)")}
+                for name, kind in _ADDED_COLUMNS:
+                    if name not in have:
+                        db.execute(f"ALTER TABLE observations ADD COLUMN {name} {kind}")
+                db.execute("COMMIT")
+            except BaseException:
+                db.execute("ROLLBACK")
+                raise
+
+        # created 0600 (the WAL and SHM files inherit it); a full disk: one line, and a
+        # database this call created is removed again
+        self._db, self.path = open_sqlite(path, "database", schema)
         self._closed = threading.Event()
         self._checkpointer = threading.Thread(
             target=self._checkpoint_loop, name="hotcold-store-checkpoint", daemon=True
         )
-        self._db.execute("PRAGMA foreign_keys=ON")
-        with self._lock:
-            self._db.execute("BEGIN IMMEDIATE")
-            try:
-                for stmt in filter(str.strip, _SCHEMA.split(";")):
-                    self._db.execute(stmt)
-                have = {r[1] for r in self._db.execute("PRAGMA table_info(observations)")}
-                for name, kind in _ADDED_COLUMNS:
-                    if name not in have:
-                        self._db.execute(f"ALTER TABLE observations ADD COLUMN {name} {kind}")
-                self._db.execute("COMMIT")
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
         self._checkpointer.start()
 
     def _checkpoint_loop(self) -> None:
@@ -273,8 +272,11 @@ class SqliteStore:
                     if cur.rowcount == 1:
                         stored.append(replace(ob, id=cur.lastrowid))
                 cur.execute("COMMIT")
-            except BaseException:
-                cur.execute("ROLLBACK")
+            except BaseException as exc:
+                with contextlib.suppress(sqlite3.Error):  # SQLite may have rolled back itself
+                    cur.execute("ROLLBACK")
+                if isinstance(exc, sqlite3.Error) and disk_full(exc):
+                    raise write_failed(self.path, exc) from None
                 raise
         return stored
 

@@ -16,12 +16,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import ipaddress
 import ssl
 from pathlib import Path
 
 from hotcold.errors import ConfigError
+from hotcold.iot.files import PRIVATE, remove_quietly, write_file
+
+PUBLIC = 0o644  # certificates: public (the umask may take bits away)
 
 __all__ = ["client_verify", "make_deployment", "parse_cert_name", "server_options"]
 
@@ -104,13 +108,11 @@ def make_deployment(out: Path, names: list[str]) -> list[Path]:
         from cryptography import x509
         from cryptography.hazmat.primitives import hashes, serialization
         from cryptography.hazmat.primitives.asymmetric import ec
-        from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
+        from cryptography.x509.oid import NameOID
     except ImportError:
         raise ConfigError(
             "keys tls needs the 'cryptography' package (pip install 'hotcold[iot]')"
         ) from None
-    from hotcold.iot.files import write_private
-
     parsed = [parse_cert_name(n) for n in names]
     if not parsed:
         raise ConfigError("--name: give at least one (e.g. --name node --name biospace)")
@@ -124,6 +126,7 @@ def make_deployment(out: Path, names: list[str]) -> list[Path]:
     existing = [str(p) for p in targets if p.exists()]
     if existing:
         raise ConfigError(f"--out: {existing[0]} exists (nothing was written)")
+    made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
 
     def pem_key(key) -> str:
@@ -155,10 +158,32 @@ def make_deployment(out: Path, names: list[str]) -> list[Path]:
         .add_extension(x509.SubjectKeyIdentifier.from_public_key(ca_key.public_key()), False)
         .sign(ca_key, hashes.SHA256())
     )
-    written = []
-    write_private(out / "ca.key", pem_key(ca_key), exclusive=True)
-    (out / "ca.crt").write_text(pem_cert(ca_cert))
-    written += [out / "ca.crt", out / "ca.key"]
+    written: list[Path] = []
+
+    def put(path: Path, text: str, mode: int) -> None:
+        write_file(path, text, mode=mode, exclusive=True)
+        written.append(path)
+
+    try:
+        _issue(out, parsed, ca_key, ca_cert, ca_name, now, put, pem_key, pem_cert)
+    except BaseException:  # e.g. a full disk: what this call wrote goes, the rest is untouched
+        remove_quietly(*written)
+        if made:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
+    return written
+
+
+def _issue(out, parsed, ca_key, ca_cert, ca_name, now, put, pem_key, pem_cert) -> None:
+    """Write the CA's files and issue and write a certificate and key per name."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
+
+    put(out / "ca.key", pem_key(ca_key), PRIVATE)
+    put(out / "ca.crt", pem_cert(ca_cert), PUBLIC)
     for name, hosts in parsed:
         key = ec.generate_private_key(ec.SECP256R1())
         cert = (
@@ -177,7 +202,5 @@ def make_deployment(out: Path, names: list[str]) -> list[Path]:
             )
             .sign(ca_key, hashes.SHA256())
         )
-        write_private(out / f"{name}.key", pem_key(key), exclusive=True)
-        (out / f"{name}.crt").write_text(pem_cert(cert))
-        written += [out / f"{name}.crt", out / f"{name}.key"]
-    return written
+        put(out / f"{name}.key", pem_key(key), PRIVATE)
+        put(out / f"{name}.crt", pem_cert(cert), PUBLIC)
