@@ -66,6 +66,8 @@ def secure_sqlite(path: str | os.PathLike, what: str = "database") -> Path:
     try:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, PRIVATE)
     except OSError as exc:
+        if disk_full(exc):
+            raise write_failed(path, exc) from None
         raise ConfigError(f"{what} {path}: {exc.strerror or exc}") from None
     try:
         if os.name == "posix":
