@@ -93,6 +93,16 @@ def test_sigkill_mid_stream_loses_and_duplicates_nothing(tmp_path) -> None:
             5,
             "the replay to be counted",
         )
+        # the replay is counted on receipt, the packets before it once their batch commits
+        # (an fsync, slow under load): the kill below must not race that commit
+        wait_until(
+            lambda: (
+                httpx.get(url + "/v1/things/P1/latest", headers=auth(token)).json()["seq"]
+                > max(seen) + 100
+            ),
+            10,
+            "the restarted node to store on",
+        )
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(10)
