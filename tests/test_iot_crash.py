@@ -64,8 +64,8 @@ def test_sigkill_mid_stream_loses_and_duplicates_nothing(tmp_path) -> None:
         stop = threading.Event()
         sent: list[int] = []
 
-        def broadcast() -> None:  # 200 packets/s until told to stop (bounded: 20 s)
-            deadline = time.monotonic() + 20
+        def broadcast() -> None:  # 200 packets/s until told to stop (bounded: 60 s)
+            deadline = time.monotonic() + 60
             while not stop.is_set() and time.monotonic() < deadline:
                 sent.extend(sender.send(1))
                 time.sleep(0.005)
@@ -82,7 +82,15 @@ def test_sigkill_mid_stream_loses_and_duplicates_nothing(tmp_path) -> None:
 
         proc = start(tmp_path, udp, http)
         wait_ready(url, tmp_path, proc)
-        wait_until(lambda: len(sent) > 0 and max(sent) > max(seen) + 100, 10, "more packets")
+
+        # the broadcast goes on until the restarted node has stored 100 past the kill (what
+        # was sent while it was down is lost: under load the restart took long enough for
+        # 100 packets, and the node stored almost none after it)
+        def latest_seq() -> int:
+            r = httpx.get(url + "/v1/things/P1/latest", headers=auth(token), timeout=10)
+            return r.json()["seq"] if r.status_code == 200 else -1
+
+        wait_until(lambda: latest_seq() > max(seen) + 100, 20, "the restarted node to store on")
         sender.raw(replay)
         stop.set()
         thread.join(5)
@@ -92,16 +100,6 @@ def test_sigkill_mid_stream_loses_and_duplicates_nothing(tmp_path) -> None:
             ),
             5,
             "the replay to be counted",
-        )
-        # the replay is counted on receipt, the packets before it once their batch commits
-        # (an fsync, slow under load): the kill below must not race that commit
-        wait_until(
-            lambda: (
-                httpx.get(url + "/v1/things/P1/latest", headers=auth(token)).json()["seq"]
-                > max(seen) + 100
-            ),
-            10,
-            "the restarted node to store on",
         )
     finally:
         proc.send_signal(signal.SIGKILL)
