@@ -20,17 +20,15 @@ from hotcold.iot.store import SqliteStore
 from iot_helpers import KEYS, Sender, health, wait_until
 
 
+def no_space(fd: int) -> None:
+    """``os.fsync`` on a full disk."""
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
 @pytest.fixture
 def full_disk(monkeypatch):
     """Every fsync from now on finds the disk full."""
-    real = os.fsync
-
-    def fsync(fd: int) -> None:
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-    monkeypatch.setattr(os, "fsync", fsync)
-    yield
-    monkeypatch.setattr(os, "fsync", real)
+    monkeypatch.setattr(os, "fsync", no_space)
 
 
 def listing(folder) -> dict[str, bytes]:
@@ -65,10 +63,7 @@ def test_a_key_command_on_a_full_disk_says_so_in_one_line(
     before = listing(tmp_path)
     capsys.readouterr()
 
-    def fsync(fd: int) -> None:
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "fsync", no_space)
     assert run([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"hotcold: error: no space left on {tmp_path}/"), err
@@ -126,3 +121,24 @@ def test_a_node_whose_disk_fills_up_says_so_in_one_line_and_goes_on(tmp_path, ca
         assert all(r.exc_info is None for r in caplog.records)  # one line, no traceback
         assert store.count() == n.node.accepted
         assert health(n.url, n.admin_token)["store_failures"] == n.node.store_failures
+
+
+def test_a_node_that_cannot_save_its_admin_token_stops_and_leaves_no_database(
+    tmp_path, monkeypatch, capsys
+) -> None:
+    """The first start's admin token goes to --admin-token-file; on a full disk it would be a
+    token nobody has: the node stops, and the database it made is removed."""
+    from hotcold.iot.keys import add_platform
+
+    add_platform(tmp_path / "keys.json", "P1", key=KEYS["P1"])
+    before = listing(tmp_path)
+
+    monkeypatch.setattr(os, "fsync", no_space)
+    db, token_file = tmp_path / "node.db", tmp_path / "admin.token"
+    argv = ["node", "--db", str(db), "--keys", str(tmp_path / "keys.json"), "--http",
+            "127.0.0.1:0", "--listen-udp", "127.0.0.1:0", "--no-announce",
+            "--admin-token-file", str(token_file)]  # fmt: skip
+    assert run(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"hotcold: error: no space left on {token_file}"]
+    assert listing(tmp_path) == before  # no node.db, no -wal/-shm, no token file
