@@ -77,8 +77,9 @@ def test_signed_in_the_dashboard_shows_live_vitals_and_the_floor_plan(system, pa
     page.wait_for_function("Number(document.getElementById('f-count').textContent) >= 3",
                            timeout=15_000)  # fmt: skip
     seq1 = int(page.inner_text("#f-seq"))
+    # two packets (1 s at 2 Hz); the bound allows for a machine under load (two CPU hogs)
     page.wait_for_function(f"Number(document.getElementById('f-seq').textContent) >= {seq1 + 2}",
-                           timeout=5_000)  # fmt: skip
+                           timeout=20_000)  # fmt: skip
     heart = page.inner_text("#v-heart_rate_bpm .vital-value")
     assert re.fullmatch(r"\d{2,3}\s*bpm", heart.strip()), heart
     assert page.inner_text("#conn") == "live stream"

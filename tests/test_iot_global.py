@@ -333,7 +333,8 @@ def test_killing_a_biospace_leaves_the_other_serving_its_own_biobots(deployment)
     try:
         client = BiospaceClient(a.url, d.token)
         both = ["node1@spaceA", "node2@spaceB"]
-        wait_for(lambda: sorted(s["id"] for s in client.services()) == both, timeout_s=20)
+        # B is a process of its own: under load (two CPU hogs) its start alone took > 20 s
+        wait_for(lambda: sorted(s["id"] for s in client.services()) == both, timeout_s=60)
         # B sees A's service as well: the federation goes both ways
         wait_for(lambda: len(BiospaceClient(b_url, d.token).services()) == 2)
         b.send_signal(signal.SIGKILL)
