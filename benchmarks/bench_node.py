@@ -142,6 +142,7 @@ async def phase(url, token, keys, n, rate, seconds, subscribers, udp, node_pid) 
         return 1000 * lat[min(len(lat) - 1, int(x * len(lat)))] if lat else float("nan")
 
     stored = after["stored"] - before["stored"]
+    drops = [(h.get("udp") or {}).get("kernel_drops") for h in (before, after)]
     return {
         "platforms": n,
         "rate_pps": n * rate,
@@ -151,6 +152,8 @@ async def phase(url, token, keys, n, rate, seconds, subscribers, udp, node_pid) 
         "delivered_min": min(counts),
         "delivered_max": max(counts),
         "rejected": sum(rejected.values()),
+        # datagrams the kernel dropped on the node's full receive buffer (/health, Linux)
+        "kernel_drops": None if None in drops else drops[1] - drops[0],
         "lossless": stored == sent and min(counts) == sent == max(counts),
         "p50_ms": q_ms(0.50),
         "p99_ms": q_ms(0.99),
@@ -229,7 +232,7 @@ def main() -> int:
                 plan.append((n, args.ramp_seconds))
                 n *= 2
         print(f"{'platforms':>9} {'pkt/s':>6} {'s':>4} {'sent':>7} {'stored':>7} "
-              f"{'min del.':>8} {'rej.':>4} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
+              f"{'min del.':>8} {'rej.':>4} {'drops':>5} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
               f"{'node CPU':>8} {'us/pkt':>6} {'load':>5}")  # fmt: skip
         sustained = 0
         for n, secs in plan:
@@ -238,7 +241,8 @@ def main() -> int:
             )
             results["phases"].append(r)
             print(f"{n:>9} {r['rate_pps']:>6.0f} {secs:>4.0f} {r['sent']:>7} {r['stored']:>7} "
-                  f"{r['delivered_min']:>8} {r['rejected']:>4} {r['p50_ms']:>7.1f} "
+                  f"{r['delivered_min']:>8} {r['rejected']:>4} {str(r['kernel_drops']):>5} "
+                  f"{r['p50_ms']:>7.1f} "
                   f"{r['p99_ms']:>7.1f} {r['max_ms']:>7.1f} {r['node_cpu_share']:>8.0%} "
                   f"{r['node_cpu_us_per_packet']:>6.0f} {r['load_avg_1min']:>5.1f}",
                   flush=True)  # fmt: skip
