@@ -209,7 +209,9 @@ def main() -> int:
     node = subprocess.Popen(
         [sys.executable, "-m", "hotcold", "node", "--listen-udp", f"127.0.0.1:{udp}",
          "--http", f"127.0.0.1:{http}", "--db", str(tmp / "node.db"), "--keys",
-         str(tmp / "keys.json"), "--admin-token-file", str(tmp / "admin")],
+         str(tmp / "keys.json"), "--admin-token-file", str(tmp / "admin"),
+         # every subscriber reads with the admin token: one stream each
+         "--max-streams-per-token", str(max(1, args.subscribers))],
         env=env, stdout=subprocess.DEVNULL,
     )  # fmt: skip
     results: dict = {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0], "phases": []}
