@@ -10,6 +10,8 @@ from typing import Annotated
 import typer
 
 from hotcold.cli.lists import plural
+from hotcold.iot.auth import DEFAULT_STREAMS_PER_TOKEN
+from hotcold.iot.udpstats import UDP_RCVBUF
 
 __all__ = ["keys_app", "node", "platform", "tokens_app"]
 
@@ -55,6 +57,10 @@ def platform(
     duration: Annotated[
         float | None, typer.Option(min=0.0, help="Stop after this many seconds.")
     ] = None,
+    bind: Annotated[
+        str | None,
+        typer.Option(help="Local IP to send from (default: loopback for a loopback --to)."),
+    ] = None,
 ) -> None:
     """The sensor platform: broadcast generated e-health readings to a node every 0.5 s."""
     import threading
@@ -65,6 +71,12 @@ def platform(
     from hotcold.iot.vitals import parse_events
 
     dest = parse_address(to, "--to")
+    if bind is not None:
+        try:
+            ipaddress.ip_address(bind)
+        except ValueError:
+            msg = f"{bind!r} is not an IP address"
+            raise typer.BadParameter(msg, param_hint="--bind") from None
     keys = load_keys(key_file)
     if platform_id not in keys:
         raise KeyFileError(f"key file {key_file} has no key for platform {platform_id!r}")
@@ -72,7 +84,7 @@ def platform(
     stop = threading.Event()
     typer.echo(f"platform {platform_id}: broadcasting to {dest[0]}:{dest[1]} every {interval} s")
     sent = run_platform(sensor, dest, interval_s=interval, count=count, duration_s=duration,
-                        stop=stop)  # fmt: skip
+                        stop=stop, bind=bind)  # fmt: skip
     typer.echo(f"platform {platform_id}: sent {plural(sent, 'packet')}")
 
 
@@ -119,6 +131,20 @@ def node(
         Path | None,
         typer.Option(help="CA certificate an https --relay is verified against (keys tls)."),
     ] = None,
+    relay_verified_only: Annotated[
+        bool,
+        typer.Option(help="Relay only what a node verified (not relayed-unverified posts)."),
+    ] = False,
+    max_streams_per_token: Annotated[
+        int,
+        typer.Option(min=1, help="Open streams one token may hold at once (more: 429)."),
+    ] = DEFAULT_STREAMS_PER_TOKEN,
+    udp_rcvbuf: Annotated[
+        int,
+        typer.Option(
+            min=1024, max=1 << 30, help="UDP receive buffer to ask the kernel for [bytes]."
+        ),
+    ] = UDP_RCVBUF,
 ) -> None:
     """The sensor node: receive packets, store them, serve REST and a live SSE stream."""
     import asyncio
@@ -146,15 +172,18 @@ def node(
     if relay is not None:
         if not relay.startswith(("http://", "https://")):
             raise typer.BadParameter("must be an http(s):// URL", param_hint="--relay")
-        relays.append(RelayConfig(relay, read_token_file(relay_token_file), verify=verify))
+        relays.append(RelayConfig(relay, read_token_file(relay_token_file), verify=verify,
+                                  verified_only=relay_verified_only))  # fmt: skip
     _warn_if_exposed(udp_host, "the UDP receiver")
     _warn_if_exposed(http_host, "the REST API")
     config = NodeConfig(
         db=db, keys=load_keys(keys), node_id=node_id, udp_host=udp_host, udp_port=udp_port,
         http_host=http_host, http_port=http_port, synchronous=synchronous, relays=relays,
         announce=announce, realm=realm, deployment_key=secret, tls_cert=tls_cert,
-        tls_key=tls_key,
+        tls_key=tls_key, max_streams_per_token=max_streams_per_token, udp_rcvbuf=udp_rcvbuf,
     )  # fmt: skip
+
+    new_db = not db.exists()  # made by this run (removed if its admin token cannot be saved)
 
     async def main() -> None:
         loop = asyncio.get_running_loop()
@@ -168,9 +197,16 @@ def node(
         bound = started.result()
         if bound.admin_token is not None:
             if admin_token_file is not None:
-                from hotcold.iot.files import write_private
+                from hotcold.iot.files import SQLITE_SIDE_FILES, remove_quietly, write_private
 
-                write_private(admin_token_file, bound.admin_token + "\n", exclusive=True)
+                try:
+                    write_private(admin_token_file, bound.admin_token + "\n", exclusive=True)
+                except BaseException:  # e.g. a full disk: no admin token that nobody knows
+                    stop.set()
+                    await asyncio.gather(task, return_exceptions=True)
+                    if new_db:
+                        remove_quietly(db, *(f"{db}{s}" for s in SQLITE_SIDE_FILES))
+                    raise
                 typer.echo(f"admin token written to {admin_token_file}")
             else:
                 typer.echo(f"admin token (shown once, keep it): {bound.admin_token}")

@@ -7,8 +7,10 @@ token check runs before any parameter is looked at (``auth.require``).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import time
+from dataclasses import asdict, replace
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, FastAPI, Header, HTTPException, Query, Request
@@ -32,11 +34,14 @@ from hotcold.iot.models import (
     IngestResult,
     ObservationModel,
     ObservationPage,
+    StreamHealth,
     Thing,
+    UdpHealth,
 )
 from hotcold.iot.packet import ECG_RATE_HZ, VITALS
 from hotcold.iot.store import Observation
 from hotcold.iot.trust import answer
+from hotcold.iot.udpstats import udp_stats
 
 __all__ = ["DATASTREAMS", "build_app"]
 
@@ -88,11 +93,22 @@ def build_app(node) -> FastAPI:
 
     @router.get("/health", response_model=Health, dependencies=[read])
     async def health() -> Health:
+        udp = None
+        if node.udp_socket is not None:
+            with contextlib.suppress(OSError):  # closed: the node is stopping
+                udp = UdpHealth(**asdict(await node.read(udp_stats, node.udp_socket)))
         return Health(
             node_id=node.node_id,
             platforms=len(node.last_seen),
             stored=node.stored,
             rejected=dict(node.rejected),
+            store_failures=node.store_failures,
+            udp=udp,
+            streams=StreamHealth(
+                open=node.hub.subscribers,
+                max_per_token=node.streams.per_token,
+                refused=node.streams.refused,
+            ),
         )
 
     @router.get("/v1/things", response_model=list[Thing], dependencies=[read])
@@ -159,7 +175,8 @@ def build_app(node) -> FastAPI:
                 "description": "server-sent events: `event: observation`, `id: <observation "
                 "id>`, `data: <Observation JSON>`; a comment heartbeat every 15 s",
                 "content": {"text/event-stream": {"schema": {"type": "string"}}},
-            }
+            },
+            429: {"description": "this token holds as many open streams as it may"},
         },
     )
     async def stream(
@@ -171,7 +188,10 @@ def build_app(node) -> FastAPI:
         ] = None,
     ) -> StreamingResponse:
         token = request.headers.get("authorization", "").partition(" ")[2].strip()
-        return StreamingResponse(
+        if not node.streams.open(token):
+            return node.streams.refusal()
+        return node.streams.response(
+            token,
             _events(node, thing, last_event_id, token),
             media_type="text/event-stream",
             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
@@ -209,6 +229,9 @@ def build_app(node) -> FastAPI:
             return JSONResponse(
                 {"detail": f"forbidden: this token may not write platform {foreign[0]!r}"}, 403
             )
+        # recorded: which token posted them (the node that checked each one's HMAC, if any,
+        # is the relaying node's claim, ``verified_by``)
+        obs = [replace(ob, relayed_by=principal.name) for ob in obs]
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
 

@@ -32,12 +32,36 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 EcgSample = Annotated[float, Field(ge=-ECG_LIMIT_MV, le=ECG_LIMIT_MV, allow_inf_nan=False)]
 
 
+class UdpHealth(BaseModel):
+    rcvbuf_bytes: int = Field(description="the socket's receive buffer (SO_RCVBUF) [bytes]")
+    kernel_drops: int | None = Field(
+        description="datagrams the kernel dropped on a full buffer since the socket was made "
+        "(Linux: /proc/net/udp; null where unknown)"
+    )
+    queued_bytes: int | None = Field(description="bytes waiting in the receive queue [bytes]")
+
+
+class StreamHealth(BaseModel):
+    open: int = Field(description="open streams")
+    max_per_token: int = Field(description="open streams one token may hold")
+    refused: int = Field(description="streams refused since start: their token held the cap")
+
+
 class Health(BaseModel):
     status: Literal["ok"] = "ok"
     node_id: str
     platforms: int = Field(description="platforms with stored observations")
     stored: int = Field(description="observations in the store")
     rejected: dict[str, int] = Field(description="datagrams rejected since start, by reason")
+    store_failures: int = Field(
+        default=0,
+        description="observations lost since start: the store refused their batch "
+        "(e.g. a full disk)",
+    )
+    udp: UdpHealth | None = Field(
+        default=None, description="the kernel's view of the node's UDP socket"
+    )
+    streams: StreamHealth | None = None
 
 
 class Thing(BaseModel):
@@ -91,16 +115,40 @@ class _ObservationFields(BaseModel):
     target: Point | None = None
 
 
+NodeName = Annotated[
+    str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,62}$", description="a node's id")
+]
+TokenName = Annotated[str, Field(min_length=1, max_length=64, description="a token's name")]
+
+
 class ObservationModel(_ObservationFields):
     """One stored observation; ``id`` is its place in the node's store (the SSE event id)."""
 
     id: int = Field(ge=1)
+    verified_by: NodeName | None = Field(
+        default=None, description="the node that checked the platform's HMAC (null: none did)"
+    )
+    relayed_by: TokenName | None = Field(
+        default=None, description="the ingest token that posted it here (null: received here)"
+    )
+    provenance: Literal["verified", "relayed-unverified"] = Field(
+        default="relayed-unverified",
+        description="verified: a node checked its HMAC (verified_by); relayed-unverified: "
+        "posted with no node's check behind it",
+    )
 
 
 class IngestedObservation(_ObservationFields):
-    """An observation posted by a relaying node (its upstream id, if any, is ignored)."""
+    """An observation posted by a relaying node (its upstream id, ``relayed_by`` and
+    ``provenance``, if any, are ignored: this node records the token that posted it, and the
+    provenance follows from ``verified_by``)."""
 
     id: int | None = Field(default=None, ge=0)
+    verified_by: NodeName | None = Field(
+        default=None, description="the node that checked the platform's HMAC, if one did"
+    )
+    relayed_by: TokenName | None = None
+    provenance: Literal["verified", "relayed-unverified"] | None = None
 
 
 class ObservationPage(BaseModel):

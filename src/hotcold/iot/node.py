@@ -37,10 +37,13 @@ from hotcold.errors import ConfigError
 from hotcold.iot import packet as pk
 from hotcold.iot.auth import REVALIDATE_S, TokenStore
 from hotcold.iot.errors import REJECT_REASONS, PacketError
+from hotcold.iot.files import WriteFailed
 from hotcold.iot.hub import Hub, sse_frame
 from hotcold.iot.keys import load_keys
+from hotcold.iot.limits import DEFAULT_STREAMS_PER_TOKEN, StreamCap
 from hotcold.iot.rssi import NoRssi, RssiProvider
 from hotcold.iot.store import Observation, ObservationStore, SqliteStore
+from hotcold.iot.udpstats import UDP_RCVBUF
 
 __all__ = ["NodeConfig", "RunningNode", "SensorNode", "serve", "start_node"]
 
@@ -57,9 +60,6 @@ RESTART_CONFIRM = 3
 def seq_limit(now: float) -> int:
     """The highest seq a node accepts at Unix time ``now`` (``SEQ_AHEAD_MS`` ahead)."""
     return int(now * 1000) + SEQ_AHEAD_MS
-
-
-UDP_RCVBUF = 4 << 20  # receive buffer [bytes]: absorbs bursts while a batch is committed
 
 
 @dataclass
@@ -84,6 +84,8 @@ class NodeConfig:
     deployment_key: bytes | None = None  # proves to a Biospace that the node is the deployment's
     tls_cert: Path | None = None  # serve HTTPS with this PEM certificate (iot.tls) ...
     tls_key: Path | None = None  # ... and its key; both or neither
+    max_streams_per_token: int = DEFAULT_STREAMS_PER_TOKEN  # open /v1/stream per token
+    udp_rcvbuf: int = UDP_RCVBUF  # the UDP socket's receive buffer asked for [bytes]
 
 
 class SensorNode:
@@ -97,8 +99,10 @@ class SensorNode:
         keys: dict[str, bytes],
         rssi: RssiProvider | None = None,
         heartbeat_s: float = 15.0,
+        max_streams_per_token: int = DEFAULT_STREAMS_PER_TOKEN,
     ) -> None:
         self.node_id = node_id
+        self.streams = StreamCap(max_streams_per_token)  # open streams per token
         self.store = store
         self.tokens = tokens
         self.keys = dict(keys)
@@ -107,9 +111,11 @@ class SensorNode:
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self.accepted = 0
         self.store_failures = 0  # observations whose batch could not be committed
+        self._store_failure_logged_at = -float("inf")
         self.relays: list = []
         self.deployment_key: bytes | None = None  # set by serve (trust: GET /v1/prove)
         self.prove_address = ""
+        self.udp_socket: socket.socket | None = None  # the bound receiver (set by serve)
         self.hub: Hub | None = None  # made on the loop in start()
         self._last_seq: dict[str, int] = store.max_seqs()  # the newest epoch's newest seq
         self._max_seq: dict[str, int] = dict(self._last_seq)  # the highest ever stored
@@ -150,6 +156,7 @@ class SensorNode:
             readings=p.readings.as_dict(),
             robot=robot,
             target=target,
+            verified_by=self.node_id,  # its HMAC was checked here (pk.decode)
         )
         self.submit([ob])
 
@@ -213,8 +220,8 @@ class SensorNode:
                         self._writer, self._insert_and_frame, batch
                     )
                 except Exception as exc:  # noqa: BLE001 - e.g. a full disk: not accepted
-                    log.exception("could not store a batch of %d observations", len(batch))
                     self.store_failures += len(batch)
+                    self._report_store_failure(exc, len(batch))
                     for _, done in items:
                         if done is not None and not done.done():
                             done.set_exception(exc)
@@ -231,6 +238,23 @@ class SensorNode:
         finally:
             self._flushing = False
             self._idle.set()
+
+    STORE_FAILURE_LOG_S = 10.0  # a failing store is logged at most once in this period [s]
+
+    def _report_store_failure(self, exc: Exception, n: int) -> None:
+        """Log a batch the store refused: a full disk as one line (``no space left on
+        PATH``), anything else with its traceback; while it keeps failing, once per
+        ``STORE_FAILURE_LOG_S`` with the count since (``/health``'s ``store_failures``)."""
+        now = time.monotonic()
+        if now - self._store_failure_logged_at < self.STORE_FAILURE_LOG_S:
+            return
+        self._store_failure_logged_at = now
+        what = f"{n} observation{'' if n == 1 else 's'}"
+        total = f" ({self.store_failures} refused since start)"
+        if isinstance(exc, WriteFailed):
+            log.error("could not store %s: %s%s", what, exc, total)
+        else:
+            log.error("could not store %s%s", what, total, exc_info=exc)
 
     async def insert(self, observations: list[Observation]) -> list[Observation]:
         """Store observations from elsewhere (ingest) in the same batches as the receive path;
@@ -291,7 +315,9 @@ class _Datagrams(asyncio.DatagramProtocol):
         log.debug("UDP error: %s", exc)
 
 
-def _bind(kind: int, host: str, port: int, option: str = "--http") -> socket.socket:
+def _bind(
+    kind: int, host: str, port: int, option: str = "--http", rcvbuf: int = UDP_RCVBUF
+) -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     # proto given: asyncio sets TCP_NODELAY only on sockets whose proto is IPPROTO_TCP (an
     # accepted socket inherits it), and without it every response waits ~40 ms (Nagle and
@@ -300,7 +326,7 @@ def _bind(kind: int, host: str, port: int, option: str = "--http") -> socket.soc
     sock = socket.socket(family, kind, proto)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     if kind == socket.SOCK_DGRAM:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
     try:
         sock.bind((host, port))
     except OSError as exc:
@@ -339,6 +365,7 @@ async def serve(
     from hotcold.iot.tls import server_options
 
     tls = server_options(config.tls_cert, config.tls_key)  # a bad file: before anything is made
+    StreamCap(config.max_streams_per_token)  # a bad cap: refused before anything is made
     scheme = "https" if tls else "http"
     keys = config.keys if isinstance(config.keys, dict) else load_keys(config.keys)
     if config.announce:
@@ -347,7 +374,14 @@ async def serve(
         check_name("realm", config.realm)
     # the sockets first: a busy port is refused before the database (and an admin token that
     # would never be shown) is created
-    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp")
+    if (
+        isinstance(config.udp_rcvbuf, bool)
+        or not isinstance(config.udp_rcvbuf, int)
+        or not (1024 <= config.udp_rcvbuf <= 1 << 30)
+    ):
+        raise ConfigError(f"udp_rcvbuf: must be 1024 to 2**30 bytes, got {config.udp_rcvbuf!r}")
+    udp = _bind(socket.SOCK_DGRAM, config.udp_host, config.udp_port, "--listen-udp",
+                config.udp_rcvbuf)  # fmt: skip
     try:
         tcp = _bind(socket.SOCK_STREAM, config.http_host, config.http_port, "--http")
     except BaseException:
@@ -361,11 +395,15 @@ async def serve(
         raise
     tokens = TokenStore(config.db)
     admin = tokens.ensure_admin()
-    node = SensorNode(config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s)
+    node = SensorNode(
+        config.node_id, store, tokens, keys, config.rssi, config.heartbeat_s,
+        config.max_streams_per_token,
+    )  # fmt: skip
     node.start()
     loop = asyncio.get_running_loop()
     transport, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(node), sock=udp)
     node.deployment_key = config.deployment_key
+    node.udp_socket = udp
     host = "127.0.0.1" if config.http_host in ("0.0.0.0", "") else config.http_host
     node.prove_address = f"{host}:{tcp.getsockname()[1]}"  # as announced (trust.proof)
     app = build_app(node)

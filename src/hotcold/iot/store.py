@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-from hotcold.iot.files import not_a_database, secure_sqlite
+from hotcold.iot.files import disk_full, open_sqlite, write_failed
 from hotcold.iot.packet import VITALS
 
 __all__ = ["Observation", "ObservationStore", "SqliteStore", "ThingSummary"]
@@ -51,6 +51,17 @@ class Observation:
     robot: tuple[float, float] | None = None  # [m]
     target: tuple[float, float] | None = None  # [m]
     id: int = 0
+    #: the node that checked the platform's HMAC (None: nobody did, as far as is known)
+    verified_by: str | None = None
+    #: the ingest token that posted it to this store (None: received here over the air)
+    relayed_by: str | None = None
+
+    @property
+    def provenance(self) -> str:
+        """``verified`` (its HMAC checked by the node that received it, and, if relayed,
+        forwarded as such), or ``relayed-unverified`` (posted by a token with no node's
+        check behind it, or stored by a version that did not record one)."""
+        return "verified" if self.verified_by is not None else "relayed-unverified"
 
     def to_json(self) -> dict:
         """The REST contract's Observation object."""
@@ -64,6 +75,9 @@ class Observation:
             "readings": self.readings,
             "robot": None if self.robot is None else {"x": self.robot[0], "y": self.robot[1]},
             "target": None if self.target is None else {"x": self.target[0], "y": self.target[1]},
+            "verified_by": self.verified_by,
+            "relayed_by": self.relayed_by,
+            "provenance": self.provenance,
         }
 
     @classmethod
@@ -79,6 +93,8 @@ class Observation:
             readings=dict(d["readings"]),
             robot=None if robot is None else (float(robot["x"]), float(robot["y"])),
             target=None if target is None else (float(target["x"]), float(target["y"])),
+            verified_by=d.get("verified_by"),
+            relayed_by=d.get("relayed_by"),
         )
 
 
@@ -143,8 +159,10 @@ _SCALARS = tuple(v.name for v in VITALS)
 _COLUMNS = (
     "id, thing, seq, time, received, rssi_dbm, robot_x, robot_y, target_x, target_y, "
     + ", ".join(_SCALARS)
-    + ", body_position, ecg_mv"
+    + ", body_position, ecg_mv, verified_by, relayed_by"
 )
+#: columns added after the first schema: (name, type), added to an older database on open
+_ADDED_COLUMNS = (("verified_by", "TEXT"), ("relayed_by", "TEXT"))
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS observations (
     id INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -157,6 +175,8 @@ CREATE TABLE IF NOT EXISTS observations (
     {", ".join(f"{name} REAL NOT NULL" for name in _SCALARS)},
     body_position TEXT NOT NULL,
     ecg_mv TEXT NOT NULL,
+    verified_by TEXT,
+    relayed_by TEXT,
     UNIQUE (thing, seq)
 );
 CREATE INDEX IF NOT EXISTS observations_thing_time ON observations (thing, time);
@@ -176,32 +196,35 @@ class SqliteStore:
     def __init__(self, path: str | Path, *, synchronous: str = "FULL") -> None:
         if synchronous not in ("FULL", "NORMAL"):
             raise ValueError("synchronous must be 'FULL' or 'NORMAL'")
-        self.path = secure_sqlite(path)  # created 0600 (the WAL and SHM files inherit it)
         self._lock = threading.Lock()
-        self._db = sqlite3.connect(
-            str(self.path), isolation_level=None, check_same_thread=False, timeout=30.0
-        )
-        not_a_database(self._db, self.path, "database")
-        secure_sqlite(self.path)  # the WAL and SHM files exist now
-        self._db.execute(f"PRAGMA synchronous={synchronous}")
-        # the WAL is copied back into the database by a thread of its own (a PASSIVE
-        # checkpoint never blocks a writer), not by whichever commit crosses 1000 pages:
-        # that commit would wait for the copy and its fsyncs, a stall of the whole stream
-        self._db.execute("PRAGMA wal_autocheckpoint=0")
+
+        def schema(db) -> None:
+            db.execute(f"PRAGMA synchronous={synchronous}")
+            # the WAL is copied back into the database by a thread of its own (a PASSIVE
+            # checkpoint never blocks a writer), not by whichever commit crosses 1000 pages:
+            # that commit would wait for the copy and its fsyncs, a stall of the whole stream
+            db.execute("PRAGMA wal_autocheckpoint=0")
+            db.execute("PRAGMA foreign_keys=ON")
+            db.execute("BEGIN IMMEDIATE")
+            try:
+                for stmt in filter(str.strip, _SCHEMA.split(";")):
+                    db.execute(stmt)
+                have = {r[1] for r in db.execute("PRAGMA table_info(observations)")}
+                for name, kind in _ADDED_COLUMNS:
+                    if name not in have:
+                        db.execute(f"ALTER TABLE observations ADD COLUMN {name} {kind}")
+                db.execute("COMMIT")
+            except BaseException:
+                db.execute("ROLLBACK")
+                raise
+
+        # created 0600 (the WAL and SHM files inherit it); a full disk: one line, and a
+        # database this call created is removed again
+        self._db, self.path = open_sqlite(path, "database", schema)
         self._closed = threading.Event()
         self._checkpointer = threading.Thread(
             target=self._checkpoint_loop, name="hotcold-store-checkpoint", daemon=True
         )
-        self._db.execute("PRAGMA foreign_keys=ON")
-        with self._lock:
-            self._db.execute("BEGIN IMMEDIATE")
-            try:
-                for stmt in filter(str.strip, _SCHEMA.split(";")):
-                    self._db.execute(stmt)
-                self._db.execute("COMMIT")
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
         self._checkpointer.start()
 
     def _checkpoint_loop(self) -> None:
@@ -218,7 +241,7 @@ class SqliteStore:
     def insert(self, observations: Sequence[Observation]) -> list[Observation]:
         if not observations:
             return []
-        placeholders = ", ".join("?" * (len(_SCALARS) + 11))
+        placeholders = ", ".join("?" * (len(_SCALARS) + 13))
         sql = f"INSERT OR IGNORE INTO observations ({_COLUMNS[4:]}) VALUES ({placeholders})"
         stored: list[Observation] = []
         with self._lock:
@@ -242,13 +265,18 @@ class SqliteStore:
                             *(r[name] for name in _SCALARS),
                             r["body_position"],
                             json.dumps(list(r["ecg_mv"])),
+                            ob.verified_by,
+                            ob.relayed_by,
                         ),
                     )
                     if cur.rowcount == 1:
                         stored.append(replace(ob, id=cur.lastrowid))
                 cur.execute("COMMIT")
-            except BaseException:
-                cur.execute("ROLLBACK")
+            except BaseException as exc:
+                with contextlib.suppress(sqlite3.Error):  # SQLite may have rolled back itself
+                    cur.execute("ROLLBACK")
+                if isinstance(exc, sqlite3.Error) and disk_full(exc):
+                    raise write_failed(self.path, exc) from None
                 raise
         return stored
 
@@ -337,7 +365,7 @@ class SqliteStore:
 
 def _row(row: tuple) -> Observation:
     (oid, thing, seq, t, received, rssi, rx, ry, tx, ty, *rest) = row
-    scalars, position, ecg = rest[: len(_SCALARS)], rest[-2], rest[-1]
+    scalars, (position, ecg, verified_by, relayed_by) = rest[: len(_SCALARS)], rest[-4:]
     readings = dict(zip(_SCALARS, scalars, strict=True))
     readings["ecg_mv"] = json.loads(ecg)
     readings["body_position"] = position
@@ -351,4 +379,6 @@ def _row(row: tuple) -> Observation:
         readings=readings,
         robot=None if rx is None else (float(rx), float(ry)),
         target=None if tx is None else (float(tx), float(ty)),
+        verified_by=verified_by,
+        relayed_by=relayed_by,
     )
