@@ -119,14 +119,32 @@ IOT_BAD_INPUTS = [
     (["follow", "--rssi", "node:http://127.0.0.1:99999/"], "--rssi"),
     (["follow", "--rssi", "node:http://127.0.0.1:0/"], "--rssi"),
     (["demo", "--http", "127.0.0.1:{busy}"], "--http"),
-    (["platform", "--id", "P1", "--key-file", "{tmp}/keys.json", "--bind", "x", "--count", "1"],
-     "--bind"),  # fmt: skip
-    (["platform", "--id", "P1", "--key-file", "{tmp}/keys.json", "--bind", "192.0.2.1",
-      "--count", "1"], "--bind: cannot send from 192.0.2.1"),  # fmt: skip
-    (["node", "--keys", "{tmp}/keys.json", "--max-streams-per-token", "0"],
-     "--max-streams-per-token"),  # fmt: skip
-    (["biospace", "--token-file", "{tmp}/token", "--max-streams-per-token", "0"],
-     "--max-streams-per-token"),  # fmt: skip
+    (
+        ["platform", "--id", "P1", "--key-file", "{tmp}/keys.json", "--bind", "x", "--count", "1"],
+        "--bind",
+    ),  # fmt: skip
+    (
+        [
+            "platform",
+            "--id",
+            "P1",
+            "--key-file",
+            "{tmp}/keys.json",
+            "--bind",
+            "192.0.2.1",
+            "--count",
+            "1",
+        ],
+        "--bind: cannot send from 192.0.2.1",
+    ),  # fmt: skip
+    (
+        ["node", "--keys", "{tmp}/keys.json", "--max-streams-per-token", "0"],
+        "--max-streams-per-token",
+    ),  # fmt: skip
+    (
+        ["biospace", "--token-file", "{tmp}/token", "--max-streams-per-token", "0"],
+        "--max-streams-per-token",
+    ),  # fmt: skip
 ]
 BAD_INPUTS += IOT_BAD_INPUTS
 

@@ -43,7 +43,7 @@ def test_each_compilation_is_shown_once_with_its_time_and_nothing_when_cached(
     tmp_path: Path,
 ) -> None:
     name, path = fresh_follower(tmp_path)
-    load_policy_module(path)
+    load_policy_module(path, export=False)
     cfg = SimConfig(policy={"name": name}, cycles=20)
     log = io.StringIO()
     with compile_progress(stream=log) as report:
@@ -63,7 +63,7 @@ def test_each_compilation_is_shown_once_with_its_time_and_nothing_when_cached(
 
 def test_on_a_terminal_the_line_is_redrawn_and_cleared(tmp_path: Path) -> None:
     name, path = fresh_follower(tmp_path)
-    load_policy_module(path)
+    load_policy_module(path, export=False)
     screen = Terminal()
     with compile_progress(stream=screen) as report:
         simulate(SimConfig(policy={"name": name}, cycles=20), seeds=[1])
@@ -79,7 +79,7 @@ def test_on_a_terminal_the_line_is_redrawn_and_cleared(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_prepare_compiles_everything_simulate_then_calls(tmp_path: Path) -> None:
     name, path = fresh_follower(tmp_path)
-    load_policy_module(path)
+    load_policy_module(path, export=False)
     cfgs = [SimConfig(policy={"name": name}, cycles=200, radio={"sigma_db": s}) for s in (0.0, 2.0)]
     many = range(200)  # 2 × 200 runs × 200 cycles: the parallel entry point
     cases = (

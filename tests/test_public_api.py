@@ -143,7 +143,11 @@ def test_the_command_line_help_loads_no_simulator() -> None:
         "print(' '.join(m for m in ('numba', 'pandas', 'dask', 'matplotlib', 'pyarrow') "
         "if m in sys.modules))"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    # no follower module of the user's (one would be imported, numba with it)
+    env = {k: v for k, v in os.environ.items() if k != "HOTCOLD_POLICY_MODULES"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+    )
     assert out.stdout.strip() == ""
 
 

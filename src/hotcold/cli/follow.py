@@ -320,12 +320,13 @@ def _run(
         else:
             from hotcold.runtime.adapters.ev3 import Ev3Drive, Ev3Rangers, speed_warning
 
-            too_fast = speed_warning(cfg.robot.speed_kmh / 3.6)
-            if too_fast:
-                typer.echo(f"hotcold: warning: --speed: {too_fast}", err=True)
             drv = Ev3Drive()
             parts.append(drv)
             rangers = Ev3Rangers()
+            # once the drive is there (a missing extra or motor is the one line to show)
+            too_fast = speed_warning(cfg.robot.speed_kmh / 3.6)
+            if too_fast:
+                typer.echo(f"hotcold: warning: --speed: {too_fast}", err=True)
         source = _source(kind, arg, clock, world, cfg, baud, node_opts)
         parts.append(source)
         ctl = Controller(cfg.policy, cfg.radio.link_budget())
