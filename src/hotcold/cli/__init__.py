@@ -8,30 +8,74 @@ from typing import Annotated
 
 import typer
 
-from hotcold.cli.analyze import app as analyze_app
-from hotcold.cli.biospace import biospace
-from hotcold.cli.client import app as client_app
-from hotcold.cli.compare import compare
-from hotcold.cli.demo import demo
-from hotcold.cli.follow import follow
-from hotcold.cli.iot import keys_app, node, platform, tokens_app
-from hotcold.cli.policies import app as policies_app
-from hotcold.cli.reproduce import reproduce
-from hotcold.cli.simulate import simulate
-from hotcold.cli.sweep import sweep
-from hotcold.cli.testbed import testbed
-from hotcold.cli.tune import tune
 from hotcold.errors import Interrupted
 
-app = typer.Typer(
-    name="hotcold",
-    help="Hot-Cold RSSI-only target following: simulator, analyses and tools.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    # plain help: option texts hold units such as [dB] that rich markup would swallow
-    rich_markup_mode=None,
-)
+#: the sub-commands, in the order of the help: name -> (module, attribute, short help, whether
+#: it is a group of commands). A command line names one of them, and only its module is
+#: imported and only its command built: typer reads the signature of every command it is
+#: given (about 0.4 s for all of them on the development machine, more than a whole warm
+#: `simulate` computes), so the whole tree is built only for the root's own help.
+COMMANDS = {
+    # researchers: the simulator, the paper's evaluation, studies
+    "simulate": (
+        "hotcold.cli.simulate", "simulate",
+        "Simulate one setting over many seeds; print its KPIs.", False,
+    ),
+    "reproduce": (
+        "hotcold.cli.reproduce", "reproduce",
+        "Regenerate section 5.1: figures, claims and the report.", False,
+    ),
+    "sweep": (
+        "hotcold.cli.sweep", "sweep", "Run a parameter grid to a resumable table (Dask).", False,
+    ),
+    "policies": (
+        "hotcold.cli.policies", "app", "List the followers; show a follower's options.", True,
+    ),
+    "tune": (
+        "hotcold.cli.tune", "tune", "Find the best (SWS, φ) for each condition by simulation.",
+        False,
+    ),
+    "compare": (
+        "hotcold.cli.compare", "compare",
+        "Compare every follower over σ and speed, paired, with its costs.", False,
+    ),
+    "analyze": (
+        "hotcold.cli.analyze", "app",
+        "The rotation-angle and convergence analyses (section 4).", True,
+    ),
+    # the robot: the testbed in simulation, the runtime on a real or simulated robot
+    "testbed": (
+        "hotcold.cli.testbed", "testbed",
+        "The paper's testbed scenarios in the simulated hall (5.2).", False,
+    ),
+    "follow": (
+        "hotcold.cli.follow", "follow",
+        "Run the robot: follow the person on a real or simulated robot.", False,
+    ),
+    # the IoT system: the whole of it on loopback, then each service on its own
+    "demo": (
+        "hotcold.cli.demo", "demo", "The whole system on loopback, with the web dashboard.",
+        False,
+    ),
+    "platform": (
+        "hotcold.cli.iot", "platform", "Sensor platform: broadcast signed vital-sign packets.",
+        False,
+    ),
+    "node": (
+        "hotcold.cli.iot", "node", "Sensor node: receive, store and serve packets (REST, SSE).",
+        False,
+    ),
+    "biospace": (
+        "hotcold.cli.biospace", "biospace",
+        "Biospace: find sensor nodes and serve their data to end users.", False,
+    ),
+    "client": (
+        "hotcold.cli.client", "app",
+        "End-user client: find services, watch and export vitals.", True,
+    ),
+    "keys": ("hotcold.cli.iot", "keys_app", None, True),
+    "tokens": ("hotcold.cli.iot", "tokens_app", None, True),
+}  # fmt: skip
 
 
 def _version(value: bool) -> None:
@@ -42,7 +86,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     version: Annotated[
         bool,
@@ -54,49 +97,38 @@ def _root(
     """Hot-Cold RSSI-only target following: simulator, analyses and tools."""
 
 
-# researchers: the simulator, the paper's evaluation, studies
-app.command("simulate", short_help="Simulate one setting over many seeds; print its KPIs.")(
-    simulate
-)
-app.command("reproduce", short_help="Regenerate section 5.1: figures, claims and the report.")(
-    reproduce
-)
-app.command("sweep", short_help="Run a parameter grid to a resumable table (Dask).")(sweep)
-app.add_typer(
-    policies_app,
-    name="policies",
-    short_help="List the followers; show a follower's options.",
-)
-app.command("tune", short_help="Find the best (SWS, φ) for each condition by simulation.")(tune)
-app.command(
-    "compare", short_help="Compare every follower over σ and speed, paired, with its costs."
-)(compare)
-app.add_typer(
-    analyze_app,
-    name="analyze",
-    short_help="The rotation-angle and convergence analyses (section 4).",
-)
-# the robot: the testbed in simulation, the runtime on a real or simulated robot
-app.command("testbed", short_help="The paper's testbed scenarios in the simulated hall (5.2).")(
-    testbed
-)
-app.command("follow", short_help="Run the robot: follow the person on a real or simulated robot.")(
-    follow
-)
-# the IoT system: the whole of it on loopback, then each service on its own
-app.command("demo", short_help="The whole system on loopback, with the web dashboard.")(demo)
-app.command("platform", short_help="Sensor platform: broadcast signed vital-sign packets.")(
-    platform
-)
-app.command("node", short_help="Sensor node: receive, store and serve packets (REST, SSE).")(node)
-app.command(
-    "biospace", short_help="Biospace: find sensor nodes and serve their data to end users."
-)(biospace)
-app.add_typer(
-    client_app, name="client", short_help="End-user client: find services, watch and export vitals."
-)
-app.add_typer(keys_app, name="keys")
-app.add_typer(tokens_app, name="tokens")
+def build_app(only: str | None = None) -> typer.Typer:
+    """The command line: every sub-command, or only the one named ``only``."""
+    import importlib
+
+    application = typer.Typer(
+        name="hotcold",
+        help="Hot-Cold RSSI-only target following: simulator, analyses and tools.",
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        # plain help: option texts hold units such as [dB] that rich markup would swallow
+        rich_markup_mode=None,
+    )
+    application.callback()(_root)
+    for name, (module, attribute, short_help, group) in COMMANDS.items():
+        if only is not None and name != only:
+            continue
+        target = getattr(importlib.import_module(module), attribute)
+        if group:
+            application.add_typer(target, name=name, short_help=short_help)
+        else:
+            application.command(name, short_help=short_help)(target)
+    return application
+
+
+def __getattr__(name: str):
+    # ``hotcold.cli.app``: the whole command tree, built on first use
+    if name == "app":
+        global app
+        app = build_app()
+        return app
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -168,8 +200,12 @@ def _plain_types(text: str) -> str:
 
 
 def _run(argv: list[str] | None, caught) -> int:
+    import sys
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    command = args[0] if args and args[0] in COMMANDS else None
     try:
-        status = app(args=argv, prog_name="hotcold", standalone_mode=False)
+        status = build_app(command)(args=args, prog_name="hotcold", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except (KeyboardInterrupt, typer.Abort):
