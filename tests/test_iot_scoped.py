@@ -61,7 +61,7 @@ def test_an_ingest_token_must_name_its_platforms(node, tmp_path, capsys) -> None
 
     with pytest.raises(ConfigError, match="--thing"):
         node.node.tokens.create("unbound", ["ingest"])
-    with pytest.raises(ConfigError, match="only an ingest token"):
+    with pytest.raises(ConfigError, match="only an ingest or relay token"):
         node.node.tokens.create("reader", ["read"], things=["P1"])
     db = str(tmp_path / "t.db")
     assert run(["tokens", "create", "relay", "--db", db, "--scope", "ingest"]) == 2
@@ -71,6 +71,14 @@ def test_an_ingest_token_must_name_its_platforms(node, tmp_path, capsys) -> None
     capsys.readouterr()
     assert run(["tokens", "list", "--db", db]) == 0
     assert "relay\tingest\tlive\tthings=P1,P2" in capsys.readouterr().out
+    # a relay token (whose verified_by is kept) is bound the same way
+    assert run(["tokens", "create", "node-a", "--db", db, "--scope", "relay"]) == 2
+    assert "--thing" in capsys.readouterr().err
+    assert run(["tokens", "create", "node-a", "--db", db, "--scope", "relay",
+                "--thing", "P3"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert run(["tokens", "list", "--db", db]) == 0
+    assert "node-a\trelay\tlive\tthings=P3" in capsys.readouterr().out
 
 
 def test_a_forged_seq_is_refused_and_the_platform_keeps_sending(tmp_path) -> None:

@@ -104,7 +104,11 @@ def node(
         str | None, typer.Option(help="Forward everything to this upstream node's base URL.")
     ] = None,
     relay_token_file: Annotated[
-        Path | None, typer.Option(help="File with a token of the upstream (scope ingest).")
+        Path | None,
+        typer.Option(
+            help="File with a token of the upstream: scope relay (scope ingest: what this "
+            "node forwards arrives as relayed-unverified)."
+        ),
     ] = None,
     admin_token_file: Annotated[
         Path | None,
@@ -278,13 +282,17 @@ def tokens_create(
     name: Annotated[str, typer.Argument(metavar="NAME", help="Who the token is for.")],
     db: Annotated[Path, typer.Option(help="The node's database.")] = Path("node.db"),
     scope: Annotated[
-        list[str] | None, typer.Option(help="read, ingest or admin (repeatable).")
+        list[str] | None,
+        typer.Option(
+            help="read, ingest, relay (a relaying node: ingest, and its verified_by is kept) "
+            "or admin (repeatable)."
+        ),
     ] = None,
     thing: Annotated[
         list[str] | None,
         typer.Option(
-            help="A platform an ingest token may write (repeatable; required for an ingest "
-            "token; '*' for any)."
+            help="A platform an ingest or relay token may write (repeatable; required for "
+            "one; '*' for any)."
         ),
     ] = None,
     expires: Annotated[
@@ -326,10 +334,11 @@ def tokens_list(
     """List tokens (names, scopes, state; never the tokens)."""
     import time
 
-    from hotcold.iot.auth import TokenStore
+    from hotcold.iot.auth import WRITE_SCOPES, TokenStore
 
     for t in TokenStore(db).list():
-        things = "" if "ingest" not in t.scopes else "\tthings=" + ",".join(t.things or ["*"])
+        writes = set(WRITE_SCOPES) & set(t.scopes)
+        things = "" if not writes else "\tthings=" + ",".join(t.things or ["*"])
         expires = (
             ""
             if t.expires is None

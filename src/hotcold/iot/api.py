@@ -229,9 +229,14 @@ def build_app(node) -> FastAPI:
             return JSONResponse(
                 {"detail": f"forbidden: this token may not write platform {foreign[0]!r}"}, 403
             )
-        # recorded: which token posted them (the node that checked each one's HMAC, if any,
-        # is the relaying node's claim, ``verified_by``)
-        obs = [replace(ob, relayed_by=principal.name) for ob in obs]
+        # recorded: which token posted them; the node that checked each one's HMAC
+        # (``verified_by``) is kept only from a token the deployment trusts to check (scope
+        # relay): an ingest token's claim is dropped, and what it posts is relayed-unverified
+        vouched = principal.vouches()
+        obs = [
+            replace(ob, relayed_by=principal.name, verified_by=ob.verified_by if vouched else None)
+            for ob in obs
+        ]
         stored = await node.insert(obs)
         return IngestResult(accepted=len(stored), duplicates=len(obs) - len(stored))
 

@@ -8,7 +8,13 @@ the revocation time. Scopes:
 ``read``
     every ``GET`` endpoint (things, datastreams, observations, latest, stream, health).
 ``ingest``
-    ``POST /v1/ingest`` (a relaying node's token).
+    ``POST /v1/ingest`` for the platforms the token is bound to. What it posts is stored as
+    ``relayed-unverified``: a ``verified_by`` in its body is dropped, since nothing tells the
+    node that the poster checked a platform's HMAC.
+``relay``
+    ``ingest``, and what it posts keeps its ``verified_by``: for a relaying node that checks
+    the platforms' HMACs before it forwards (the deployment vouches for it by giving it this
+    scope). Bound to platforms as an ingest token is.
 ``admin``
     everything.
 
@@ -38,9 +44,19 @@ from pathlib import Path
 from hotcold.errors import ConfigError
 from hotcold.iot.files import disk_full, open_sqlite, write_failed
 
-__all__ = ["ALL_THINGS", "SCOPES", "Principal", "TokenInfo", "TokenStore", "require"]
+__all__ = [
+    "ALL_THINGS",
+    "SCOPES",
+    "WRITE_SCOPES",
+    "Principal",
+    "TokenInfo",
+    "TokenStore",
+    "require",
+]
 
-SCOPES = ("read", "ingest", "admin")
+SCOPES = ("read", "ingest", "relay", "admin")
+#: the scopes that write observations (bound to platforms)
+WRITE_SCOPES = ("ingest", "relay")
 #: how often the token of every open stream is checked again [s]: a revoked or expired
 #: token's streams end within this period plus a check (documented: within 5 s)
 REVALIDATE_S = 1.0
@@ -65,13 +81,20 @@ class Principal:
     things: frozenset[str] | None = None
 
     def allows(self, scope: str) -> bool:
-        return "admin" in self.scopes or scope in self.scopes
+        if "admin" in self.scopes or scope in self.scopes:
+            return True
+        return scope == "ingest" and "relay" in self.scopes  # a relay ingests
 
     def may_write(self, thing: str) -> bool:
         """Whether this token may store observations of platform ``thing``."""
         if "admin" in self.scopes:
             return True
-        return "ingest" in self.scopes and (self.things is None or thing in self.things)
+        return self.allows("ingest") and (self.things is None or thing in self.things)
+
+    def vouches(self) -> bool:
+        """Whether what this token posts keeps the ``verified_by`` it names (a relaying node
+        trusted to check HMACs, or an admin); otherwise it is stored relayed-unverified."""
+        return "admin" in self.scopes or "relay" in self.scopes
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,11 +169,11 @@ class TokenStore:
             wrong = [t for t in things if t != ALL_THINGS and not PLATFORM_ID_RE.fullmatch(t)]
             if wrong or not things:
                 raise ConfigError(f"--thing {wrong[0] if wrong else ''!r}: not a platform id")
-            if "ingest" not in scopes:
-                raise ConfigError("--thing: only an ingest token is bound to platforms")
-        elif "ingest" in scopes and "admin" not in scopes:
+            if not set(WRITE_SCOPES) & set(scopes):
+                raise ConfigError("--thing: only an ingest or relay token is bound to platforms")
+        elif set(WRITE_SCOPES) & set(scopes) and "admin" not in scopes:
             raise ConfigError(
-                "an ingest token must name the platforms it may write: --thing ID "
+                "an ingest or relay token must name the platforms it may write: --thing ID "
                 "(repeatable), or --thing '*' for any"
             )
         if expires is not None and not expires > time.time():

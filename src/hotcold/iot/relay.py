@@ -16,7 +16,8 @@ while a link is down and nothing is duplicated when it returns. Chains (A → B 
 cycles work, since a duplicate is not stored again and so not forwarded again.
 
 Each observation goes up as stored, with ``verified_by`` (the node that checked its
-platform's HMAC, which the upstream keeps) and the upstream records the token that posted it
+platform's HMAC, which the upstream keeps only when the relay's token has scope ``relay``: an
+ingest token's claim is dropped) and the upstream records the token that posted it
 (``relayed_by``); one posted to this node with no check behind it stays
 ``relayed-unverified`` upstream. ``verified_only`` forwards only what some node verified.
 """
@@ -50,7 +51,7 @@ def read_token_file(path: str | Path) -> str:
 @dataclass(frozen=True)
 class RelayConfig:
     upstream: str  # base URL of the upstream node, e.g. http://127.0.0.1:8081
-    token: str  # a token of the upstream with scope ingest
+    token: str  # a token of the upstream with scope relay (ingest: arrives unverified)
     batch: int = 500  # observations per POST (<= models.MAX_INGEST_BATCH)
     max_backoff_s: float = 2.0
     timeout_s: float = 10.0
