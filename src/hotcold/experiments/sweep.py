@@ -176,23 +176,13 @@ def run_task(task: Task) -> pd.DataFrame:
 
 
 def prepare_tasks(tasks: Sequence[Task]) -> None:
-    """Compile here, once, every entry point the tasks call (``hotcold.sim.engine.prepare``),
-    before they go to worker processes, which then load the cached code instead of each
-    compiling it: tasks of the same followers, worlds, sizes and cycles call the same ones,
-    and one of each kind is prepared."""
-    from collections import Counter
+    """Compile here, once, every entry point the tasks call
+    (``hotcold.sim.engine.prepare_batches``, which calls each once whatever the number of
+    tasks that need it), before they go to worker processes, which then load the cached
+    code instead of each compiling it."""
+    from hotcold.sim.engine import prepare_batches
 
-    from hotcold.sim.engine import prepare
-
-    kinds: dict[tuple, Task] = {}
-    for t in tasks:
-        layout = Counter(
-            (c.policy.name, c.world is not None, c.policy.antenna_layout()[0]) for c in t.configs
-        )
-        key = (tuple(sorted(layout.items())), len(t.seeds), t.configs[0].cycles)
-        kinds.setdefault(key, t)
-    for t in kinds.values():
-        prepare(list(t.configs), seeds=list(t.seeds))
+    prepare_batches((t.configs, t.seeds) for t in tasks)
 
 
 def _write_atomic(df: pd.DataFrame, path: Path) -> None:

@@ -59,7 +59,15 @@ from hotcold.sim.config import SimConfig
 from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
 from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
 
-__all__ = ["KPI_COLUMNS", "RUN_COLUMNS", "SimResult", "pack_drive", "prepare", "simulate"]
+__all__ = [
+    "KPI_COLUMNS",
+    "RUN_COLUMNS",
+    "SimResult",
+    "pack_drive",
+    "prepare",
+    "prepare_batches",
+    "simulate",
+]
 
 KPI_COLUMNS = ("avg_distance_m", "cycles_in_range", "cycles_in_halt")
 #: cycles prepared at a time per seed (a thread's buffers: 24 B a cycle)
@@ -185,20 +193,32 @@ def prepare(
     block_runs: int = 4096,
 ) -> int:
     """Compile (or load from the cache) every entry point that :func:`simulate` with the
-    same arguments calls, running no cycle; return how many blocks it looked at.
+    same arguments calls, running no cycle; return how many blocks it looked at."""
+    return prepare_batches([(configs, seeds)], trajectories=trajectories, block_runs=block_runs)
 
-    A sweep calls it before it hands its tasks to worker processes: the compilation happens
-    once, here, where its progress can be shown, and the workers load the cached code
-    instead of each compiling the same entry points."""
-    configs, seed_arr, wanted = _checked(configs, seeds, trajectories, None, block_runs)
+
+def prepare_batches(
+    batches: Iterable[tuple[SimConfig | Sequence[SimConfig], Iterable[int]]],
+    *,
+    trajectories: bool | Iterable[tuple[int, int]] = False,
+    block_runs: int = 4096,
+) -> int:
+    """:func:`prepare` for every ``(configs, seeds)`` batch, each entry point once across
+    them; return how many blocks it looked at.
+
+    A sweep calls it with its tasks before it hands them to worker processes: the
+    compilation happens once, here, where its progress can be shown, and the workers load
+    the cached code instead of each compiling the same entry points."""
     seen: set[tuple] = set()
     blocks = 0
-    for world, block_seeds in _blocks(configs, seed_arr, block_runs):
-        key = world.entry_key(block_seeds, wanted)
-        blocks += 1
-        if key not in seen:
-            seen.add(key)
-            world.run(block_seeds, wanted, None, compile_only=True)
+    for configs, seeds in batches:
+        configs, seed_arr, wanted = _checked(configs, seeds, trajectories, None, block_runs)
+        for world, block_seeds in _blocks(configs, seed_arr, block_runs):
+            key = world.entry_key(block_seeds, wanted)
+            blocks += 1
+            if key not in seen:
+                seen.add(key)
+                world.run(block_seeds, wanted, None, compile_only=True)
     return blocks
 
 
@@ -297,14 +317,20 @@ class _World:
         )
         self.segments = np.zeros((0, 4)) if w.world is None else w.world.segments()
         self.in_world = int(w.world is not None)
+        # a sweep's settings share a few radio configurations (most differ in σ alone):
+        # each is packed once (packing one, with its interferers, is about a millisecond)
+        radios: dict[object, tuple[object, np.ndarray, float]] = {}
         for c, cfg in enumerate(cfgs):
-            link = cfg.radio.link_budget()
-            self.radio[c] = pack_radio(cfg.radio, link)
+            known = radios.get(cfg.radio)
+            if known is None:
+                link = cfg.radio.link_budget()
+                known = radios[cfg.radio] = (link, pack_radio(cfg.radio, link), link.range_m)
+            link, self.radio[c], range_m = known
             self.policy[self.follower_index[c]][c] = pack_policy(cfg.policy, link)
             self.drive[c] = pack_drive(cfg)
             self.safety[c] = pack_safety(cfg.robot.safety)
             self.metrics[c] = (
-                link.range_m,
+                range_m,
                 int(cfg.metrics.skip_first_distance),
                 cfg.metrics.in_range_lag,
             )
