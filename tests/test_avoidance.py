@@ -1,6 +1,6 @@
 """Obstacle avoidance in a world (section 5.2.1 of the paper): the rule
-(``hotcold.safety.avoidance``), the sub-stepped drive among walls
-(``hotcold.sim.motion.drive_world``) and the engine with a world."""
+(``hotcold.safety.avoidance``), the sub-stepped drive among walls executing the safety
+stage's primitives (``hotcold.sim.motion.drive_world``) and the engine with a world."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from hotcold.safety import SAFETY_DTYPE, avoidance, pack_safety
+from hotcold.safety import ROTATE, SAFETY_DTYPE, avoidance, pack_safety, pack_safety_state
 from hotcold.sim import SimConfig, simulate
 from hotcold.sim.engine import pack_drive
-from hotcold.sim.motion import DRIVE_DTYPE, PHASE_AVOID_TURN, ROBOT_DTYPE, drive_world, set_heading
+from hotcold.sim.motion import DRIVE_DTYPE, PHASE_ROTATE, ROBOT_DTYPE, drive_world, set_heading
 from hotcold.world import WorldConfig, clearance, ultrasonic_ranges
 
 DEG = math.pi / 180.0
@@ -37,8 +37,6 @@ def robot_at(x: float, y: float, heading: float):
     rob = np.zeros(1, dtype=ROBOT_DTYPE)
     rob["x"] = x
     rob["y"] = y
-    rob["left_m"] = np.nan
-    rob["right_m"] = np.nan
     set_heading(rob[0], heading)
     return rob
 
@@ -97,25 +95,27 @@ def test_a_wall_ahead_stops_backs_up_and_turns_at_the_papers_values() -> None:
     seg = np.array([[1.02, -5.0, 1.02, 5.0]])
     rob = robot_at(0.0, 0.0, 0.0)
     saf = safety("ultrasonic")
+    stage = pack_safety_state(1)
     trace = np.zeros((100, 2))
-    moved, events, n = drive_world(rob[0], drv[0], saf[0], seg, True, 0.0, 0.0, trace)
+    moved, events, n = drive_world(rob[0], drv[0], saf[0], stage[0], seg, True, 0.0, 0.0, trace)
     assert (moved, events, n) == (True, 0, 20)
     assert rob["x"][0] == pytest.approx(0.5)
-    moved, events, n = drive_world(rob[0], drv[0], saf[0], seg, True, 0.0, 0.0, trace)
-    assert events == 1 and rob["avoidances"][0] == 1
+    moved, events, n = drive_world(rob[0], drv[0], saf[0], stage[0], seg, True, 0.0, 0.0, trace)
+    assert events == 1 and stage["avoidances"][0] == 1
     # 0.5–0.675 s forward, 0.675–0.775 s back, 0.775–1.0 s turning at 54.8°/s
     assert rob["x"][0] == pytest.approx(0.575)
     assert rob["y"][0] == pytest.approx(0.0)
     assert trace[:n, 0].max() == pytest.approx(0.675)
-    assert rob["left_m"][0] == pytest.approx(0.245)  # the reading that triggered
+    assert stage["left_m"][0] == pytest.approx(0.245)  # the reading that triggered
     assert rob["heading"][0] / DEG == pytest.approx(0.225 * 54.8)
-    assert rob["phase"][0] == PHASE_AVOID_TURN and rob["turn_left"][0] == 1
+    assert rob["phase"][0] == PHASE_ROTATE and rob["turn_left"][0] == 1
+    assert stage["mode"][0] == ROTATE  # the stage's rotation, after its reverse
     # the policy's commands are ignored until the manoeuvre ends
     h = rob["heading"][0]
-    moved, _, _ = drive_world(rob[0], drv[0], saf[0], seg, True, h + 2.4, h, trace)
+    moved, _, _ = drive_world(rob[0], drv[0], saf[0], stage[0], seg, True, h + 2.4, h, trace)
     assert not moved and rob["heading"][0] / DEG == pytest.approx(0.725 * 54.8)
     h = rob["heading"][0]
-    moved, events, _ = drive_world(rob[0], drv[0], saf[0], seg, True, h, h, trace)
+    moved, events, _ = drive_world(rob[0], drv[0], saf[0], stage[0], seg, True, h, h, trace)
     # the turn ends at 45°; driving on at 45°, the right sensor (now 31 cm from the wall)
     # comes below 25 cm after 9 cm: back 10 cm, then +10° (left)
     assert moved and events == 1
@@ -185,17 +185,18 @@ def test_a_dead_end_is_escaped(width: float) -> None:
     drv = drive_record(cfg)
     assert drv["substeps"][0] == 10  # 0.05 s steps: 14 cm at 10 km/h
     saf = safety("ultrasonic")
+    stage = pack_safety_state(1)
     rob = robot_at(1.0, 0.0, 0.0)
     trace = np.zeros((1000, 2))
     for _ in range(60):
         start = (rob["x"][0], rob["y"][0])
         h = rob["heading"][0]
-        _, _, n = drive_world(rob[0], drv[0], saf[0], seg, True, h, h, trace)
+        _, _, n = drive_world(rob[0], drv[0], saf[0], stage[0], seg, True, h, h, trace)
         assert_path_clear(start, trace[:n], seg, 0.135)
         if rob["x"][0] < 0.0:
             break
     assert rob["x"][0] < 0.0  # out of the open end
-    assert rob["avoidances"][0] >= 2  # it met the end wall and a side
+    assert stage["avoidances"][0] >= 2  # it met the end wall and a side
 
 
 coord = st.floats(0.5, 5.5)
@@ -230,13 +231,14 @@ def test_the_robot_never_crosses_or_overlaps_a_wall(
     )
     drv = drive_record(cfg)
     saf = safety(name)
+    stage = pack_safety_state(1)
     rob = robot_at(x, y, heading)
     trace = np.zeros((2000, 2))
     for move, turn in commands:
         start = (rob["x"][0], rob["y"][0])
         h = rob["heading"][0]
         new = h if abs(turn) < 0.5 else h + turn
-        _, _, n = drive_world(rob[0], drv[0], saf[0], seg, move, new, h, trace)
+        _, _, n = drive_world(rob[0], drv[0], saf[0], stage[0], seg, move, new, h, trace)
         assert n < trace.shape[0]
         assert_path_clear(start, trace[:n], seg, 0.135)
         assert clearance(seg, rob["x"][0], rob["y"][0]) >= 0.135 - 1e-7

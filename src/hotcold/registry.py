@@ -1,14 +1,14 @@
 """The named parts that are not plug-ins: Hot-Cold's variants, trilateration's designs,
-estimators, mobility models, signal-loss rules, safety filters, radio models and
-configuration presets.
+estimators, mobility models, signal-loss rules, radio models and configuration presets.
 
 Each name maps to the integer code that the compiled stages dispatch on. The typed
 configurations (their ``Literal`` choices), the command line's choices and the sweep grid
 all read these tables, so a part is named here once. This module imports nothing heavy:
 the command line reads it to build its help without loading numba.
 
-Followers are plug-ins with a registry of their own (``hotcold.policies.follower``): a new
-follower is one module that registers itself, and nothing here changes.
+Followers and safety rules are plug-ins with registries of their own
+(``hotcold.policies.follower``, ``hotcold.safety_rules``): a new one registers itself, and
+nothing here changes.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ __all__ = [
     "MOBILITY_MODELS",
     "PRESETS",
     "RADIO_MODELS",
-    "SAFETY_FILTERS",
     "SIGNAL_LOSS_RULES",
     "TRILATERATION_DESIGNS",
 ]
@@ -39,18 +38,6 @@ HOTCOLD_VARIANTS = MappingProxyType({"algorithm1": 0, "reference": 1, "prototype
 ESTIMATORS = MappingProxyType({"mean": 0, "median": 1, "kalman": 2})
 #: what a robot does once the signal is lost
 SIGNAL_LOSS_RULES = MappingProxyType({"continue": 0, "stop": 1, "reverse": 2})
-#: the layer between a policy's decision and the drive
-SAFETY_FILTERS = MappingProxyType(
-    {
-        "none": 0,
-        # section 5.2.1 of the paper: both sensors below 25 cm: back 10 cm, turn 45°; only
-        # the right one: back 10 cm, turn +10° (left); only the left one: back, turn -10°
-        "ultrasonic": 1,
-        # the authors' published robot program (PROTOTYPE.md): no backing up; both: 180°;
-        # one side: 10° away from it (the paper's signs)
-        "ultrasonic_prototype": 2,
-    }
-)
 #: how the monitored target moves
 MOBILITY_MODELS = MappingProxyType(
     {"random_waypoint": 0, "random_walk": 1, "static": 2, "scripted": 3}

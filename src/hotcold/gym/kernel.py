@@ -11,9 +11,9 @@ called in the engine's order, on the engine's records:
     the run's antenna-0 stream, ``rng.normal``; through the walls in a world with a wall
     loss), and, in a world, the ultrasonic ranges (``world.ultrasonic_ranges``).
 ``act`` (the decision)
-    the command ``(move, heading + turn)`` through ``safety.safety_filter`` and the drive
-    (``motion.drive``, or ``motion.drive_world`` among walls, with the avoidance rule), then
-    ``metrics.after_step``.
+    the command ``(move, heading + turn)`` to the drive (``motion.drive``, or
+    ``motion.drive_world`` among walls, through the safety stage ``hotcold.safety`` on the
+    robot's stage record), then ``metrics.after_step``.
 
 So a robot whose actions are a follower's decisions lives the engine's run of the same seed:
 the same target path, the same fading draws, the same KPIs. Every per-robot array has the
@@ -33,7 +33,7 @@ from hotcold.policies.decision import NO_INDICATION, WINDOW_UNUSED
 from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import STREAM_FADING, STREAM_INTERFERENCE, STREAM_MOBILITY, normal, stream_key
-from hotcold.safety import safety_filter
+from hotcold.safety import FORWARD
 from hotcold.sim.metrics import after_step, book_cycle
 from hotcold.sim.motion import drive, drive_world
 from hotcold.world.geometry import ultrasonic_ranges, walls_crossed
@@ -138,7 +138,7 @@ def _observe(
 @njit(cache=True, nogil=True, error_model="numpy")
 def reset_envs(
     which, seeds, settings, radios, drives, metrics_params, mobility, script, segments, envs,
-    robots, metrics,
+    robots, stages, metrics,
     tstate, rssi, lost,
 ):  # fmt: skip
     """Start robot ``which[i]``'s episode with the engine's run of seed ``seeds[i]`` and
@@ -168,10 +168,13 @@ def reset_envs(
         rob.rot_left = 0.0
         rob.rot_rate = 0.0
         rob.back_left = 0.0
-        rob.pending_turn = 0.0
-        rob.left_m = np.nan
-        rob.right_m = np.nan
-        rob.avoidances = 0
+        stg = stages[r]  # as hotcold.safety.pack_safety_state
+        stg.mode = FORWARD
+        stg.value = 0.0
+        stg.turn_rad = 0.0
+        stg.left_m = np.nan
+        stg.right_m = np.nan
+        stg.avoidances = 0
         m = metrics[r]
         m.sum_distance_m = 0.0
         m.cycles_in_range = 0
@@ -197,7 +200,8 @@ def reset_envs(
 @njit(cache=True, nogil=True, error_model="numpy")
 def step_envs(
     actions, active, settings, radios, safeties, drives, metrics_params, mobility, script,
-    segments, envs, robots, metrics, tstate, rssi, lost, rewards, truncated, moved, avoidances,
+    segments, envs, robots, stages, metrics, tstate, rssi, lost, rewards, truncated, moved,
+    avoidances,
 ):  # fmt: skip
     """Every ``active`` robot's decision ``actions[r] = (move > 0, turn [rad])``, then its
     next cycle's observation; ``rewards[r]`` is minus the new start-of-cycle distance, plus
@@ -220,12 +224,14 @@ def step_envs(
         rh = rob.heading
         move = actions[r, 0] > 0.0
         halted = not move
-        go, heading = safety_filter(safety, move, rh + actions[r, 1])
+        heading = rh + actions[r, 1]
         events = 0
         if setting.world == 1:
-            went, events, _ = drive_world(rob, drv, safety, segments, go, heading, rh, no_trace)
+            went, events, _ = drive_world(
+                rob, drv, safety, stages[r], segments, move, heading, rh, no_trace
+            )
         else:
-            went = drive(rob, drv, go, heading)
+            went = drive(rob, drv, move, heading)
         after_step(m, env.read_distance_m, halted, WINDOW_UNUSED, NO_INDICATION)
         env.k += 1
         _observe(setting, radio, drv, mp, mob, script, segments, env, rob, m, tstate[r],

@@ -19,6 +19,7 @@ from pydantic import ValidationError
 from hotcold.errors import ConfigError
 from hotcold.gym import kernel as GK
 from hotcold.registry import CYCLE_ORDERS
+from hotcold.safety import pack_safety_state
 from hotcold.sim.config import SimConfig, _merge, explain_validation
 from hotcold.sim.engine import _World
 from hotcold.sim.metrics import METRICS_DTYPE
@@ -160,6 +161,7 @@ class EnvWorld:
         # the episodes' state
         self.envs = np.zeros(n, dtype=GK.ENV_DTYPE)
         self.robots = np.zeros(n, dtype=ROBOT_DTYPE)
+        self.stages = pack_safety_state(n)  # the safety stage's state of each robot
         self.metrics = np.zeros(n, dtype=METRICS_DTYPE)
         self.tstate = np.zeros((n, 8))
         self.rssi = np.zeros((n, self.window))
@@ -214,6 +216,7 @@ class EnvWorld:
             self.segments,
             self.envs,
             self.robots,
+            self.stages,
             self.metrics,
             self.tstate,
             self.rssi,
@@ -234,6 +237,7 @@ class EnvWorld:
             self.segments,
             self.envs,
             self.robots,
+            self.stages,
             self.metrics,
             self.tstate,
             self.rssi,
@@ -273,7 +277,9 @@ class EnvWorld:
         self._ei = self.envs.view(np.int64).reshape(n, -1)
         self._mf = self.metrics.view(np.float64).reshape(n, -1)
         self._mi = self.metrics.view(np.int64).reshape(n, -1)
-        r = cols(self.robots, ("x", "y", "heading", "turn_left", "avoidances"))
+        self._si = self.stages.view(np.int64).reshape(n, -1)
+        r = cols(self.robots, ("x", "y", "heading", "turn_left"))
+        self._avoidances_col = cols(self.stages, ("avoidances",))["avoidances"]
         e = cols(self.envs, ("k", "target_x", "target_y", "distance_m", "left_m", "right_m"))
         m = cols(self.metrics, ("sum_distance_m", "cycles_in_range", "cycles_in_halt"))
         assert (r["x"], r["y"], r["heading"]) == (0, 1, 2)  # noqa: S101 - the pose's columns
@@ -309,7 +315,7 @@ class EnvWorld:
             "avg_distance_m": self._mf[rows, c["sum_distance_m"]] / booked,
             "cycles_in_range": self._mi[rows, c["cycles_in_range"]],
             "cycles_in_halt": self._mi[rows, c["cycles_in_halt"]],
-            "avoidances": self._ri[rows, c["avoidances"]],
+            "avoidances": self._si[rows, self._avoidances_col],
         }
         if isinstance(rows, slice):
             return {key: (v.copy() if key != "target_xy" else v) for key, v in out.items()}

@@ -186,6 +186,7 @@ def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.
             f"run_records[{K.RUN_TRAJ_ROWS}]",
             f"run_records[{K.RUN_BUF}]",
             f"run_records[{K.RUN_ROBOT}]",
+            f"run_records[{K.RUN_SAFETY}]",
             f"run_records[{K.RUN_METRICS}]",
             f"run_records[{K.RUN_TRAJ}]",
         ]

@@ -13,18 +13,20 @@ Once per broadcast period (0.5 s) the loop
    decision not to move stops the drive.
 
 Between broadcasts the loop wakes every ``control_period_s`` (0.05 s) to sequence the
-motions and to check the range sensors: while the robot drives forward the compiled
-avoidance rule (``hotcold.safety.avoidance``, the stage the simulator runs) reads the two
-ultrasonic ranges, and a manoeuvre it asks for (``drive.reverse(back_m)`` then
-``drive.rotate(turn_rad)``) replaces forward driving until it is done.
+motions and to consult the safety stage, the compiled state machine the simulator's drive
+runs (``hotcold.safety``, through ``SafetyStage``): while the robot would drive forward the
+stage reads the two ultrasonic ranges and yields the drive primitive, forward, stand, or a
+manoeuvre's ``drive.reverse(d)`` and then ``drive.rotate(θ)``; the loop tells the stage when
+the drive has ended each of the manoeuvre's primitives and starts the next one it yields.
 
 Readings that arrive while a motion is in progress: every reading still goes to the
-controller, in order, with the flag ``turning`` set while a rotation or an avoidance
-manoeuvre is in progress (or planned). The paper's Algorithm 1 counts such readings in its
-windows (as the simulator does while a turn takes its cycles); the ``prototype`` variant
-clears its window on them (PROTOTYPE.md). A direction change asked for while the drive is
-busy is queued after the motion in progress; a decision to stand stops forward driving at
-once but lets a rotation or manoeuvre in progress finish.
+controller, in order, with the flag ``turning`` set while a rotation or a safety manoeuvre
+is in progress (or planned). The paper's Algorithm 1 counts such readings in its windows
+(as the simulator does while a turn takes its cycles); the ``prototype`` variant clears its
+window on them (PROTOTYPE.md). A direction change asked for while the drive is busy is
+queued after the motion in progress (after the whole manoeuvre, if one is in progress); a
+decision to stand stops forward driving at once but lets a rotation or manoeuvre in
+progress finish.
 
 The loop always tells the drive to stop before it returns or raises: at the end of the run,
 on Ctrl-C (``KeyboardInterrupt`` propagates after the stop), when the source is lost
@@ -53,6 +55,7 @@ from hotcold.runtime.protocols import (
     RssiSource,
     SourceLost,
 )
+from hotcold.safety import FORWARD, RESUME, REVERSE, STAND, SafetyStage
 
 __all__ = ["MAX_DBM", "MIN_DBM", "Follower", "LoopConfig", "RunSummary", "TickStatus"]
 
@@ -117,7 +120,7 @@ class RunSummary:
     rejected: Counter = field(default_factory=Counter)  # reason -> count
     turns: int = 0  # direction changes the controller asked for
     halts: int = 0  # steps in which the controller halted
-    avoidances: int = 0  # manoeuvres the avoidance rule asked for
+    avoidances: int = 0  # manoeuvres the safety stage started
     bad_ranges: int = 0  # range readings that were neither a distance nor NaN
     drive_stopped: bool = False  # the final stop reached the drive
     source_lost: bool = False  # the source ended (a replay's end) or went away
@@ -152,11 +155,11 @@ class Follower:
 
     ``controller``: a ``hotcold.policies.Controller`` (reset by the caller); ``source``,
     ``drive``, ``rangers``, ``odometry``, ``clock``: adapters of
-    ``hotcold.runtime.protocols``; ``safety``: a ``hotcold.safety.SAFETY_DTYPE`` record
-    (``pack_safety(name)``); ``log``: where every reading and decision is written (CSV,
-    :class:`hotcold.runtime.log.ReadingLog`); ``truth``: the true robot–target distance at
-    a time, where known (a simulated world), only logged and shown; ``on_tick``: called
-    with a :class:`TickStatus` after every period.
+    ``hotcold.runtime.protocols``; ``safety``: the safety rule's ``SAFETY_DTYPE`` record
+    (``hotcold.safety.pack_safety(name)``; None: no rule); ``log``: where every reading and
+    decision is written (CSV, :class:`hotcold.runtime.log.ReadingLog`); ``truth``: the true
+    robot–target distance at a time, where known (a simulated world), only logged and
+    shown; ``on_tick``: called with a :class:`TickStatus` after every period.
     """
 
     def __init__(
@@ -174,8 +177,6 @@ class Follower:
         truth: Callable[[float], float] | None = None,
         on_tick: Callable[[TickStatus], None] | None = None,
     ) -> None:
-        from hotcold.safety import pack_safety
-
         self.controller = controller
         self.source = source
         self.drive = drive
@@ -186,12 +187,13 @@ class Follower:
         self.log = log
         self.truth = truth
         self.on_tick = on_tick
-        rec = pack_safety("none") if safety is None else safety
-        self._safety = rec[()] if getattr(rec, "shape", None) == () else rec
+        self._stage = SafetyStage(safety)
         self._needs_pose = bool(getattr(controller.policy, "needs_pose", False))
         self.summary = RunSummary()
         self.latencies_s: deque[float] = deque(maxlen=LATENCY_HISTORY)
-        self._plan: deque[tuple[str, float]] = deque()  # manoeuvres still to start
+        self._next: tuple[int, float] | None = None  # the stage's primitive to start next
+        self._stage_busy = False  # the drive executes the stage's primitive
+        self._turns: deque[float] = deque()  # the controller's rotations still to start
         self._busy_kind = ""  # what the drive is doing: "rotate", "reverse" or ""
         self._want_forward = False  # the controller's latest decision: drive on
         self._forward = False  # forward driving commanded and not since stopped
@@ -394,7 +396,7 @@ class Follower:
             self._want_forward = True
             if d.turn != 0.0:
                 s.turns += 1
-                self._plan.append(("rotate", d.turn))
+                self._turns.append(d.turn)
         return d
 
     # -- act -----------------------------------------------------------------------------
@@ -419,11 +421,20 @@ class Follower:
             raise _StopRun(f"drive failed: {type(exc).__name__}: {exc}") from None
         if not busy:
             self._busy_kind = ""
+            if self._stage_busy:  # the stage's primitive has ended: the stage says what next
+                self._stage_busy = False
+                self._plan_next(*self._stage.done())
         return busy
 
+    def _plan_next(self, primitive: int, value: float) -> None:
+        """Keep the stage's next primitive to start (a rotation by 0 is over at once)."""
+        while primitive != RESUME and value == 0.0:
+            primitive, value = self._stage.done()
+        self._next = None if primitive == RESUME else (primitive, value)
+
     def _turning(self) -> bool:
-        """A rotation or an avoidance manoeuvre is in progress, or still to start."""
-        return self._busy() or bool(self._plan)
+        """A rotation or a safety manoeuvre is in progress, or still to start."""
+        return self._busy() or self._next is not None or bool(self._turns)
 
     def _control(self, now: float) -> None:
         # a motion that ends at once (an instant turn) lets the next start in the same
@@ -431,38 +442,52 @@ class Follower:
         for _ in range(4):
             if self._busy():
                 return
-            if self._plan:
-                kind, value = self._plan.popleft()
-                self._forward = False
-                self._guard(self.drive.rotate if kind == "rotate" else self.drive.reverse, value)
-                self._busy_kind = kind
+            if self._next is not None:  # the safety manoeuvre's next primitive
+                primitive, value = self._next
+                self._next = None
+                kind = "reverse" if primitive == REVERSE else "rotate"
+                self._start(kind, value)
+                self._stage_busy = True
                 continue
-            if not self._want_forward:
+            if self._turns:
+                self._start("rotate", self._turns.popleft())
+                continue
+            primitive, value = self._stage.step(self._want_forward, *self._ranges())
+            if primitive == STAND:
                 self._guard(self._stop_forward)
                 return
-            if self._avoid(now):
+            if primitive != FORWARD:
+                self._avoid(now, primitive, value)
                 continue
             if not self._forward:
                 self._guard(self.drive.forward, self.config.speed_mps)
                 self._forward = True
             return
 
-    def _avoid(self, now: float) -> bool:
-        """Check the ranges; start the manoeuvre the avoidance rule asks for, if any."""
-        if self.rangers is None or self._safety["filter"] == 0:
-            return False
-        from hotcold.safety import avoidance
+    def _start(self, kind: str, value: float) -> None:
+        self._forward = False
+        self._guard(self.drive.rotate if kind == "rotate" else self.drive.reverse, value)
+        self._busy_kind = kind
 
+    def _ranges(self) -> tuple[float, float]:
+        """The two ranges, where the robot would drive on and the rule reads them (else
+        NaN: the stage sees nothing)."""
+        if not self._want_forward or self.rangers is None or not self._stage.senses:
+            return math.nan, math.nan
         try:
             left, right = self.rangers.ranges()
         except Exception as exc:  # noqa: BLE001 - blind sensors stop the robot
             raise _StopRun(f"range sensors failed: {type(exc).__name__}: {exc}") from None
-        left = self._range(left)
-        right = self._range(right)
-        triggered, back_m, turn_rad = avoidance(self._safety, left, right)
-        if not triggered:
-            return False
+        return self._range(left), self._range(right)
+
+    def _avoid(self, now: float, primitive: int, value: float) -> None:
+        """The stage has started a manoeuvre with ``(primitive, value)``: count and log it,
+        stop forward driving, and keep the primitive to start."""
         self.summary.avoidances += 1
+        st = self._stage.state[0]
+        left, right = float(st["left_m"]), float(st["right_m"])
+        back_m = value if primitive == REVERSE else 0.0
+        turn_rad = self._stage.turn_rad
         log.info(
             "obstacle: left %.2f m, right %.2f m: back %.2f m, turn %.1f°",
             left,
@@ -470,10 +495,7 @@ class Follower:
             back_m,
             math.degrees(turn_rad),
         )
-        if back_m > 0:
-            self._plan.append(("reverse", back_m))
-        if turn_rad != 0:
-            self._plan.append(("rotate", turn_rad))
+        self._plan_next(primitive, value)
         if self.log is not None:
             self.log.write(
                 Row(
@@ -484,7 +506,6 @@ class Follower:
                 )
             )
         self._guard(self._stop_forward)
-        return True
 
     def _range(self, v) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -498,9 +519,9 @@ class Follower:
         return float(v)
 
     def _action(self) -> str:
-        if self._busy_kind == "reverse" or any(k == "reverse" for k, _ in self._plan):
+        if self._busy_kind == "reverse" or (self._next is not None and self._next[0] == REVERSE):
             return "avoid"
-        if self._busy_kind == "rotate" or self._plan:
+        if self._busy_kind == "rotate" or self._next is not None or self._turns:
             return "rotate"
         if self._halted:
             return "halt"

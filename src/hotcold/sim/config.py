@@ -19,6 +19,7 @@ from pydantic import (
     Field,
     SerializeAsAny,
     ValidationError,
+    field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -27,7 +28,8 @@ from hotcold.errors import ConfigError
 from hotcold.mobility import Coordinate, MobilityConfig, start_position
 from hotcold.policies.follower import PolicyConfig, explain_options, get_follower
 from hotcold.radio import RadioConfig
-from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
+from hotcold.registry import CYCLE_ORDERS, PRESETS
+from hotcold.safety_rules import get_safety_rule
 from hotcold.world.config import RobotGeometry, WorldConfig
 
 __all__ = [
@@ -42,7 +44,6 @@ __all__ = [
 
 Point = tuple[Coordinate, Coordinate]
 CycleOrderName = Literal[tuple(CYCLE_ORDERS)]  # type: ignore[valid-type]
-SafetyName = Literal[tuple(SAFETY_FILTERS)]  # type: ignore[valid-type]
 
 
 class ArenaConfig(BaseModel):
@@ -75,7 +76,11 @@ class RobotConfig(BaseModel):
         None, description="offset from the target's start [m]; None = (0, range/2)"
     )
     start_heading_deg: float = Field(0.0, ge=-360, le=360, allow_inf_nan=False)
-    safety: SafetyName = Field("none", description="filter between decision and drive")
+    safety: str = Field(
+        "none",
+        description="the safety rule between decision and drive, in a world with walls "
+        "(hotcold.safety_rules: none, ultrasonic, ultrasonic_prototype, or one registered)",
+    )
     geometry: RobotGeometry = Field(
         RobotGeometry(), description="body and ultrasonic sensors (used in a world)"
     )
@@ -87,6 +92,11 @@ class RobotConfig(BaseModel):
         description="rate of an avoidance turn in a world [deg/s]; the default is the "
         "prototype's 137° in 2.5 s",
     )
+
+    @field_validator("safety")
+    @classmethod
+    def _registered_rule(cls, name: str) -> str:
+        return get_safety_rule(name).name  # an unknown name: a ConfigError (a ValueError)
 
 
 class MetricsConfig(BaseModel):

@@ -53,7 +53,7 @@ from hotcold.rng import (
     STREAM_POLICY,
     stream_keys,
 )
-from hotcold.safety import SAFETY_DTYPE, pack_safety
+from hotcold.safety import SAFETY_DTYPE, pack_safety, pack_safety_state
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
 from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
@@ -393,8 +393,7 @@ class _World:
         robot["heading"] = h
         robot["cos_h"] = np.cos(h)
         robot["sin_h"] = np.sin(h)
-        robot["left_m"] = np.nan
-        robot["right_m"] = np.nan
+        stage = pack_safety_state(n)
         policy_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_POLICY, policy_keys)
         states = []
@@ -429,7 +428,7 @@ class _World:
             self.metrics,
             *self.policy,
         )
-        run_records = (traj_rows, buf, robot, metrics, traj, *states)
+        run_records = (traj_rows, buf, robot, stage, metrics, traj, *states)
         if compile_only:  # no cycle: the call compiles the entry point for these types
             block(0, 0, chunk, world, seed_records, setting_records, run_records)
             return {}, {}

@@ -18,12 +18,14 @@ every run of that seed. Per run and cycle ``k``:
                              the three share the cycle's interference draws);
   4. ``follower_step``       the decision, from the reading and the robot's own pose only,
                              then ``signal_loss_rule`` (``hotcold.policies.core``);
-  5. ``safety_filter``       the layer between decision and drive;
-  6. ``motion.drive``        turn time, free-turn rule, one step; or, in a world with walls
+  5. ``motion.drive``        turn time, free-turn rule, one step; or, in a world with walls
                              (``runs.world``), ``motion.drive_world``: sub-stepped motion
-                             with the ultrasonic ranges and the avoidance rule before every
-                             forward step, cut at the first contact with a wall;
-  7. ``metrics.after_step``  halts, and the scoring of the Hot/Cold indication.
+                             with the ultrasonic ranges and the safety stage
+                             (``hotcold.safety``: the command and the ranges become drive
+                             primitives) before every forward step, cut at the first contact
+                             with a wall (in the open field nothing can be hit and the
+                             command is driven as it is);
+  6. ``metrics.after_step``  halts, and the scoring of the Hot/Cold indication.
 
 The loop and the seed loop are templates: ``hotcold.policies.codegen`` binds
 ``follower_step`` to each follower a run uses (and ``GENERAL``, ``advance_run``) and
@@ -48,7 +50,6 @@ from hotcold.policies.core import signal_loss_rule
 from hotcold.radio import sample
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import normal
-from hotcold.safety import safety_filter
 from hotcold.sim.metrics import after_step, book_cycle
 from hotcold.sim.motion import antenna_position, drive, drive_world
 from hotcold.world.geometry import ultrasonic_ranges, walls_crossed
@@ -115,8 +116,8 @@ TRAJ_FIELDS = (
 SETTING_SETTINGS, SETTING_RADIO, SETTING_SAFETY, SETTING_DRIVE, SETTING_METRICS = range(5)
 SETTING_FOLLOWERS = 5
 #: the records of ``run_records`` (one entry per run): then one state array per follower
-RUN_TRAJ_ROWS, RUN_BUF, RUN_ROBOT, RUN_METRICS, RUN_TRAJ = range(5)
-RUN_FOLLOWERS = 5
+RUN_TRAJ_ROWS, RUN_BUF, RUN_ROBOT, RUN_SAFETY, RUN_METRICS, RUN_TRAJ = range(6)
+RUN_FOLLOWERS = 6
 
 #: bound by ``hotcold.policies.codegen``: False in the loop of the runs in the open field,
 #: True in the general one (a constant of each compiled copy)
@@ -160,6 +161,7 @@ def run_cycles(
     traj_rows: np.ndarray,
     buf: np.ndarray,
     robot: np.ndarray,
+    stage: np.ndarray,
     metrics: np.ndarray,
     traj: np.ndarray,
     aux: np.ndarray,
@@ -182,6 +184,7 @@ def run_cycles(
     mp = metrics_params[c]
     bufr = buf[r]
     rob = robot[r]
+    stg = stage[r]
     m = metrics[r]
     spacing = setting.antenna_spacing_m
     aux[:] = np.nan  # antennas 1 and 2: x, y, reading (NaN: none or lost)
@@ -245,7 +248,6 @@ def run_cycles(
         move, heading, halted, win, ind = signal_loss_rule(
             pol, st, valid, rh, move, heading, halted, win, ind
         )
-        move, heading = safety_filter(saf, move, heading)
         if GENERAL:
             left = np.nan
             right = np.nan
@@ -262,7 +264,9 @@ def run_cycles(
                 )
             events = 0
             if world:
-                moved, events, _ = drive_world(rob, drv, saf, segments, move, heading, rh, no_trace)
+                moved, events, _ = drive_world(
+                    rob, drv, saf, stg, segments, move, heading, rh, no_trace
+                )
             else:
                 moved = drive(rob, drv, move, heading)
             after_step(m, d_read, halted, win, ind)

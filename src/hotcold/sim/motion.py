@@ -15,13 +15,15 @@ made while driving, at no time cost. Two drives:
     rotation in place at a uniform rate taking ``turn_cycles`` cycles (the same time as in
     the open field; the paper's prototype takes 2.5 s per stop–rotate–start). Before every
     forward step the two ultrasonic sensors are read (``hotcold.world.ultrasonic_ranges``)
-    and the avoidance rule (``hotcold.safety.avoidance``) may start a manoeuvre that
-    replaces the policy's command: back up ``back_m`` at the drive's speed, then rotate by
-    ``turn_rad`` at ``rotation_rad_s``; the policy's commands are ignored until it ends.
-    Every translation is cut at the first contact of the robot's disc with a wall
-    (``hotcold.world.free_distance``), so the robot never passes through or overlaps a wall;
-    backing up (no sensor looks back) that meets a wall ends there. Sensors guard forward
-    motion only: turning in place never sweeps new ground with a disc-shaped body.
+    and the safety stage (``hotcold.safety``) turns the command and the ranges into the
+    drive primitive to execute: forward, stand, or a manoeuvre's reverse (at the drive's
+    speed) and rotation (at ``rotation_rad_s``); the drive reports the end of each of the
+    manoeuvre's primitives to the stage, which yields the next, and the policy's commands
+    are ignored until the manoeuvre ends. Every translation is cut at the first contact of
+    the robot's disc with a wall (``hotcold.world.free_distance``), so the robot never
+    passes through or overlaps a wall; a reverse (no sensor looks back) that meets a wall
+    ends there. Sensors guard forward motion only: turning in place never sweeps new ground
+    with a disc-shaped body.
 """
 
 from __future__ import annotations
@@ -31,8 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hotcold.registry import SAFETY_FILTERS
-from hotcold.safety import avoidance
+from hotcold.safety import FORWARD, REVERSE, STAND, following, safety_done, safety_step
 from hotcold.world.geometry import clearance, free_distance, ultrasonic_ranges
 
 __all__ = [
@@ -54,16 +55,12 @@ ROBOT_DTYPE = np.dtype(
         ("cos_h", np.float64),
         ("sin_h", np.float64),
         ("turn_left", np.int64),  # cycles left of a direction change in progress (in a
-        # world: 1 while a direction change or an avoidance manoeuvre is in progress)
-        # drive_world's state
-        ("phase", np.int64),  # PHASE_DRIVE, PHASE_TURN, PHASE_BACK or PHASE_AVOID_TURN
-        ("rot_left", np.float64),  # [rad] signed rotation left of the current turn
+        # world: 1 while a direction change or a safety manoeuvre is in progress)
+        # drive_world's state: the primitive being executed
+        ("phase", np.int64),  # PHASE_DRIVE, PHASE_ROTATE or PHASE_REVERSE
+        ("rot_left", np.float64),  # [rad] signed rotation left of the current rotation
         ("rot_rate", np.float64),  # [rad/s] its rate
-        ("back_left", np.float64),  # [m] left to back up
-        ("pending_turn", np.float64),  # [rad] the avoidance turn after backing up
-        ("left_m", np.float64),  # the last ultrasonic readings taken [m] (NaN: no echo)
-        ("right_m", np.float64),
-        ("avoidances", np.int64),  # avoidance manoeuvres started so far
+        ("back_left", np.float64),  # [m] left of the current reverse
     ]
 )
 DRIVE_DTYPE = np.dtype(
@@ -84,14 +81,12 @@ DRIVE_DTYPE = np.dtype(
     ]
 )
 
-SAFETY_NONE = SAFETY_FILTERS["none"]
 #: a bound on the motion pieces of one step (each manoeuvre takes time, so it is never met)
 MAX_PIECES = 64
 
-PHASE_DRIVE = 0  # driving forward (or standing, when the command says so)
-PHASE_TURN = 1  # a direction change commanded by the policy
-PHASE_BACK = 2  # an avoidance manoeuvre: backing up
-PHASE_AVOID_TURN = 3  # an avoidance manoeuvre: turning
+PHASE_DRIVE = 0  # the safety stage's FORWARD or STAND
+PHASE_ROTATE = 1  # a rotation: the policy's direction change, or the stage's ROTATE
+PHASE_REVERSE = 2  # the stage's REVERSE
 
 TWO_PI = 2.0 * math.pi
 #: a three-antenna robot: antenna 0 at its centre, antennas 1 and 2 at ±30° about the
@@ -172,11 +167,24 @@ def _translate(robot, params, segments, sign: float, dist: float, free: bool, tr
     return moved, n
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _start_manoeuvre(robot, params, primitive: int, value: float) -> None:
+    # begin executing the safety stage's REVERSE or ROTATE
+    if primitive == REVERSE:
+        robot.phase = PHASE_REVERSE
+        robot.back_left = value
+    else:
+        robot.phase = PHASE_ROTATE
+        robot.rot_left = value
+        robot.rot_rate = params.rotation_rad_s
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def drive_world(
     robot,
     params,
     safety,
+    stage,
     segments: np.ndarray,
     move: bool,
     new_heading: float,
@@ -186,22 +194,25 @@ def drive_world(
     """Execute one cycle of the command ``(move, new_heading)`` in a world of wall
     ``segments`` (the module docstring); ``seen`` is the heading the policy was given (a
     command equal to it changes nothing, so a turn in progress goes on). ``safety`` is the
-    ``SAFETY_DTYPE`` record of the avoidance rule. The position after every translation is
-    written to ``trace[i]`` while it has rows. Returns ``(moved, avoidances, traced)``: whether
-    the robot translated, the avoidance manoeuvres started and the rows of ``trace`` written.
+    ``SAFETY_DTYPE`` record of the safety rule and ``stage`` the robot's
+    ``SAFETY_STATE_DTYPE`` record (``hotcold.safety``). The position after every
+    translation is written to ``trace[i]`` while it has rows. Returns
+    ``(moved, manoeuvres, traced)``: whether the robot translated, the safety manoeuvres
+    started and the rows of ``trace`` written.
 
     Far from walls nothing is computed per wall: with ``c`` the distance from the centre to
     the nearest wall, no sensor (at most ``reach`` from the centre) can read less than
     ``c - reach``, and the body can move ``c - radius`` freely; so while the robot has moved
-    less than ``slack = c - max(radius, reach + min_range)`` since ``c`` was measured, the
-    sensors cannot trigger and no move can touch a wall, and the result is the same as
-    reading the sensors and testing every wall at every step.
+    less than ``slack = c - max(radius, reach + min_range)`` since ``c`` was measured, no
+    sensor can see an obstacle (the stage is given NaN ranges: nothing near) and no move can
+    touch a wall, and the result is the same as reading the sensors and testing every wall
+    at every step.
     """
-    if robot.phase <= PHASE_TURN and new_heading != seen:
+    if following(stage) and new_heading != seen:
         dh = wrap_angle(new_heading - robot.heading)
         turn_s = params.turn_cycles * params.cycle_s
         if turn_s > 0.0 and abs(dh) > params.free_turn_rad:
-            robot.phase = PHASE_TURN
+            robot.phase = PHASE_ROTATE
             robot.rot_left = dh
             robot.rot_rate = abs(dh) / turn_s
         else:
@@ -209,7 +220,7 @@ def drive_world(
             robot.phase = PHASE_DRIVE
     dt = params.cycle_s / params.substeps
     v = params.speed_m_s
-    sensing = safety.filter != SAFETY_NONE
+    sensing = safety.senses != 0
     guard = params.radius_m
     if sensing:
         reach = math.sqrt(params.sensor_forward_m**2 + params.sensor_lateral_m**2)
@@ -224,19 +235,21 @@ def drive_world(
         while t > 1e-12 and pieces < MAX_PIECES:
             pieces += 1
             phase = robot.phase
-            if phase in (PHASE_TURN, PHASE_AVOID_TURN):
+            if phase == PHASE_ROTATE:
                 need = abs(robot.rot_left) / robot.rot_rate if robot.rot_rate > 0.0 else 0.0
                 if need <= t + 1e-12:
                     set_heading(robot, robot.heading + robot.rot_left)
                     robot.rot_left = 0.0
                     robot.phase = PHASE_DRIVE
                     t -= need
+                    if not following(stage):  # the stage's rotation: its manoeuvre ends
+                        safety_done(stage)
                 else:
                     a = math.copysign(robot.rot_rate * t, robot.rot_left)
                     set_heading(robot, robot.heading + a)
                     robot.rot_left -= a
                     t = 0.0
-            elif phase == PHASE_BACK:
+            elif phase == PHASE_REVERSE:
                 dist = min(robot.back_left, v * t)
                 if slack < dist:
                     slack = clearance(segments, robot.x, robot.y) - guard
@@ -247,41 +260,35 @@ def drive_world(
                 robot.back_left -= dist
                 if done < dist or robot.back_left <= 1e-12:  # backed up, or met a wall
                     robot.back_left = 0.0
-                    robot.phase = PHASE_AVOID_TURN
-                    robot.rot_left = robot.pending_turn
-                    robot.rot_rate = params.rotation_rad_s
+                    primitive, value = safety_done(stage)
+                    _start_manoeuvre(robot, params, primitive, value)
             else:
-                if not move:
-                    break
                 dist = v * t
-                if slack < dist:
-                    slack = clearance(segments, robot.x, robot.y) - guard
-                if sensing and slack < dist:
-                    left, right = ultrasonic_ranges(
-                        segments,
-                        robot.x,
-                        robot.y,
-                        robot.heading,
-                        params.sensor_forward_m,
-                        params.sensor_lateral_m,
-                        params.sensor_half_angle_rad,
-                        params.sensor_range_m,
-                    )
-                    robot.left_m = left
-                    robot.right_m = right
-                    triggered, back_m, turn_rad = avoidance(safety, left, right)
-                    if triggered:
-                        events += 1
-                        robot.avoidances += 1
-                        robot.pending_turn = turn_rad
-                        if back_m > 0.0 and v > 0.0:
-                            robot.phase = PHASE_BACK
-                            robot.back_left = back_m
-                        else:
-                            robot.phase = PHASE_AVOID_TURN
-                            robot.rot_left = turn_rad
-                            robot.rot_rate = params.rotation_rad_s
-                        continue
+                left = np.nan
+                right = np.nan
+                if move:
+                    if slack < dist:
+                        slack = clearance(segments, robot.x, robot.y) - guard
+                    if sensing and slack < dist:
+                        left, right = ultrasonic_ranges(
+                            segments,
+                            robot.x,
+                            robot.y,
+                            robot.heading,
+                            params.sensor_forward_m,
+                            params.sensor_lateral_m,
+                            params.sensor_half_angle_rad,
+                            params.sensor_range_m,
+                        )
+                primitive, value = safety_step(safety, stage, move, left, right)
+                if primitive == STAND:
+                    break
+                if primitive != FORWARD:  # a manoeuvre starts
+                    events += 1
+                    if primitive == REVERSE and not v > 0.0:  # no speed: nothing to reverse
+                        primitive, value = safety_done(stage)
+                    _start_manoeuvre(robot, params, primitive, value)
+                    continue
                 done, n = _translate(robot, params, segments, 1.0, dist, slack >= dist, trace, n)
                 slack -= done
                 moved = moved or done > 0.0
