@@ -171,7 +171,7 @@ def test_a_state_starts_following_with_no_ranges() -> None:
 def test_the_built_in_rules_are_registered_with_the_papers_values() -> None:
     assert safety_rule_names()[:3] == BUILT_IN
     rec = pack_safety("ultrasonic")
-    assert rec["senses"] == 1 and rec["rule"] == 1
+    assert rec["senses"] == 1
     assert (rec["min_range_m"], rec["back_m"]) == (0.25, 0.10)
     assert rec["turn_both_rad"] == math.radians(45.0)
     assert rec["turn_side_rad"] == math.radians(10.0)
@@ -205,6 +205,8 @@ def test_unknown_and_bad_rules_are_refused_by_name() -> None:
         SafetyRule("bad", "x", min_range_m=math.nan)
     with pytest.raises(ConfigError, match="lower-case Python identifier"):
         SafetyRule("Bad Name", "x")
+    with pytest.raises(ConfigError, match="senses must be True or False"):
+        SafetyRule("bad", "x", senses=1)
     with pytest.raises(ConfigError, match="expected a SAFETY_DTYPE record"):
         SafetyStage(np.zeros((), dtype=[("x", float)]))
 

@@ -18,7 +18,9 @@ would drive on: an obstacle closer than ``min_range_m`` to a sensor starts a man
 a manoeuvre lasts the follower's commands are ignored; the drive reports the end of each of
 its primitives with :func:`safety_done`, which yields the next one, or ``RESUME`` once the
 manoeuvre is over and the follower's command applies again (:func:`following`). A NaN range
-(no echo, or no sensor) sees nothing.
+(no echo, or no sensor) sees nothing. The follower's heading is not a primitive of the stage:
+the drive turns to it as a direction change of its own (at the drive's turn time), and only
+while the stage follows. In the open field nothing can be hit and there is no stage.
 
 The stage's state is a ``SAFETY_STATE_DTYPE`` record per robot (:func:`pack_safety_state`),
 its values a ``SAFETY_DTYPE`` record per setting (:func:`pack_safety`, from the rule's
@@ -37,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from hotcold.errors import ConfigError
-from hotcold.safety_rules import get_safety_rule, safety_rule_names
+from hotcold.safety_rules import get_safety_rule
 
 __all__ = [
     "FORWARD",
@@ -63,7 +65,6 @@ PRIMITIVES = ("forward", "stand", "reverse", "rotate", "resume")
 
 SAFETY_DTYPE = np.dtype(
     [
-        ("rule", np.int64),  # the rule's place in hotcold.safety_rules (for display)
         ("senses", np.int64),  # 1: the rule reads the ultrasonic sensors
         ("min_range_m", np.float64),  # a sensor below this sees an obstacle
         ("back_m", np.float64),  # distance backed up before the turn
@@ -89,7 +90,6 @@ def pack_safety(name: str, out: np.ndarray | None = None) -> np.ndarray:
     """A ``SAFETY_DTYPE`` record of the rule registered as ``name``."""
     rule = get_safety_rule(name)
     rec = np.zeros((), dtype=SAFETY_DTYPE) if out is None else out
-    rec["rule"] = safety_rule_names().index(rule.name)
     rec["senses"] = 1 if rule.senses else 0
     rec["min_range_m"] = rule.min_range_m
     rec["back_m"] = rule.back_m

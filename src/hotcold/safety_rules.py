@@ -57,6 +57,10 @@ class SafetyRule:
                 f"safety rule name {name!r}: use a lower-case Python identifier "
                 "(letters, digits, _)"
             )
+        if not isinstance(self.description, str) or not self.description.strip():
+            raise ConfigError(f"safety rule {name!r}: description must be a non-empty text")
+        if not isinstance(self.senses, bool):
+            raise ConfigError(f"safety rule {name!r}: senses must be True or False")
         for field, lo, hi in (
             ("min_range_m", 0.0, 10.0),
             ("back_m", 0.0, 10.0),
