@@ -138,13 +138,17 @@ def reproduce(
             phi_whole_range=phi_whole_range,
             figures=figure,
         )
-    from hotcold.experiments.claims import verdict_counts
+    from hotcold.experiments.claims import verdict_columns
+    from hotcold.experiments.testbed_claims import testbed_columns
 
-    ref = [c for c in result.claims if c.preset == "reference" and c.baseline != "moving_lsq"]
-    verdicts = verdict_counts([c.verdict for c in ref])
     typer.echo(
         f"{plural(result.rows, 'run')}, {plural(len(result.pngs), 'figure')} in "
-        f"{out / 'figures'}; {len(ref)} claims in the reference model (against the paper's "
-        f"eq.-1 trilateration): {verdicts}; report: {result.report_html} "
-        f"(and .md) ({result.seconds:.1f} s)"
+        f"{out / 'figures'}; report: {result.report_html} (and .md) ({result.seconds:.1f} s)"
     )
+    for line in verdict_columns(result.claims):
+        typer.echo(line)
+    if result.testbed_claims:
+        typer.echo(
+            f"{len(result.testbed_claims)} testbed readings: "
+            + testbed_columns(result.testbed_claims)
+        )

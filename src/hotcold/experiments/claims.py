@@ -51,7 +51,13 @@ from hotcold.experiments.figures import (
     SWS_COMPARE,
     default_rows,
 )
-from hotcold.experiments.sequential import ALPHA, equivalent, look_level, t_interval
+from hotcold.experiments.sequential import (
+    ALPHA,
+    equivalent,
+    indistinguishable_from_best,
+    look_level,
+    t_interval,
+)
 
 __all__ = [
     "BASELINES",
@@ -70,6 +76,7 @@ __all__ = [
     "equivalence_margin",
     "evaluate_claims",
     "paired_interval",
+    "verdict_columns",
     "verdict_counts",
 ]
 
@@ -115,6 +122,30 @@ def verdict_counts(verdicts: Sequence[Verdict | None]) -> str:
             word = "not evaluated" if v is None else v.value if n == 1 else _PLURAL.get(v, v.value)
             parts.append(f"{n} {word}")
     return ", ".join(parts)
+
+
+def verdict_columns(claims: Sequence[Claim]) -> list[str]:
+    """The verdicts of every column of the claims table, one line per radio model: per
+    trilateration baseline, the counts over every claim (a claim not about trilateration
+    has one verdict, counted under both baselines), e.g. ``"reference model: against eq.-1
+    trilateration 12 hold, 9 do not hold; against the strongest 10 hold, 11 do not hold"``."""
+    from hotcold.experiments.grid import PRESETS
+
+    names = {"reference": "reference model", "paper": "paper's equation"}
+    against = {"static_lls": "the paper's eq.-1 trilateration", "moving_lsq": "the strongest"}
+    lines = []
+    for preset in PRESETS:
+        mine = [c for c in claims if c.preset == preset]
+        if not mine:
+            continue
+        ids = list(dict.fromkeys(c.id for c in mine))
+        parts = []
+        for b in BASELINES:
+            by = {c.id: c for c in mine if c.baseline in ("", b)}
+            vs = [by[i].verdict for i in ids if i in by]
+            parts.append(f"against {against.get(b, b)} {verdict_counts(vs)}")
+        lines.append(f"{len(ids)} claims, {names.get(preset, preset)}: " + "; ".join(parts))
+    return lines
 
 
 def all_of(vs: Sequence[Verdict]) -> Verdict:
@@ -466,18 +497,7 @@ def _argmin_test(
 
 
 def _plausible_best(values: dict[int, pd.Series], lower_better: bool, k: int) -> list[int]:
-    sign = 1.0 if lower_better else -1.0
-    best = min(values, key=lambda w: sign * float(values[w].mean()))
-    level = 1 - (1 - LEVEL) / max(1, k)
-    out = []
-    for w, v in values.items():
-        if w == best:
-            out.append(w)
-            continue
-        _, lo, hi, _ = paired_interval(sign * _diff(v, values[best]), level)
-        if lo <= 0:  # not significantly worse than the best
-            out.append(w)
-    return out
+    return indistinguishable_from_best(values, lower_better, 1 - (1 - LEVEL) / max(1, k))
 
 
 def _best_sws(kpi: str, named: tuple[int, ...], unit: str, what: str) -> Callable:

@@ -180,22 +180,18 @@ def _plausible_best(t: pd.DataFrame, kpis: pd.DataFrame) -> np.ndarray:
     φ: those whose paired per-seed difference from the best (the runs of one seed share
     their random numbers across φ) has a Student-t interval reaching the best's side of
     zero, the intervals simultaneous at 95 % over the grid (Bonferroni over its other φ)."""
-    from hotcold.experiments.sequential import t_interval
+    from hotcold.experiments.sequential import indistinguishable_from_best
 
     flags = np.zeros(len(kpis), dtype=bool)
     for (preset, kpi, sigma), g in kpis.groupby(["preset", "kpi", "sigma_db"]):
-        sign = 1.0 if LOWER_IS_BETTER[kpi] else -1.0
-        best = float(g.loc[(sign * g["y"]).idxmin(), "x"])
         runs = t[(t["preset"] == preset) & np.isclose(t["sigma_db"].astype(float), sigma)]
         per_seed = runs.pivot_table(index="seed", columns="phi_deg", values=kpi, aggfunc="first")
         level = 1 - PLAUSIBLE_ERROR / max(1, len(g) - 1)
+        near = indistinguishable_from_best(
+            {x: per_seed[x] for x in g["x"]}, LOWER_IS_BETTER[kpi], level
+        )
         for i, row in g.iterrows():
-            if row["x"] == best:
-                flags[kpis.index.get_loc(i)] = True
-                continue
-            d = sign * (per_seed[row["x"]] - per_seed[best]).to_numpy(dtype=float)
-            _, lo, _, _ = t_interval(d, level)
-            flags[kpis.index.get_loc(i)] = bool(lo <= 0)  # not significantly worse
+            flags[kpis.index.get_loc(i)] = row["x"] in near
     return flags
 
 

@@ -91,6 +91,8 @@ class ReproduceResult:
     provenance: dict = field(default_factory=dict)
     #: the looks at the claims: seeds, claims still open before it, cells given more seeds
     looks: list[dict] = field(default_factory=list)
+    #: the testbed's claims (section 5.2; the whole report only)
+    testbed_claims: list[Claim] = field(default_factory=list)
 
 
 def reproduce_grids(
@@ -347,12 +349,39 @@ def reproduce(
         pngs.append(fig_dir / "trilateration-scan.png")
         timings["trilateration study"] = time.perf_counter() - t1
     summary_extra: list[str] = []
+    tb_claims: list[Claim] = []
     if names is None:
         from hotcold.experiments.analyses_table import (
             analyses_md,
             analyses_rows,
             analyses_summary,
         )
+        from hotcold.experiments.testbed_claims import (
+            FULL_ITERATIONS,
+            QUICK_ITERATIONS,
+            testbed_claims,
+            testbed_md,
+            testbed_results,
+            testbed_summary,
+        )
+
+        t1 = time.perf_counter()
+        iterations = QUICK_ITERATIONS if quick else FULL_ITERATIONS
+        tb, tb_reused = cached(
+            cache_dir, "testbed", {"iterations": iterations}, lambda: testbed_results(iterations)
+        )
+        tb_claims = testbed_claims(tb)
+        appendix.append(
+            testbed_md(tb_claims, tb)
+            + (
+                "\n(The testbed's iterations were reused from an earlier run of the same code "
+                "with the same iterations.)\n"
+                if tb_reused
+                else ""
+            )
+        )
+        summary_extra.append(testbed_summary(tb_claims, tb))
+        timings["testbed"] = time.perf_counter() - t1
 
         t1 = time.perf_counter()
         rows, _ = cached(cache_dir, "analyses", {}, analyses_rows)
@@ -361,7 +390,7 @@ def reproduce(
         timings["analyses"] = time.perf_counter() - t1
     stem = "report" if names is None else "report-figures"
     claims_csv = f"{stem}-claims.csv" if names else "claims.csv"
-    comparisons_table(claims).to_csv(out_dir / claims_csv, index=False)
+    comparisons_table(claims + tb_claims).to_csv(out_dir / claims_csv, index=False)
     earlier = _earlier(out_dir)
     seconds = time.perf_counter() - t0
     prov = provenance(seconds=seconds, command=_command(command))
@@ -409,4 +438,5 @@ def reproduce(
         timings,
         prov,
         look_record,
+        tb_claims,
     )

@@ -25,8 +25,11 @@ import numpy as np
 
 __all__ = [
     "ALPHA",
+    "binomial_interval",
     "check_budget",
     "equivalent",
+    "indistinguishable_from_best",
+    "least_plausible_p",
     "look_level",
     "looks",
     "sequential_verdict",
@@ -139,3 +142,55 @@ def sequential_verdict(
         if hi <= a or lo >= b:
             return "does not hold", n
     return "not resolved", n
+
+
+def binomial_interval(successes: int, n: int, level: float) -> tuple[float, float, float]:
+    """The share ``successes / n`` and its exact two-sided (Clopper–Pearson) interval at
+    ``level``: ``(share, lo, hi)``; with no trials the interval is [0, 1] around NaN."""
+    from scipy import stats
+
+    if n < 0 or not 0 <= successes <= n:
+        raise ValueError(f"binomial interval: {successes} successes of {n} trials")
+    if n == 0:
+        return float("nan"), 0.0, 1.0
+    a = (1.0 - level) / 2
+    lo = 0.0 if successes == 0 else float(stats.beta.ppf(a, successes, n - successes + 1))
+    hi = 1.0 if successes == n else float(stats.beta.ppf(1 - a, successes + 1, n - successes))
+    return successes / n, lo, hi
+
+
+def least_plausible_p(k: int, n: int, alpha: float = ALPHA) -> float:
+    """The smallest success probability p under which ``k`` or more successes in ``n``
+    trials have probability at least ``alpha``: P(X ≥ k | n, p) = I_p(k, n − k + 1), so
+    p = the ``alpha`` quantile of Beta(k, n − k + 1) (0 for k = 0; 4 of 4: alpha^(1/4))."""
+    from scipy import stats
+
+    if not 0 <= k <= n or n < 1:
+        raise ValueError(f"least plausible p: {k} of {n}")
+    return 0.0 if k == 0 else float(stats.beta.ppf(alpha, k, n - k + 1))
+
+
+def indistinguishable_from_best(per_seed: dict, lower_is_better: bool, level: float) -> list:
+    """The settings (keys of ``per_seed``: per-seed values of one KPI, a pandas Series
+    indexed by seed each) not significantly worse than the observed best: the best (by
+    mean) and every other whose paired per-seed difference from it (over the seeds both
+    have; runs of one seed share their random numbers) has a Student-t interval at ``level``
+    reaching the best's side of zero. In the order of ``per_seed``."""
+    import pandas as pd
+
+    sign = 1.0 if lower_is_better else -1.0
+    means = {k: float(np.nanmean(np.asarray(v, dtype=float))) for k, v in per_seed.items()}
+    best = min(means, key=lambda k: sign * means[k])
+    b = pd.Series(per_seed[best])
+    out = []
+    for k, v in per_seed.items():
+        if k == best:
+            out.append(k)
+            continue
+        a = pd.Series(v)
+        idx = a.index.intersection(b.index)
+        d = sign * (a.loc[idx].to_numpy(dtype=float) - b.loc[idx].to_numpy(dtype=float))
+        _, lo, _, _ = t_interval(d, level)
+        if lo <= 0:  # not significantly worse than the best
+            out.append(k)
+    return out

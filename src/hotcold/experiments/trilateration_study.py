@@ -47,6 +47,8 @@ COMPARE_SIGMAS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 COMPARE_SWS = (3, 4, 5)
 MODELS = ("reference", "paper")
 PLOT_TICKS = (3, 4, 5, 7, 10, 15, 20, 30, 50, 70, 100, 200, 500)
+#: error of the simultaneous intervals of the set of SWS indistinguishable from the best
+PLAUSIBLE_ERROR = 0.05
 
 
 def _base(model: str, cycles: int) -> SimConfig:
@@ -111,6 +113,9 @@ def _run(
                 cfgs.append(base.with_(radio={"sigma_db": sigma}, policy=pol))
                 labels.append({"model": model, "sigma_db": sigma, **lab})
         runs = simulate(cfgs, seeds).runs
+        per_seed = runs.pivot_table(
+            index="seed", columns="config", values="avg_distance_m", aggfunc="first"
+        )
         g = runs.groupby("config")
         mean = g.avg_distance_m.mean()
         sem = g.avg_distance_m.std(ddof=1) / np.sqrt(len(seeds))
@@ -125,9 +130,27 @@ def _run(
                     "in_range_pct": in_range[i],
                     "all_cycles_in_range": bool(every[i]),
                     "seeds": len(seeds),
+                    "per_seed": per_seed[i],
                 }
             )
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    out["plausible_best_sws"] = _plausible_sws(out)
+    return out.drop(columns="per_seed")
+
+
+def _plausible_sws(rows: pd.DataFrame) -> np.ndarray:
+    """Per model and σ, the Hot-Cold SWS statistically indistinguishable from the best SWS
+    in average distance (paired over the seeds; 95 % simultaneous over the other SWS);
+    False in the rows of other designs."""
+    from hotcold.experiments.sequential import indistinguishable_from_best
+
+    flags = np.zeros(len(rows), dtype=bool)
+    hc = rows[rows.design == "hotcold"]
+    for _, g in hc.groupby(["model", "sigma_db"]):
+        level = 1 - PLAUSIBLE_ERROR / max(1, len(g) - 1)
+        near = indistinguishable_from_best(dict(zip(g.index, g.per_seed, strict=True)), True, level)
+        flags[rows.index.get_indexer(near)] = True
+    return flags
 
 
 def _plot(scan: pd.DataFrame, path: Path) -> None:
@@ -161,6 +184,7 @@ def _plot(scan: pd.DataFrame, path: Path) -> None:
             st = t[t.design == "static_lls"]
             hc = t[t.design == "hotcold"]
             best = hc.loc[hc.avg_distance_m.idxmin()]
+            near = hc[hc.plausible_best_sws].sort_values("sws")
             ax.axhline(
                 float(tp.avg_distance_m.iloc[0]),
                 color="tab:purple",
@@ -179,8 +203,14 @@ def _plot(scan: pd.DataFrame, path: Path) -> None:
                 ls="-.",
                 label="Hot-Cold, the panel's best SWS (1-7)",
             )
+            others = [int(w) for w in near.sws if int(w) != int(best.sws)]
+            tied = (
+                f"; not significantly worse: SWS {', '.join(map(str, others))}"
+                if others
+                else "; every other SWS significantly worse"
+            )
             ax.annotate(
-                f"SWS {int(best.sws)}",
+                f"best SWS {int(best.sws)}{tied}",
                 (1.0, float(best.avg_distance_m)),
                 xycoords=("axes fraction", "data"),
                 xytext=(-4, 3),

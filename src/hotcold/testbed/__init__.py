@@ -20,13 +20,14 @@ __all__ = [
     "Scenario",
     "ScenarioRun",
     "iteration_metrics",
+    "iteration_table",
     "run_scenario",
     "scenario",
     "statistics",
     "scenario_config",
 ]
 
-_RUNNER = ("ScenarioRun", "iteration_metrics", "run_scenario", "statistics")
+_RUNNER = ("ScenarioRun", "iteration_metrics", "iteration_table", "run_scenario", "statistics")
 
 
 def __getattr__(name: str):

@@ -19,7 +19,7 @@ import numpy as np
 from hotcold.errors import ConfigError
 from hotcold.testbed.scenarios import scenario, scenario_config
 
-__all__ = ["ScenarioRun", "iteration_metrics", "run_scenario", "statistics"]
+__all__ = ["ScenarioRun", "iteration_metrics", "iteration_table", "run_scenario", "statistics"]
 
 
 def iteration_metrics(
@@ -133,6 +133,52 @@ def run_scenario(
     if statistics_iterations > 0:
         run.statistics = statistics(metrics[:statistics_iterations], seeds[:statistics_iterations])
     return run
+
+
+def iteration_table(
+    number: int,
+    noise: str,
+    seeds: list[int],
+    *,
+    reach_m: tuple[float, ...] = (3.0,),
+    preset: str = "paper",
+    **overrides: Any,
+):
+    """One row per seeded iteration of scenario ``number`` under ``noise``: the time to reach
+    within each distance of ``reach_m`` (columns ``reach_<r>m_s``, NaN when the iteration
+    never comes that close; first start-of-cycle time, as :func:`iteration_metrics`), the
+    closest distance and the time it is first attained, the final distance and the packets
+    lost. One engine call, no samples kept."""
+    import pandas as pd
+
+    from hotcold.sim import simulate
+    from hotcold.sim.kernel import TRAJ_FIELDS
+
+    if not seeds:
+        raise ConfigError("seeds: at least one seed is needed")
+    bad = [r for r in reach_m if not (isinstance(r, int | float) and math.isfinite(r) and r > 0)]
+    if bad:
+        raise ConfigError(f"reach_m: distances must be positive and finite, got {bad!r}")
+    cfg = scenario_config(number, noise, preset=preset, **overrides)
+    res = simulate(cfg, list(seeds), trajectories=True, trajectory_tables=False)
+    col = TRAJ_FIELDS.index
+    rows = []
+    for s in seeds:
+        a = res.trajectories[(0, s)]
+        d = a[:, col("distance_m")]
+        row: dict[str, Any] = {"seed": int(s)}
+        for r in reach_m:
+            within = np.flatnonzero(d <= r)
+            row[f"reach_{r:g}m_s"] = float(within[0] * cfg.cycle_s) if within.size else math.nan
+        closest = int(np.argmin(d))
+        row.update(
+            min_distance_m=float(d[closest]),
+            min_distance_t_s=closest * cfg.cycle_s,
+            final_distance_m=float(d[-1]),
+            packets_lost=int(np.count_nonzero(np.isnan(a[:, col("rssi_dbm")]))),
+        )
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def statistics(metrics: list[dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
