@@ -49,6 +49,7 @@ def run(tmp_path_factory: pytest.TempPathFactory):
         progress=False,
         phi_whole_range=False,
         command="hotcold reproduce --seeds 2",
+        testbed_iterations=20,
     )
 
 
@@ -225,7 +226,7 @@ def test_report_reads_cleanly(run) -> None:
                 word = part.split(": ", 1)[-1].split(" (N = ")[0].strip("*_")
                 assert VERDICT_WORDS.fullmatch(word), cell
     comparisons = pd.read_csv(run.out_dir / "claims.csv")
-    assert set(comparisons.claim) == {s.id for s in CLAIMS}
+    assert set(comparisons.claim) == {s.id for s in CLAIMS} | {c.id for c in run.testbed_claims}
     assert (comparisons.lo <= comparisons["mean"]).all()
     assert (comparisons["mean"] <= comparisons.hi).all()
 
@@ -240,7 +241,8 @@ def test_report_records_provenance(run) -> None:
     more = sum(r["runs_computed"] for r in run.looks)
     assert run.rows_computed == run.rows + more and run.rows_reused == 0
     assert set(run.timings) == {
-        "sweep", "figures and claims", "more seeds", "φ study", "trilateration study", "analyses"
+        "sweep", "figures and claims", "more seeds", "φ study", "trilateration study",
+        "testbed", "analyses",
     }  # fmt: skip
     log = [json.loads(x) for x in (run.out_dir / "provenance.jsonl").read_text().splitlines()]
     assert log[0]["rows_computed"] == run.rows_computed and log[0]["hotcold"] == __version__
@@ -284,16 +286,23 @@ def test_cli_quick_shape(tmp_path: Path) -> None:
         ],
     )
     assert r.exit_code == 0, r.output
-    assert (
-        "claims in the reference model" in r.output and (tmp_path / "report-figures.html").exists()
-    )
-    m = re.search(r"(\d+) claims in the reference model \(.*?\): (.*?); report", r.output)
-    parts = [p.split(" ", 1) for p in m.group(2).split(", ")]
-    assert sum(int(n) for n, _ in parts) == int(m.group(1))
-    for n, verdict in parts:  # "1 holds", "2 hold", "1 does not hold", "3 do not hold"
-        singular = {"holds", "does not hold", "equivalent", "not resolved", "not evaluated"}
-        plural = {"hold", "do not hold", "equivalent", "not resolved", "not evaluated"}
-        assert verdict in (singular if n == "1" else plural), m.group(0)
+    assert (tmp_path / "report-figures.html").exists()
+    # one line per radio model, the counts per trilateration baseline over every claim
+    for model in ("reference model", "paper's equation"):
+        m = re.search(rf"^(\d+) claims, {model}: against (.*)$", r.output, re.M)
+        assert m, r.output
+        columns = m.group(2).split("; against ")
+        assert len(columns) == 2 and columns[0].startswith("the paper's eq.-1 trilateration ")
+        assert columns[1].startswith("the strongest ")
+        for column in columns:
+            counts = column.removeprefix("the paper's eq.-1 trilateration ")
+            parts = [p.split(" ", 1) for p in counts.removeprefix("the strongest ").split(", ")]
+            assert sum(int(n) for n, _ in parts) == int(m.group(1)), column
+            for n, verdict in parts:  # "1 holds", "2 hold", "1 does not hold", "3 do not hold"
+                singular = {"holds", "does not hold", "equivalent", "not resolved", "not evaluated"}
+                plural = {"hold", "do not hold", "equivalent", "not resolved", "not evaluated"}
+                assert verdict in (singular if n == "1" else plural), m.group(0)
+    assert "testbed readings" not in r.output  # --figure: no testbed
     assert not (tmp_path / "report.md").exists()
     assert (tmp_path / "figures" / "ekf_correct_vs_r-paper.pdf").exists()
     assert not (tmp_path / "figures" / "diff_avg_distance-paper.png").exists()
@@ -366,3 +375,22 @@ def test_resume_reuses_the_studies(run, rerun) -> None:
     md = again.report_md.read_text()
     assert "reused from an earlier run of the same code" in md
     assert "(The study was reused from an earlier run of the same code" in md
+
+
+def test_report_has_the_testbed(run) -> None:
+    """The testbed's claims: both programs, both readings of "reached", in the report's own
+    section and its opening, with scenario 1's ideal time computed from the configuration."""
+    from hotcold.experiments.testbed_claims import TESTBED_CLAIMS, scenario1_bound
+
+    md = run.report_md.read_text()
+    section = md.split("## The testbed (section 5.2)", 1)[1]
+    ids = {c.id for c in run.testbed_claims}
+    assert len(ids) == sum(2 if s.per_reach else 1 for s in TESTBED_CLAIMS)
+    assert {c.preset for c in run.testbed_claims} == {"testbed-paper", "testbed-prototype"}
+    assert all(c.seeds == 20 and c.verdict is not None for c in run.testbed_claims)
+    for cid in ids:
+        assert f"| {cid} |" in section
+    b = scenario1_bound()
+    assert f"≈ **{b['ideal_s']:.1f} s**" in section
+    assert f"≈ {b['ideal_s']:.1f} s" in md.split("## Claims")[0]
+    assert "starting facing the target" in section

@@ -247,6 +247,7 @@ def reproduce(
     command: str | Sequence[str] | None = "hotcold reproduce",
     phi_whole_range: bool | None = None,
     figures: Sequence[str] | None = None,
+    testbed_iterations: int | None = None,
 ) -> ReproduceResult:
     """Run the sweep (resumable) and write the figures, their CSVs and the report.
 
@@ -255,10 +256,21 @@ def reproduce(
     ``phi_whole_range``: run the static φ analyses of the φ study at every whole degree
     (default: unless ``quick``), see :mod:`hotcold.experiments.phi_study`. ``figures``:
     redraw only these (names of :data:`ALL_FIGURES`) and test only their claims; the report
-    is then ``report-figures.md``. ``command``: the command line to record when the process
-    is not ``hotcold reproduce`` itself (whose own command line is recorded).
+    is then ``report-figures.md``. ``testbed_iterations``: seeded iterations per testbed
+    scenario, noise level and program (default 1,000, ``--quick`` 100; the whole report
+    only, see :mod:`hotcold.experiments.testbed_claims`). ``command``: the command line to
+    record when the process is not ``hotcold reproduce`` itself (whose own command line is
+    recorded).
     """
     names = check_figures(figures)
+    if testbed_iterations is not None and (
+        isinstance(testbed_iterations, bool)
+        or not isinstance(testbed_iterations, int)
+        or not 1 <= testbed_iterations <= 1_000_000
+    ):
+        raise ConfigError(
+            f"testbed iterations: must be a whole number in 1..1000000, got {testbed_iterations!r}"
+        )
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
     out_dir = Path(out_dir)
@@ -366,7 +378,7 @@ def reproduce(
         )
 
         t1 = time.perf_counter()
-        iterations = QUICK_ITERATIONS if quick else FULL_ITERATIONS
+        iterations = testbed_iterations or (QUICK_ITERATIONS if quick else FULL_ITERATIONS)
         tb, tb_reused = cached(
             cache_dir, "testbed", {"iterations": iterations}, lambda: testbed_results(iterations)
         )
