@@ -64,6 +64,9 @@ __all__ = [
 QUICK_SEEDS = 5
 #: seeds of the trilateration design-space study in a full run (it scans ~60 settings)
 TRILATERATION_SEEDS = 20
+#: the radio models of the trilateration study: a full run, ``--quick``
+TRILATERATION_MODELS = ("reference", "paper")
+QUICK_TRILATERATION_MODELS = ("reference",)
 #: the default budget of seeds per deciding cell, as a multiple of the first look's seeds
 #: (``--quick``: no further look)
 BUDGET_FACTOR = 8
@@ -344,12 +347,18 @@ def reproduce(
         scan_files = [fig_dir / f"trilateration-{x}" for x in ("scan.png", "scan.csv", "sigma.csv")]
         if not all(f.exists() for f in scan_files):
             (cache_dir / "trilateration-study.pkl").unlink(missing_ok=True)
+        # --quick: the reference model only (the design space's shape is the same in both)
+        tri_models = QUICK_TRILATERATION_MODELS if quick else TRILATERATION_MODELS
         tri_md, tri_reused = cached(
             cache_dir,
             "trilateration-study",
-            {"seeds": tri_seeds, "cycles": cycles or 2000},
+            {"seeds": tri_seeds, "cycles": cycles or 2000, "models": list(tri_models)},
             lambda: run_trilateration_study(
-                fig_dir, tri_seeds, cycles or 2000, figure_href="figures/trilateration-scan.png"
+                fig_dir,
+                tri_seeds,
+                cycles or 2000,
+                models=tri_models,
+                figure_href="figures/trilateration-scan.png",
             ),
         )
         if tri_reused:

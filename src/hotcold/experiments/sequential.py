@@ -77,8 +77,10 @@ def look_level(k: int, n_looks: int, alpha: float = ALPHA) -> float:
 
 def t_interval(values: np.ndarray, level: float) -> tuple[float, float, float, int]:
     """Mean and two-sided Student-t interval of ``values`` (NaN dropped): ``(mean, lo, hi,
-    n)``; below two values the interval is unbounded, with zero spread it is the point."""
-    from scipy import stats
+    n)``; below two values the interval is unbounded, with zero spread it is the point.
+    (The t quantile is ``scipy.special.stdtrit``, what ``scipy.stats.t.ppf`` computes,
+    without importing ``scipy.stats``.)"""
+    from scipy import special
 
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
@@ -88,7 +90,7 @@ def t_interval(values: np.ndarray, level: float) -> tuple[float, float, float, i
     mean = float(v.mean())
     if n < 2:
         return mean, -math.inf, math.inf, n
-    half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * float(v.std(ddof=1)) / math.sqrt(n)
+    half = float(special.stdtrit(n - 1, 0.5 + level / 2)) * float(v.std(ddof=1)) / math.sqrt(n)
     return mean, mean - half, mean + half, n
 
 
@@ -96,8 +98,9 @@ def tost_p(values: np.ndarray, delta: float) -> float:
     """p-value of the two one-sided t-tests of H0: |mean| ≥ δ against H1: |mean| < δ
     (NaN dropped): the larger of P(T ≥ t₁) for t₁ = (x̄ + δ)/se and P(T ≤ t₂) for
     t₂ = (x̄ − δ)/se, T Student with n − 1 degrees of freedom. 1 below two values; with zero
-    spread 0 if |x̄| < δ, else 1."""
-    from scipy import stats
+    spread 0 if |x̄| < δ, else 1. (``scipy.special.stdtr`` is the t distribution function
+    ``scipy.stats.t`` evaluates.)"""
+    from scipy import special
 
     if not delta > 0:
         raise ValueError(f"equivalence margin: {delta!r} must be above 0")
@@ -110,8 +113,8 @@ def tost_p(values: np.ndarray, delta: float) -> float:
     se = float(v.std(ddof=1)) / math.sqrt(n)
     if se == 0.0:
         return 0.0 if abs(mean) < delta else 1.0
-    p_lower = float(stats.t.sf((mean + delta) / se, n - 1))  # H0: mean ≤ −δ
-    p_upper = float(stats.t.cdf((mean - delta) / se, n - 1))  # H0: mean ≥ +δ
+    p_lower = float(special.stdtr(n - 1, -(mean + delta) / se))  # H0: mean ≤ −δ
+    p_upper = float(special.stdtr(n - 1, (mean - delta) / se))  # H0: mean ≥ +δ
     return max(p_lower, p_upper)
 
 
@@ -147,15 +150,15 @@ def sequential_verdict(
 def binomial_interval(successes: int, n: int, level: float) -> tuple[float, float, float]:
     """The share ``successes / n`` and its exact two-sided (Clopper–Pearson) interval at
     ``level``: ``(share, lo, hi)``; with no trials the interval is [0, 1] around NaN."""
-    from scipy import stats
+    from scipy import special
 
     if n < 0 or not 0 <= successes <= n:
         raise ValueError(f"binomial interval: {successes} successes of {n} trials")
     if n == 0:
         return float("nan"), 0.0, 1.0
     a = (1.0 - level) / 2
-    lo = 0.0 if successes == 0 else float(stats.beta.ppf(a, successes, n - successes + 1))
-    hi = 1.0 if successes == n else float(stats.beta.ppf(1 - a, successes + 1, n - successes))
+    lo = 0.0 if successes == 0 else float(special.betaincinv(successes, n - successes + 1, a))
+    hi = 1.0 if successes == n else float(special.betaincinv(successes + 1, n - successes, 1 - a))
     return successes / n, lo, hi
 
 
@@ -163,11 +166,11 @@ def least_plausible_p(k: int, n: int, alpha: float = ALPHA) -> float:
     """The smallest success probability p under which ``k`` or more successes in ``n``
     trials have probability at least ``alpha``: P(X ≥ k | n, p) = I_p(k, n − k + 1), so
     p = the ``alpha`` quantile of Beta(k, n − k + 1) (0 for k = 0; 4 of 4: alpha^(1/4))."""
-    from scipy import stats
+    from scipy import special
 
     if not 0 <= k <= n or n < 1:
         raise ValueError(f"least plausible p: {k} of {n}")
-    return 0.0 if k == 0 else float(stats.beta.ppf(alpha, k, n - k + 1))
+    return 0.0 if k == 0 else float(special.betaincinv(k, n - k + 1, alpha))
 
 
 def indistinguishable_from_best(per_seed: dict, lower_is_better: bool, level: float) -> list:

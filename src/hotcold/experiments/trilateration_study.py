@@ -248,7 +248,8 @@ def _plot(scan: pd.DataFrame, path: Path) -> None:
         f"(mean ± s.e. over {int(scan.seeds.iloc[0])} seeds; thin line: halt distance 3 m)",
         fontsize=10,
     )
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    # the legend's two rows below the panels take about 0.6 inch, whatever the figure's height
+    fig.tight_layout(rect=(0, 0.6 / fig.get_figheight(), 1, 1))
     from hotcold.experiments.figures import save_figure
 
     save_figure(fig, path)
