@@ -11,7 +11,8 @@
   Hot-Cold SWS 3-5 at σ = 0..6 dB.
 
 It writes ``trilateration-scan.png`` and its PDF (distance against W, one line per L, one panel per
-model and σ, with the other designs and Hot-Cold's best SWS as reference lines),
+model and σ, with the other designs and Hot-Cold's best SWS as reference lines, the SWS
+statistically indistinguishable from it named beside),
 ``trilateration-scan.csv`` and ``trilateration-sigma.csv`` (one row per setting: mean,
 standard error over the seeds, cycles in range), and returns a markdown section.
 """
