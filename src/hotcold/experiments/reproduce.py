@@ -64,6 +64,9 @@ __all__ = [
 QUICK_SEEDS = 5
 #: seeds of the trilateration design-space study in a full run (it scans ~60 settings)
 TRILATERATION_SEEDS = 20
+#: the radio models of the trilateration study: a full run, ``--quick``
+TRILATERATION_MODELS = ("reference", "paper")
+QUICK_TRILATERATION_MODELS = ("reference",)
 #: the default budget of seeds per deciding cell, as a multiple of the first look's seeds
 #: (``--quick``: no further look)
 BUDGET_FACTOR = 8
@@ -91,6 +94,8 @@ class ReproduceResult:
     provenance: dict = field(default_factory=dict)
     #: the looks at the claims: seeds, claims still open before it, cells given more seeds
     looks: list[dict] = field(default_factory=list)
+    #: the testbed's claims (section 5.2; the whole report only)
+    testbed_claims: list[Claim] = field(default_factory=list)
 
 
 def reproduce_grids(
@@ -245,6 +250,7 @@ def reproduce(
     command: str | Sequence[str] | None = "hotcold reproduce",
     phi_whole_range: bool | None = None,
     figures: Sequence[str] | None = None,
+    testbed_iterations: int | None = None,
 ) -> ReproduceResult:
     """Run the sweep (resumable) and write the figures, their CSVs and the report.
 
@@ -253,10 +259,21 @@ def reproduce(
     ``phi_whole_range``: run the static φ analyses of the φ study at every whole degree
     (default: unless ``quick``), see :mod:`hotcold.experiments.phi_study`. ``figures``:
     redraw only these (names of :data:`ALL_FIGURES`) and test only their claims; the report
-    is then ``report-figures.md``. ``command``: the command line to record when the process
-    is not ``hotcold reproduce`` itself (whose own command line is recorded).
+    is then ``report-figures.md``. ``testbed_iterations``: seeded iterations per testbed
+    scenario, noise level and program (default 1,000, ``--quick`` 100; the whole report
+    only, see :mod:`hotcold.experiments.testbed_claims`). ``command``: the command line to
+    record when the process is not ``hotcold reproduce`` itself (whose own command line is
+    recorded).
     """
     names = check_figures(figures)
+    if testbed_iterations is not None and (
+        isinstance(testbed_iterations, bool)
+        or not isinstance(testbed_iterations, int)
+        or not 1 <= testbed_iterations <= 1_000_000
+    ):
+        raise ConfigError(
+            f"testbed iterations: must be a whole number in 1..1000000, got {testbed_iterations!r}"
+        )
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
     out_dir = Path(out_dir)
@@ -330,12 +347,18 @@ def reproduce(
         scan_files = [fig_dir / f"trilateration-{x}" for x in ("scan.png", "scan.csv", "sigma.csv")]
         if not all(f.exists() for f in scan_files):
             (cache_dir / "trilateration-study.pkl").unlink(missing_ok=True)
+        # --quick: the reference model only (the design space's shape is the same in both)
+        tri_models = QUICK_TRILATERATION_MODELS if quick else TRILATERATION_MODELS
         tri_md, tri_reused = cached(
             cache_dir,
             "trilateration-study",
-            {"seeds": tri_seeds, "cycles": cycles or 2000},
+            {"seeds": tri_seeds, "cycles": cycles or 2000, "models": list(tri_models)},
             lambda: run_trilateration_study(
-                fig_dir, tri_seeds, cycles or 2000, figure_href="figures/trilateration-scan.png"
+                fig_dir,
+                tri_seeds,
+                cycles or 2000,
+                models=tri_models,
+                figure_href="figures/trilateration-scan.png",
             ),
         )
         if tri_reused:
@@ -347,12 +370,39 @@ def reproduce(
         pngs.append(fig_dir / "trilateration-scan.png")
         timings["trilateration study"] = time.perf_counter() - t1
     summary_extra: list[str] = []
+    tb_claims: list[Claim] = []
     if names is None:
         from hotcold.experiments.analyses_table import (
             analyses_md,
             analyses_rows,
             analyses_summary,
         )
+        from hotcold.experiments.testbed_claims import (
+            FULL_ITERATIONS,
+            QUICK_ITERATIONS,
+            testbed_claims,
+            testbed_md,
+            testbed_results,
+            testbed_summary,
+        )
+
+        t1 = time.perf_counter()
+        iterations = testbed_iterations or (QUICK_ITERATIONS if quick else FULL_ITERATIONS)
+        tb, tb_reused = cached(
+            cache_dir, "testbed", {"iterations": iterations}, lambda: testbed_results(iterations)
+        )
+        tb_claims = testbed_claims(tb)
+        appendix.append(
+            testbed_md(tb_claims, tb)
+            + (
+                "\n(The testbed's iterations were reused from an earlier run of the same code "
+                "with the same iterations.)\n"
+                if tb_reused
+                else ""
+            )
+        )
+        summary_extra.append(testbed_summary(tb_claims, tb))
+        timings["testbed"] = time.perf_counter() - t1
 
         t1 = time.perf_counter()
         rows, _ = cached(cache_dir, "analyses", {}, analyses_rows)
@@ -361,7 +411,7 @@ def reproduce(
         timings["analyses"] = time.perf_counter() - t1
     stem = "report" if names is None else "report-figures"
     claims_csv = f"{stem}-claims.csv" if names else "claims.csv"
-    comparisons_table(claims).to_csv(out_dir / claims_csv, index=False)
+    comparisons_table(claims + tb_claims).to_csv(out_dir / claims_csv, index=False)
     earlier = _earlier(out_dir)
     seconds = time.perf_counter() - t0
     prov = provenance(seconds=seconds, command=_command(command))
@@ -409,4 +459,5 @@ def reproduce(
         timings,
         prov,
         look_record,
+        tb_claims,
     )
