@@ -23,7 +23,7 @@ COMMANDS = {
     ),
     "reproduce": (
         "hotcold.cli.reproduce", "reproduce",
-        "Regenerate section 5.1: figures, claims and the report.", False,
+        "Regenerate the paper's evaluation: figures, claims, the report.", False,
     ),
     "sweep": (
         "hotcold.cli.sweep", "sweep", "Run a parameter grid to a resumable table (Dask).", False,

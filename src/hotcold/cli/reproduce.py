@@ -96,7 +96,8 @@ def reproduce(
         ),
     ] = None,
 ) -> None:
-    """Run the section 5.1 sweep (both radio models) and write figures, CSVs and a report.
+    """Run the section 5.1 sweep (both radio models), the analyses of section 4 and the
+    testbed of section 5.2 in simulation, and write figures, CSVs and a report.
 
     Resumable: running it again with the same --out computes only missing runs.
     """

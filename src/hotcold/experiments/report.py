@@ -40,7 +40,10 @@ __all__ = [
 MATERIAL_DIFFERENCE = 0.10
 
 _PRESET_NAMES = {"reference": "reference model", "paper": "paper's equation"}
-TITLE = "Hot-Cold: reproduction of the simulation evaluation (paper, section 5.1)"
+TITLE = (
+    "Hot-Cold: reproduction of the paper's evaluation (section 5.1, with section 4's analyses "
+    "and section 5.2's testbed in simulation)"
+)
 
 
 def model_difference(a: FigureData, b: FigureData) -> float:
