@@ -26,13 +26,17 @@ Python work.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from hotcold.errors import ConfigError
+from hotcold.mobility_config import (
+    Coordinate,
+    MobilityConfig,
+    ScriptPoint,
+    script_array,
+    start_position,
+)
 from hotcold.registry import MOBILITY_MODELS
 from hotcold.rng import STREAM_MOBILITY, stream_keys, uniform
 
@@ -54,42 +58,6 @@ MOB_RANDOM_WAYPOINT = MOBILITY_MODELS["random_waypoint"]
 MOB_RANDOM_WALK = MOBILITY_MODELS["random_walk"]
 MOB_STATIC = MOBILITY_MODELS["static"]
 MOB_SCRIPTED = MOBILITY_MODELS["scripted"]
-MobilityName = Literal[tuple(MOBILITY_MODELS)]  # type: ignore[valid-type]
-
-
-#: a coordinate [m]: finite, within a million metres of the origin
-Coordinate = Annotated[float, Field(ge=-1e6, le=1e6, allow_inf_nan=False)]
-
-
-class ScriptPoint(BaseModel):
-    """A timed waypoint of a scripted target."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-    t_s: float = Field(ge=0, allow_inf_nan=False)
-    x: float = Field(ge=-1e6, le=1e6, allow_inf_nan=False)
-    y: float = Field(ge=-1e6, le=1e6, allow_inf_nan=False)
-
-
-class MobilityConfig(BaseModel):
-    """How the monitored target moves (random waypoints at 3.6 km/h by default)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    model: MobilityName = "random_waypoint"
-    speed_kmh: float = Field(3.6, gt=0, le=200, allow_inf_nan=False)
-    waypoint_interval: int = Field(100, ge=1, description="cycles between waypoints")
-    start: tuple[Coordinate, Coordinate] | None = Field(
-        None, description="start [m]; None = centre"
-    )
-    script: tuple[ScriptPoint, ...] = ()
-
-    @field_validator("script")
-    @classmethod
-    def _script_times_increase(cls, v: tuple[ScriptPoint, ...]) -> tuple[ScriptPoint, ...]:
-        times = [p.t_s for p in v]
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-            raise ValueError("script times must strictly increase")
-        return v
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -220,25 +188,6 @@ def pack_mobility(cfg: MobilityConfig, *, width: float, height: float, cycle_s: 
     rec["height_m"] = height
     rec["cycle_s"] = cycle_s
     return rec
-
-
-def script_array(cfg: MobilityConfig) -> np.ndarray:
-    """The scripted waypoints as rows ``t, x, y`` (one dummy row for other models)."""
-    if cfg.model != "scripted":
-        return np.zeros((1, 3))
-    if not cfg.script:
-        raise ConfigError("mobility.script: a scripted target needs at least one point")
-    return np.array([[p.t_s, p.x, p.y] for p in cfg.script], dtype=float)
-
-
-def start_position(cfg: MobilityConfig, *, width: float, height: float) -> tuple[float, float]:
-    """Where the target starts: the first scripted point, ``start``, or the arena's centre."""
-    if cfg.model == "scripted":
-        script = script_array(cfg)
-        return float(script[0, 1]), float(script[0, 2])
-    if cfg.start is not None:
-        return float(cfg.start[0]), float(cfg.start[1])
-    return width / 2.0, height / 2.0
 
 
 def initial_target_state(start: tuple[float, float], n: int) -> np.ndarray:

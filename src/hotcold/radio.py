@@ -1,18 +1,11 @@
 """Radio propagation: log-distance path loss with log-normal shadowing.
 
-Two named link budgets, both of the form ``RSS(d) = A - 10·n·log10(d)`` [dBm, d in m]:
-
-``paper``
-    The paper's equation (eq. 2, Friis reference at 1 m)::
-
-        PL(d) = 10·n·log10(d) + 20·log10(f) + 20·log10(4π/c)          [dB]
-        RSS(d) = P_tx + G_tx + G_rx - PL(d)                           [dBm]
-
-``reference``
-    The link budget of the authors' published simulator (``REFERENCE-SIM.md``), where the
-    frequency term is weighted by n/2 as well::
-
-        RSS(d) = P_tx - (n/2)·20·log10(d) - (n/2)·20·log10(f) + (n/2)·147.55 + G_tx + G_rx
+The mean RSS is a log-distance link budget, ``RSS(d) = A - 10·n·log10(d)`` [dBm, d in m],
+whose intercept ``A`` and slope ``10·n`` come from the named radio model of
+``RadioConfig.model``, a registered entry of ``hotcold.radio_models`` (``paper``: the paper's
+eq. 2; ``reference``: the published simulator's link budget; or a user's). The compiled
+stage below reads only the intercept and slope; that module says what a model that is not
+log-distance would need.
 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
 (represented as NaN) when ``drop_below_sensitivity`` is set. With ``interference.enabled``,
@@ -41,22 +34,22 @@ budget that range-based policies (trilateration) use. The model is evaluated at 
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from hotcold.interference import (
-    INTERFERENCE_DTYPE,
-    InterferenceConfig,
-    interfere,
-    pack_interference,
+from hotcold.interference import INTERFERENCE_DTYPE, interfere, pack_interference
+from hotcold.radio_config import (
+    MAX_SCHEDULE,
+    MAX_ZONES,
+    MIN_DISTANCE_M,
+    LinkBudget,
+    RadioConfig,
+    ShadowZone,
+    SigmaSegment,
 )
-from hotcold.registry import RADIO_MODELS
+from hotcold.radio_models import RADIO_MODELS, SPEED_OF_LIGHT
 from hotcold.rng import uniform
-
-RadioModelName = Literal[RADIO_MODELS]  # type: ignore[valid-type]
 
 __all__ = [
     "MIN_DISTANCE_M",
@@ -77,12 +70,6 @@ __all__ = [
     "sigma_at",
 ]
 
-SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
-MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
-
-#: most segments of a σ schedule and most shadowing zones
-MAX_SCHEDULE = 32
-MAX_ZONES = 16
 
 #: per-run parameters of the radio stage
 RADIO_DTYPE = np.dtype(
@@ -103,129 +90,6 @@ RADIO_DTYPE = np.dtype(
         ("zones", np.float64, (MAX_ZONES, 5)),  # x0, y0, x1, y1 [m], σ [dB] of each zone
     ]
 )
-
-
-class SigmaSegment(BaseModel):
-    """A segment of the σ schedule: ``sigma_db`` for the next ``cycles`` cycles."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-    cycles: int = Field(ge=1, le=100_000_000)
-    sigma_db: float = Field(ge=0, le=50, allow_inf_nan=False)
-
-
-class ShadowZone(BaseModel):
-    """A rectangle ``[x0, x1] × [y0, y1]`` [m] of heavy shadowing with its own σ."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-    x0: float = Field(allow_inf_nan=False)
-    y0: float = Field(allow_inf_nan=False)
-    x1: float = Field(allow_inf_nan=False)
-    y1: float = Field(allow_inf_nan=False)
-    sigma_db: float = Field(ge=0, le=50, allow_inf_nan=False)
-
-    @model_validator(mode="after")
-    def _ordered(self) -> ShadowZone:
-        if not (self.x0 < self.x1 and self.y0 < self.y1):
-            raise ValueError(
-                f"a zone needs x0 < x1 and y0 < y1, got x {self.x0}..{self.x1}, "
-                f"y {self.y0}..{self.y1}"
-            )
-        return self
-
-
-class RadioConfig(BaseModel):
-    """Parameters of the radio link (the paper's simulation-parameter table as defaults)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    model: RadioModelName = "paper"
-    tx_power_dbm: float = Field(0.0, ge=-60, le=40, allow_inf_nan=False)
-    tx_gain_dbi: float = Field(0.0, ge=-20, le=30, allow_inf_nan=False)
-    rx_gain_dbi: float = Field(2.0, ge=-20, le=30, allow_inf_nan=False)
-    frequency_hz: float = Field(2.4e9, gt=0, le=1e12, allow_inf_nan=False)
-    path_loss_exponent: float = Field(2.8, gt=0, le=10, allow_inf_nan=False)
-    sensitivity_dbm: float = Field(-94.0, ge=-200, le=0, allow_inf_nan=False)
-    sigma_db: float = Field(0.0, ge=0, le=50, allow_inf_nan=False)
-    drop_below_sensitivity: bool = True
-    wall_loss_db: float = Field(
-        0.0,
-        ge=0,
-        le=100,
-        allow_inf_nan=False,
-        description="loss per wall between robot and target in a world (COST 231 multi-wall)",
-    )
-    interference: InterferenceConfig = InterferenceConfig()
-    sigma_schedule: tuple[SigmaSegment, ...] = Field(
-        (),
-        max_length=MAX_SCHEDULE,
-        description="non-stationary fading: sigma per segment of cycles, in order; after "
-        "the last segment its sigma holds; empty = sigma_db throughout",
-    )
-    shadow_zones: tuple[ShadowZone, ...] = Field(
-        (),
-        max_length=MAX_ZONES,
-        description="non-stationary fading: rectangles with their own sigma, looked up at "
-        "the robot's position (the first containing zone wins; overrides the schedule)",
-    )
-
-    def link_budget(self) -> LinkBudget:
-        """The noise-free link budget of this configuration."""
-        return LinkBudget.from_config(self)
-
-
-class LinkBudget:
-    """Noise-free ``RSS(d) = intercept - slope·log10(d)`` with helpers for range and inverse."""
-
-    __slots__ = ("intercept_dbm", "slope_db", "sensitivity_dbm")
-
-    def __init__(self, intercept_dbm: float, slope_db: float, sensitivity_dbm: float) -> None:
-        self.intercept_dbm = float(intercept_dbm)  # RSS at 1 m [dBm]
-        self.slope_db = float(slope_db)  # dB per decade of distance (10·n)
-        self.sensitivity_dbm = float(sensitivity_dbm)
-
-    @classmethod
-    def from_config(cls, cfg: RadioConfig) -> LinkBudget:
-        return cls.of_transmitter(cfg, cfg.tx_power_dbm, cfg.tx_gain_dbi, cfg.frequency_hz)
-
-    @classmethod
-    def of_transmitter(
-        cls, cfg: RadioConfig, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float
-    ) -> LinkBudget:
-        """The link budget of ``cfg``'s propagation model and receiver for a transmitter of
-        this power, antenna gain and frequency (the link's own, or an interferer's)."""
-        n = cfg.path_loss_exponent
-        gains = tx_power_dbm + tx_gain_dbi + cfg.rx_gain_dbi
-        log_f = math.log10(frequency_hz)
-        if cfg.model == "paper":
-            # eq. 2 at d = 1 m: PL(1) = 20·log10(f) + 20·log10(4π/c)
-            pl_1m = 20.0 * log_f + 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
-            intercept = gains - pl_1m
-        else:
-            intercept = gains - (n / 2.0) * 20.0 * log_f + (n / 2.0) * 147.55
-        return cls(intercept, 10.0 * n, cfg.sensitivity_dbm)
-
-    def rss_dbm(self, distance_m: float | np.ndarray) -> float | np.ndarray:
-        """Mean received power at ``distance_m`` [dBm] (no fading)."""
-        return self.intercept_dbm - self.slope_db * np.log10(distance_m)
-
-    def distance_m(self, rss_dbm: float | np.ndarray) -> float | np.ndarray:
-        """Inverse of :meth:`rss_dbm`: the distance at which the mean RSS equals ``rss_dbm``."""
-        return 10.0 ** ((self.intercept_dbm - np.asarray(rss_dbm, dtype=float)) / self.slope_db)
-
-    @property
-    def range_m(self) -> float:
-        """Communication range: the distance where the mean RSS equals the sensitivity."""
-        return float(self.distance_m(self.sensitivity_dbm))
-
-    def halt_threshold_dbm(self, halt_distance_m: float) -> float:
-        """RSS at the halt distance: readings at or above it mean "too close"."""
-        return float(self.rss_dbm(halt_distance_m))
-
-    def __repr__(self) -> str:
-        return (
-            f"LinkBudget(intercept_dbm={self.intercept_dbm:.3f}, slope_db={self.slope_db:.3f}, "
-            f"range_m={self.range_m:.2f})"
-        )
 
 
 def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:

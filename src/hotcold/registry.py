@@ -1,6 +1,5 @@
 """The named parts that are not plug-ins: Hot-Cold's variants, trilateration's designs,
-estimators, mobility models, signal-loss rules, safety filters, radio models and
-configuration presets.
+estimators, mobility models, signal-loss rules, safety filters and configuration presets.
 
 Each name maps to the integer code that the compiled stages dispatch on. The typed
 configurations (their ``Literal`` choices), the command line's choices and the sweep grid
@@ -8,7 +7,8 @@ all read these tables, so a part is named here once. This module imports nothing
 the command line reads it to build its help without loading numba.
 
 Followers are plug-ins with a registry of their own (``hotcold.policies.follower``): a new
-follower is one module that registers itself, and nothing here changes.
+follower is one module that registers itself, and nothing here changes. So are the radio
+models (``hotcold.radio_models``): a new link budget is one registered entry.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ __all__ = [
     "HOTCOLD_VARIANTS",
     "MOBILITY_MODELS",
     "PRESETS",
-    "RADIO_MODELS",
     "SAFETY_FILTERS",
     "SIGNAL_LOSS_RULES",
     "TRILATERATION_DESIGNS",
@@ -55,8 +54,6 @@ SAFETY_FILTERS = MappingProxyType(
 MOBILITY_MODELS = MappingProxyType(
     {"random_waypoint": 0, "random_walk": 1, "static": 2, "scripted": 3}
 )
-#: link budgets (``hotcold.radio``)
-RADIO_MODELS = ("paper", "reference")
 #: when, inside a cycle, the robot takes its reading
 CYCLE_ORDERS = MappingProxyType(
     {

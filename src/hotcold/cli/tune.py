@@ -114,7 +114,8 @@ def tune(
     from hotcold.cli.reproduce import check_scheduler
     from hotcold.experiments.tune import METRICS, Condition, run_dask, write_table
     from hotcold.experiments.tune import tune as run_tune
-    from hotcold.registry import ESTIMATORS, PRESETS, RADIO_MODELS
+    from hotcold.radio_models import RADIO_MODELS
+    from hotcold.registry import ESTIMATORS, PRESETS
     from hotcold.sim.config import SimConfig, explain_validation, load_config
 
     output_file(out, "--out", (".csv", ".parquet"))

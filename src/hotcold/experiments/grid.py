@@ -26,7 +26,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_core import PydanticCustomError
 
 from hotcold.policies.follower import follower_names
-from hotcold.registry import ESTIMATORS, RADIO_MODELS
+from hotcold.radio_config import RadioModelName
+from hotcold.registry import ESTIMATORS
 from hotcold.registry import PRESETS as ALL_PRESETS
 from hotcold.sim import SimConfig
 
@@ -37,7 +38,6 @@ __all__ = ["PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "poin
 PRESETS = ("reference", "paper")
 PresetName = Literal[tuple(ALL_PRESETS)]  # type: ignore[valid-type]
 EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
-RadioName = Literal[RADIO_MODELS]  # type: ignore[valid-type]
 
 
 def base_config(preset: str) -> SimConfig:
@@ -68,7 +68,7 @@ class Grid(BaseModel):
     robot_speed_kmh: list[float] | None = None
     estimator: list[EstimatorName] | None = None
     kalman_r: list[float] | None = None
-    radio_model: list[RadioName] | None = Field(None, description="None: the preset's link budget")
+    radio_model: list[RadioModelName] | None = Field(None, description="None: the preset's link budget")
     seeds: list[int] = Field(default_factory=lambda: list(range(1, 6)))
     cycles: int | None = Field(None, ge=1, le=100_000_000, description="None: the preset's")
     overrides: dict[str, Any] = Field(

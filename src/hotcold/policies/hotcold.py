@@ -45,11 +45,9 @@ The function does no I/O and keeps all state in the caller's arrays, so the simu
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 from numba import njit
-from pydantic import Field
 
 from hotcold import estimators
 from hotcold.estimators import ESTIMATORS, estimator_add, estimator_value
@@ -63,7 +61,8 @@ from hotcold.policies.decision import (
     WINDOW_OPEN,
     WINDOW_UNUSED,
 )
-from hotcold.policies.follower import Follower, PolicyConfig, register_follower
+from hotcold.policies.follower import Follower, register_follower
+from hotcold.policies.hotcold_options import HotColdConfig
 from hotcold.registry import HOTCOLD_VARIANTS
 
 __all__ = [
@@ -269,45 +268,6 @@ def hotcold_window_step(
 
 
 # --- the follower: its options, its step, its declaration -----------------------------------
-
-VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
-EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
-
-
-class HotColdConfig(PolicyConfig):
-    """Hot-Cold's options (Algorithm 1; the paper's values as defaults)."""
-
-    name: Literal["hotcold"] = "hotcold"
-    sws: int = Field(4, ge=1, le=1000, description="samples window size SWS")
-    phi_deg: float = Field(
-        137.0, gt=0, lt=360, allow_inf_nan=False, description="rotation φ on cold [°]"
-    )
-    rotation: Literal["ccw", "cw"] = Field(
-        "ccw", description="sense of the rotation: counter-clockwise (ccw) or clockwise (cw)"
-    )
-    variant: VariantName = Field(
-        "algorithm1",
-        description="cycle logic: the paper's Algorithm 1, the published simulator's "
-        "(reference) or the published robot program's (prototype)",
-    )
-    estimator: EstimatorName = Field("mean", description="how a window becomes one value")
-    memory: int = Field(
-        2,
-        ge=2,
-        le=100,
-        description="prototype variant: window values M analysed together (hot >= cold)",
-    )
-    sliding: bool = Field(
-        False,
-        description="prototype variant: a full window drops only its oldest reading "
-        "(sliding) instead of all of them",
-    )
-    kalman_q: float = Field(
-        1.0, gt=0, le=1e6, allow_inf_nan=False, description="Kalman process noise Q [dB²]"
-    )
-    kalman_r: float = Field(
-        1.0, gt=0, le=1e6, allow_inf_nan=False, description="Kalman observation noise R [dB²]"
-    )
 
 
 def pack_hotcold(cfg: HotColdConfig, link, p: np.ndarray) -> None:

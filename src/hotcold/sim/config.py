@@ -24,9 +24,9 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from hotcold.errors import ConfigError
-from hotcold.mobility import Coordinate, MobilityConfig, start_position
+from hotcold.mobility_config import Coordinate, MobilityConfig, start_position
 from hotcold.policies.follower import PolicyConfig, explain_options, get_follower
-from hotcold.radio import RadioConfig
+from hotcold.radio_config import RadioConfig
 from hotcold.registry import CYCLE_ORDERS, PRESETS, SAFETY_FILTERS
 from hotcold.world.config import RobotGeometry, WorldConfig
 
