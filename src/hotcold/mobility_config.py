@@ -34,8 +34,19 @@ class MobilityConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    model: MobilityName = "random_waypoint"
-    speed_kmh: float = Field(3.6, gt=0, le=200, allow_inf_nan=False)
+    model: MobilityName = Field(
+        "random_waypoint",
+        description="target mobility model",
+        json_schema_extra={"option": "mobility"},
+    )
+    speed_kmh: float = Field(
+        3.6,
+        gt=0,
+        le=200,
+        allow_inf_nan=False,
+        description="target speed",
+        json_schema_extra={"option": "target-speed", "unit": "km/h"},
+    )
     waypoint_interval: int = Field(100, ge=1, description="cycles between waypoints")
     start: tuple[Coordinate, Coordinate] | None = Field(
         None, description="start [m]; None = centre"

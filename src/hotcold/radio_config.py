@@ -9,6 +9,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
+from hotcold.fields import ChoicesFrom
 from hotcold.interference_config import InterferenceConfig
 from hotcold.radio_models import check_radio_model, get_radio_model, radio_model_names
 
@@ -30,15 +31,8 @@ MAX_SCHEDULE = 32
 MAX_ZONES = 16
 
 
-class RadioModelChoices:
-    """Field metadata: the choices of a radio-model field are the registered models'."""
-
-    def __call__(self) -> list[str]:
-        return radio_model_names()
-
-
 #: a registered radio model's name (``hotcold.radio_models``), checked when validated
-RadioModelName = Annotated[str, AfterValidator(check_radio_model), RadioModelChoices()]
+RadioModelName = Annotated[str, AfterValidator(check_radio_model), ChoicesFrom(radio_model_names)]
 
 
 class SigmaSegment(BaseModel):
@@ -76,8 +70,7 @@ class RadioConfig(BaseModel):
 
     model: RadioModelName = Field(
         "paper",
-        description="the link budget (hotcold.radio_models: paper, reference, or one "
-        "registered there)",
+        description="radio model: the link budget, a registered model (hotcold.radio_models)",
         json_schema_extra={"option": "radio-model"},
     )
     tx_power_dbm: float = Field(0.0, ge=-60, le=40, allow_inf_nan=False)
@@ -86,7 +79,14 @@ class RadioConfig(BaseModel):
     frequency_hz: float = Field(2.4e9, gt=0, le=1e12, allow_inf_nan=False)
     path_loss_exponent: float = Field(2.8, gt=0, le=10, allow_inf_nan=False)
     sensitivity_dbm: float = Field(-94.0, ge=-200, le=0, allow_inf_nan=False)
-    sigma_db: float = Field(0.0, ge=0, le=50, allow_inf_nan=False)
+    sigma_db: float = Field(
+        0.0,
+        ge=0,
+        le=50,
+        allow_inf_nan=False,
+        description="shadowing σ",
+        json_schema_extra={"option": "sigma", "unit": "dB"},
+    )
     drop_below_sensitivity: bool = True
     wall_loss_db: float = Field(
         0.0,

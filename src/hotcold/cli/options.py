@@ -10,6 +10,8 @@ from typing import Annotated
 
 import typer
 
+from hotcold.fields import format_number
+
 __all__ = [
     "announce_compile",
     "stop_announcing",
@@ -32,7 +34,9 @@ def finite_float(
     def describe() -> str:
         left = "(" if lo_open else "["
         right = ")" if hi_open else "]"
-        return f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+        low = "-inf" if lo is None else format_number(lo)
+        high = "inf" if hi is None else format_number(hi)
+        return f"{left}{low}, {high}{right}"
 
     def check(ctx: typer.Context, param: typer.CallbackParam, value: float | None) -> float | None:
         if value is None or ctx.resilient_parsing:

@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from hotcold.cli.options import announce_compile, finite_float
+from hotcold.cli.field_options import choice_enum, field_option, given_overrides, hint_for
+from hotcold.cli.options import announce_compile
 from hotcold.cli.policies import (
     PolicyModuleOption,
     PolicyOptionOption,
@@ -18,113 +19,61 @@ from hotcold.cli.policies import (
     parse_policy_options,
 )
 from hotcold.policies.follower import follower_names
-from hotcold.registry import (
-    ESTIMATORS,
-    HOTCOLD_VARIANTS,
-    MOBILITY_MODELS,
-    PRESETS,
-    SIGNAL_LOSS_RULES,
-)
+from hotcold.registry import PRESETS
 
 if TYPE_CHECKING:
     from hotcold.sim import SimConfig
 
 __all__ = ["simulate"]
 
-# the choices come from the registries; the simulator itself is imported only when it runs
+# the presets come from the registry; every option that sets a configuration field is built
+# from that field (hotcold.fields: its description, unit, default, bounds and choices); the
+# simulator itself is imported only when it runs
 Radio = StrEnum("Radio", {n: n for n in PRESETS})
-Estimator = StrEnum("Estimator", {n: n for n in ESTIMATORS})
-Variant = StrEnum("Variant", {n: n for n in HOTCOLD_VARIANTS})
-SignalLoss = StrEnum("SignalLoss", {n: n for n in SIGNAL_LOSS_RULES})
-Mobility = StrEnum("Mobility", {n: n for n in MOBILITY_MODELS if n != "scripted"})
+Estimator = choice_enum("estimator")
+Variant = choice_enum("variant")
+SignalLoss = choice_enum("on-signal-loss")
+Mobility = choice_enum("mobility", exclude=("scripted",))
 
 
 def simulate(
     ctx: typer.Context,
-    policy: Annotated[
-        str,
-        typer.Option(
-            help="The follower: "
-            + ", ".join(follower_names())
-            + ", or one that --policy-module registers (hotcold policies list)."
-        ),
-    ] = "hotcold",
+    policy: str = field_option(
+        "policy",
+        help="The follower: "
+        + ", ".join(follower_names())
+        + ", or one that --policy-module registers (hotcold policies list).",
+    ),
     policy_module: PolicyModuleOption = None,
     policy_option: PolicyOptionOption = None,
-    sws: Annotated[int, typer.Option(min=1, max=1000, help="Samples window size.")] = 4,
-    phi: Annotated[
-        float,
-        typer.Option(
-            callback=finite_float(0, 360, lo_open=True, hi_open=True),
-            help="Hot-Cold rotation angle φ [degrees], in (0, 360).",
-        ),
-    ] = 137.0,
-    sigma: Annotated[
-        float,
-        typer.Option(callback=finite_float(0, 50), help="Shadowing σ [dB], in [0, 50]."),
-    ] = 0.0,
-    robot_speed: Annotated[
-        float,
-        typer.Option(
-            callback=finite_float(0, 200, lo_open=True), help="Robot speed [km/h], in (0, 200]."
-        ),
-    ] = 7.2,
-    target_speed: Annotated[
-        float,
-        typer.Option(
-            callback=finite_float(0, 200, lo_open=True), help="Target speed [km/h], in (0, 200]."
-        ),
-    ] = 3.6,
-    cycles: Annotated[
-        int, typer.Option(min=1, max=100_000_000, help="Cycles per run (0.5 s each).")
-    ] = 2000,
+    sws: int = field_option("sws"),
+    phi: float = field_option("phi"),
+    sigma: float = field_option("sigma"),
+    robot_speed: float = field_option("robot-speed"),
+    target_speed: float = field_option("target-speed"),
+    cycles: int = field_option("cycles"),
     runs: Annotated[int, typer.Option(min=1, max=1_000_000, help="Number of runs.")] = 5,
     seed: Annotated[int, typer.Option(min=0, help="First seed; runs use seed, seed+1, ...")] = 1,
     radio: Annotated[
         Radio,
         typer.Option(
-            help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, lost "
-            "readings below sensitivity, the reading taken before anything moves. "
+            help="paper: the paper's equation, Algorithm 1, turns of 2 cycles, "
+            "lost readings below sensitivity, the reading taken before anything moves. "
             "reference: the published simulator (its link budget, per-cycle logic and "
             "order of events: the target moves before the reading; instant turns). "
             "prototype: the authors' robot program (window medians, readings while turning "
             "clear the window, a stop at -50 dBm, 10 km/h, 2.5 s turns)."
         ),
     ] = Radio.paper,
-    estimator: Annotated[Estimator, typer.Option(help="Window estimator.")] = Estimator.mean,
-    kalman_r: Annotated[
-        float,
-        typer.Option(
-            callback=finite_float(0, 1e6, lo_open=True),
-            help="Kalman observation-noise covariance R [dB²], in (0, 1e6].",
-        ),
-    ] = 1.0,
-    variant: Annotated[
-        Variant | None,
-        typer.Option(help="Hot-Cold cycle logic (default: follows --radio)."),
-    ] = None,
-    turn_cycles: Annotated[
-        int | None,
-        typer.Option(
-            min=0,
-            max=1000,
-            help="Cycles a direction change takes (default: 2 for paper, 0 for reference).",
-        ),
-    ] = None,
-    halt_distance: Annotated[
-        float,
-        typer.Option(callback=finite_float(0, 1e4, lo_open=True), help="Halt distance [m]."),
-    ] = 3.0,
-    mobility: Annotated[Mobility, typer.Option(help="Target mobility model.")] = (
-        Mobility.random_waypoint
+    estimator: Estimator = field_option("estimator"),
+    kalman_r: float = field_option("kalman-r"),
+    variant: Variant | None = field_option("variant", default=None, extra="(default: --radio's)"),
+    turn_cycles: int | None = field_option(
+        "turn-cycles", default=None, extra="(default: --radio's)"
     ),
-    on_signal_loss: Annotated[
-        SignalLoss,
-        typer.Option(
-            help="What a robot does once the signal is lost (no reading): carry on "
-            "(continue), stand (stop) or turn back 180° (reverse)."
-        ),
-    ] = SignalLoss.stop,
+    halt_distance: float = field_option("halt-distance"),
+    mobility: Mobility = field_option("mobility"),
+    on_signal_loss: SignalLoss = field_option("on-signal-loss"),
     config: Annotated[
         Path | None,
         typer.Option(
@@ -137,28 +86,9 @@ def simulate(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Run the batch simulator on one setting and print the KPIs of every run."""
-    given = {
-        name
-        for name, src in ((n, ctx.get_parameter_source(n)) for n in ctx.params)
-        if src is not None and src.name != "DEFAULT"
-    }
-    overrides: dict[str, Any] = {
-        "cycles": cycles,
-        "radio": {"sigma_db": sigma},
-        "robot": {"speed_kmh": robot_speed},
-        "mobility": {"speed_kmh": target_speed, "model": mobility.value},
-        "policy": {
-            "name": policy,
-            "sws": sws,
-            "phi_deg": phi,
-            "estimator": estimator.value,
-            "kalman_r": kalman_r,
-            "halt_distance_m": halt_distance,
-            "on_signal_loss": on_signal_loss.value,
-        },
-    }
-    if variant is not None:
-        overrides["policy"]["variant"] = variant.value
+    # the options given on the command line, as configuration overrides (their defaults are
+    # the fields', the paper's values: only those given override a preset or a config file)
+    overrides = given_overrides(ctx, ctx.params)
     load_modules(policy_module)
     own = parse_policy_options(policy_option)
     if policy not in follower_names():
@@ -169,29 +99,26 @@ def simulate(
             get_follower(policy)
         except ConfigError as exc:
             raise typer.BadParameter(str(exc), param_hint="--policy") from None
-    if turn_cycles is not None:
-        overrides["robot"]["turn_cycles"] = turn_cycles
     import numpy as np
     from pydantic import ValidationError
 
     from hotcold.errors import ConfigError
     from hotcold.sim import KPI_COLUMNS, SimConfig, load_config
     from hotcold.sim import simulate as run_simulation
-    from hotcold.sim.config import explain_validation
+    from hotcold.sim.config import error_keys, explain_validation
 
     try:
         if config is not None:
             base = load_config(config, preset=radio.value)
-            overrides = _with_own(_only_given(overrides, given), own)
-            cfg = base.with_(**overrides)
+            cfg = base.with_(**_with_own(overrides, own))
         else:
-            # the options' defaults are the paper's values: only those given override a
-            # preset (the prototype preset has values of its own)
-            cfg = SimConfig.preset(radio.value, **_with_own(_only_given(overrides, given), own))
+            cfg = SimConfig.preset(radio.value, **_with_own(overrides, own))
     except ValidationError as exc:
         raise typer.BadParameter(
             explain_validation(exc, SimConfig),
-            param_hint="--config" if config is not None else None,
+            param_hint=hint_for(
+                error_keys(exc), own=own, default="--config" if config is not None else None
+            ),
         ) from None
     except (ConfigError, ValueError) as exc:
         raise typer.BadParameter(
@@ -258,40 +185,6 @@ def _with_own(overrides: dict[str, Any], own: dict[str, Any]) -> dict[str, Any]:
     if own:
         overrides = {**overrides, "policy": {**overrides.get("policy", {}), **own}}
     return overrides
-
-
-def _only_given(overrides: dict[str, Any], given: set[str]) -> dict[str, Any]:
-    """Keep the overrides whose command-line option was given explicitly."""
-    option_of = {
-        ("cycles",): "cycles",
-        ("radio", "sigma_db"): "sigma",
-        ("robot", "speed_kmh"): "robot_speed",
-        ("robot", "turn_cycles"): "turn_cycles",
-        ("mobility", "speed_kmh"): "target_speed",
-        ("mobility", "model"): "mobility",
-        ("policy", "name"): "policy",
-        ("policy", "sws"): "sws",
-        ("policy", "phi_deg"): "phi",
-        ("policy", "estimator"): "estimator",
-        ("policy", "kalman_r"): "kalman_r",
-        ("policy", "halt_distance_m"): "halt_distance",
-        ("policy", "variant"): "variant",
-        ("policy", "on_signal_loss"): "on_signal_loss",
-    }
-    out: dict[str, Any] = {}
-    for path, option in option_of.items():
-        if option not in given:
-            continue
-        node = overrides
-        for part in path[:-1]:
-            node = node.get(part, {})
-        if path[-1] not in node:
-            continue
-        target = out
-        for part in path[:-1]:
-            target = target.setdefault(part, {})
-        target[path[-1]] = node[path[-1]]
-    return out
 
 
 def _print_table(cfg: SimConfig, table, summary, range_m: float, halt_dbm: float) -> None:

@@ -68,7 +68,9 @@ class Grid(BaseModel):
     robot_speed_kmh: list[float] | None = None
     estimator: list[EstimatorName] | None = None
     kalman_r: list[float] | None = None
-    radio_model: list[RadioModelName] | None = Field(None, description="None: the preset's link budget")
+    radio_model: list[RadioModelName] | None = Field(
+        None, description="None: the preset's link budget"
+    )
     seeds: list[int] = Field(default_factory=lambda: list(range(1, 6)))
     cycles: int | None = Field(None, ge=1, le=100_000_000, description="None: the preset's")
     overrides: dict[str, Any] = Field(

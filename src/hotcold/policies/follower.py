@@ -115,9 +115,18 @@ class PolicyConfig(BaseModel, metaclass=_Dispatching):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    name: str = Field("hotcold", description="the follower (hotcold policies list)")
+    name: str = Field(
+        "hotcold",
+        description="the follower (hotcold policies list)",
+        json_schema_extra={"option": "policy"},
+    )
     halt_distance_m: float = Field(
-        3.0, gt=0, le=1e4, allow_inf_nan=False, description="halt distance [m]"
+        3.0,
+        gt=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="halt distance",
+        json_schema_extra={"option": "halt-distance", "unit": "m"},
     )
     halt_dbm: float | None = Field(
         None,
@@ -131,6 +140,7 @@ class PolicyConfig(BaseModel, metaclass=_Dispatching):
         description="after signal_loss_cycles missing readings in a row: carry on "
         "(continue), stand until a reading arrives (stop), or turn back 180° (reverse; "
         "again after every further run)",
+        json_schema_extra={"option": "on-signal-loss"},
     )
     signal_loss_cycles: int = Field(
         1, ge=1, le=100_000, description="consecutive missing readings that make a lost signal"

@@ -21,9 +21,20 @@ class HotColdConfig(PolicyConfig):
     """Hot-Cold's options (Algorithm 1; the paper's values as defaults)."""
 
     name: Literal["hotcold"] = "hotcold"
-    sws: int = Field(4, ge=1, le=1000, description="samples window size SWS")
+    sws: int = Field(
+        4,
+        ge=1,
+        le=1000,
+        description="samples window size SWS",
+        json_schema_extra={"option": "sws", "unit": "readings"},
+    )
     phi_deg: float = Field(
-        137.0, gt=0, lt=360, allow_inf_nan=False, description="rotation φ on cold [°]"
+        137.0,
+        gt=0,
+        lt=360,
+        allow_inf_nan=False,
+        description="Hot-Cold rotation angle φ on cold",
+        json_schema_extra={"option": "phi", "unit": "deg"},
     )
     rotation: Literal["ccw", "cw"] = Field(
         "ccw", description="sense of the rotation: counter-clockwise (ccw) or clockwise (cw)"
@@ -32,8 +43,13 @@ class HotColdConfig(PolicyConfig):
         "algorithm1",
         description="cycle logic: the paper's Algorithm 1, the published simulator's "
         "(reference) or the published robot program's (prototype)",
+        json_schema_extra={"option": "variant"},
     )
-    estimator: EstimatorName = Field("mean", description="how a window becomes one value")
+    estimator: EstimatorName = Field(
+        "mean",
+        description="window estimator: how a window becomes one value",
+        json_schema_extra={"option": "estimator"},
+    )
     memory: int = Field(
         2,
         ge=2,
@@ -46,8 +62,18 @@ class HotColdConfig(PolicyConfig):
         "(sliding) instead of all of them",
     )
     kalman_q: float = Field(
-        1.0, gt=0, le=1e6, allow_inf_nan=False, description="Kalman process noise Q [dB²]"
+        1.0,
+        gt=0,
+        le=1e6,
+        allow_inf_nan=False,
+        description="Kalman process noise Q",
+        json_schema_extra={"unit": "dB²"},
     )
     kalman_r: float = Field(
-        1.0, gt=0, le=1e6, allow_inf_nan=False, description="Kalman observation noise R [dB²]"
+        1.0,
+        gt=0,
+        le=1e6,
+        allow_inf_nan=False,
+        description="Kalman observation-noise covariance R",
+        json_schema_extra={"option": "kalman-r", "unit": "dB²"},
     )

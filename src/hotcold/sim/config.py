@@ -57,9 +57,20 @@ class RobotConfig(BaseModel):
     """The tracking robot's motion."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
-    speed_kmh: float = Field(7.2, gt=0, le=200, allow_inf_nan=False)
+    speed_kmh: float = Field(
+        7.2,
+        gt=0,
+        le=200,
+        allow_inf_nan=False,
+        description="robot speed",
+        json_schema_extra={"option": "robot-speed", "unit": "km/h"},
+    )
     turn_cycles: int = Field(
-        2, ge=0, le=1000, description="cycles a direction change takes (the robot stands)"
+        2,
+        ge=0,
+        le=1000,
+        description="cycles a direction change takes (the robot stands)",
+        json_schema_extra={"option": "turn-cycles"},
     )
     free_turn_deg: float = Field(
         90.0,
@@ -131,7 +142,13 @@ class SimConfig(BaseModel):
     """Everything that defines one simulated setting (the seed is separate)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
-    cycles: int = Field(2000, ge=1, le=100_000_000)
+    cycles: int = Field(
+        2000,
+        ge=1,
+        le=100_000_000,
+        description="cycles per run (of cycle_s, 0.5 s by default)",
+        json_schema_extra={"option": "cycles"},
+    )
     cycle_s: float = Field(0.5, gt=0, le=3600, allow_inf_nan=False)
     arena: ArenaConfig = ArenaConfig()
     radio: RadioConfig = RadioConfig()
