@@ -57,6 +57,9 @@ def field_option(
     the field's validator, whose error names the option."""
     entry = field_at(option)
     text = (help if help is not None else entry.help()) + (f" {extra}" if extra else "")
+    choices = entry.choices()
+    if choices is not None and not entry.fixed_choices():  # a registry's, as it is now
+        text += f" Registered: {', '.join(choices)}."
     value = entry.default if default is FIELD_DEFAULT else default
     kwargs: dict[str, Any] = {"help": text, "hidden": hidden}
     if entry.fixed_choices():
@@ -80,7 +83,7 @@ def values_option(option: str, *, default: str | None = None, extra: str = "") -
         text += "a list of " + ", ".join(choices)
     else:
         rng = entry.range_text()
-        text += "a list 1,2,3 or a range 1:10[:step]" + (f", each {rng}" if rng else "")
+        text += "a list a,b,c or a range start:stop[:step]" + (f", each {rng}" if rng else "")
     text += f" ({extra})." if extra else "."
     return typer.Option(default, entry.flag, help=text)
 

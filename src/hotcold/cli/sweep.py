@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 import typer
 
+from hotcold.cli.field_options import field_option, values_option
 from hotcold.cli.lists import parse_numbers, parse_words, plural
 from hotcold.cli.options import (
     SchedulerOption,
@@ -18,33 +19,23 @@ from hotcold.cli.options import (
 )
 from hotcold.cli.policies import PolicyModuleOption, load_modules
 from hotcold.cli.reproduce import check_scheduler
+from hotcold.experiments.grid import AXES
+from hotcold.fields import field_at
 from hotcold.policies.follower import follower_names
 
 __all__ = ["sweep"]
 
 
-#: grid key -> the option that sets it (for messages that name what the user typed)
+#: grid key -> the option that sets it (for messages that name what the user typed): the
+#: axes' options come from their fields (hotcold.experiments.grid.AXES)
 _OPTION_OF = {
-    "sws": "--sws",
-    "sigma_db": "--sigma",
-    "robot_speed_kmh": "--robot-speed",
-    "kalman_r": "--kalman-r",
     "preset": "--preset",
     "policy": "--policy",
-    "estimator": "--estimator",
-    "radio_model": "--radio-model",
+    **{key: field_at(option).flag for key, option in AXES.items()},
     "cycles": "--cycles",
 }
 #: a setting's configuration key -> the grid key that sets it
-_GRID_KEY_OF = {
-    "policy.sws": "sws",
-    "radio.sigma_db": "sigma_db",
-    "robot.speed_kmh": "robot_speed_kmh",
-    "policy.kalman_r": "kalman_r",
-    "policy.estimator": "estimator",
-    "radio.model": "radio_model",
-    "cycles": "cycles",
-}
+_GRID_KEY_OF = {field_at(option).key: key for key, option in AXES.items()} | {"cycles": "cycles"}
 
 
 def _name(key: str, given: dict[str, Any]) -> str:
@@ -76,7 +67,16 @@ def _grid_keys(spec: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _parse_axis(text: str | None, option: str) -> list | None:
+    """An axis option's values: words for a field of choices, numbers otherwise."""
+    entry = field_at(option)
+    if entry.choices() is not None:
+        return parse_words(text, entry.flag)
+    return parse_numbers(text, entry.flag, integer=entry.kind is int)
+
+
 def sweep(
+    ctx: typer.Context,
     out: Annotated[
         Path,
         typer.Option(
@@ -110,34 +110,19 @@ def sweep(
         ),
     ] = None,
     policy_module: PolicyModuleOption = None,
-    sws: Annotated[
-        str | None,
-        typer.Option(help="Samples window sizes, e.g. 1,2,3 or 1:10 (default: the preset's)."),
-    ] = None,
-    sigma: Annotated[
-        str | None,
-        typer.Option(help="Shadowing σ values [dB], e.g. 0,2,4 or 0:6:2 (default: the preset's)."),
-    ] = None,
-    robot_speed: Annotated[
-        str | None,
-        typer.Option(help="Robot speeds [km/h], a list or range (default: the preset's)."),
-    ] = None,
-    estimator: Annotated[
-        str | None, typer.Option(help="Estimators: mean,median,kalman (default: the preset's).")
-    ] = None,
-    kalman_r: Annotated[
-        str | None,
-        typer.Option(help="Kalman R values [dB²], a list or range (default: the preset's)."),
-    ] = None,
-    radio_model: Annotated[
-        str | None, typer.Option(help="paper,reference (default: the preset's)")
-    ] = None,
+    sws: str | None = values_option("sws", extra="default: the preset's"),
+    sigma: str | None = values_option("sigma", extra="default: the preset's"),
+    robot_speed: str | None = values_option("robot-speed", extra="default: the preset's"),
+    estimator: str | None = values_option("estimator", extra="default: the preset's"),
+    kalman_r: str | None = values_option("kalman-r", extra="default: the preset's"),
+    radio_model: str | None = values_option("radio-model", extra="default: the preset's"),
     seeds: Annotated[int, typer.Option(min=1, max=1_000_000, help="Seeds per setting.")] = 5,
     first_seed: Annotated[int, typer.Option(min=0, help="Seeds are first..first+N-1.")] = 1,
-    cycles: Annotated[
-        int | None,
-        typer.Option(min=1, max=100_000_000, help="Cycles per run (default: the preset's, 2000)."),
-    ] = None,
+    cycles: int | None = field_option(
+        "cycles",
+        default=None,
+        extra=f"(default: the preset's, {field_at('cycles').default})",
+    ),
     scheduler: SchedulerOption = None,
     workers: WorkersOption = 2,
     seed_block: Annotated[int, typer.Option(min=1, help="Seeds per task.")] = 10,
@@ -172,12 +157,10 @@ def sweep(
     given = {
         "preset": parse_words(preset, "--preset"),
         "policy": parse_words(policy, "--policy"),
-        "sws": parse_numbers(sws, "--sws", integer=True),
-        "sigma_db": parse_numbers(sigma, "--sigma"),
-        "robot_speed_kmh": parse_numbers(robot_speed, "--robot-speed"),
-        "estimator": parse_words(estimator, "--estimator"),
-        "kalman_r": parse_numbers(kalman_r, "--kalman-r"),
-        "radio_model": parse_words(radio_model, "--radio-model"),
+        **{
+            key: _parse_axis(ctx.params[option.replace("-", "_")], option)
+            for key, option in AXES.items()
+        },
         "cycles": cycles,
     }
     spec.update({k: v for k, v in given.items() if v is not None})

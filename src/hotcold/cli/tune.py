@@ -8,36 +8,29 @@ from typing import Annotated
 
 import typer
 
+from hotcold.cli.field_options import choice_enum, field_option, hint_for, values_option
 from hotcold.cli.lists import parse_numbers, plural
 from hotcold.cli.options import announce_compile, nonempty_path, output_file
+from hotcold.fields import field_at
 
 __all__ = ["parse_values", "tune"]
 
+Estimator = choice_enum("estimator")
 
-#: the option that sets each configuration field the grid options write
-_OPTION_OF_FIELD = {
-    "cycles": "--cycles",
-    "radio.sigma_db": "--sigma",
-    "radio.model": "--radio-model",
-    "robot.speed_kmh": "--robot-speed",
-    "mobility.speed_kmh": "--target-speed",
-    "policy.sws": "--sws",
-    "policy.phi_deg": "--phi",
-    "policy.estimator": "--estimator",
-}
+
+#: tune's axes: the conditions (σ × robot speed × target speed) and the candidates (SWS ×
+#: φ), each the option of a configuration field (hotcold.fields)
+CONDITION_AXES = ("sigma", "robot-speed", "target-speed")
+CANDIDATE_AXES = ("sws", "phi")
 
 
 def _option_of(exc) -> str:
-    """The options whose values the validation error ``exc`` names (every grid option for
+    """The options whose values the validation error ``exc`` names (every axis's option for
     a rule that spans fields)."""
     from hotcold.sim.config import error_keys
 
-    options = []
-    for field in error_keys(exc):
-        option = _OPTION_OF_FIELD.get(field, "--sigma/--robot-speed/--target-speed/--sws/--phi")
-        if option not in options:
-            options.append(option)
-    return "/".join(options)
+    every = "/".join(field_at(o).flag for o in (*CONDITION_AXES, *CANDIDATE_AXES))
+    return hint_for(error_keys(exc), default=every)
 
 
 def parse_values(text: str, option: str, *, integer: bool = False) -> list[float]:
@@ -48,6 +41,7 @@ def parse_values(text: str, option: str, *, integer: bool = False) -> list[float
 
 
 def tune(
+    ctx: typer.Context,
     out: Annotated[
         Path,
         typer.Option(
@@ -57,15 +51,11 @@ def tune(
             help="The tuned table: .csv or .parquet, one row per condition.",
         ),
     ],
-    sigma: Annotated[
-        str, typer.Option(help="Fading σ [dB]: a list 0,2,4 or a range 0:6[:step].")
-    ] = "2",
-    robot_speed: Annotated[str, typer.Option(help="Robot speeds [km/h] (list or range).")] = "7.2",
-    target_speed: Annotated[
-        str, typer.Option(help="Target speeds [km/h] (list or range).")
-    ] = "3.6",
-    sws: Annotated[str, typer.Option(help="Candidate SWS values (list or range).")] = "1:10",
-    phi: Annotated[str, typer.Option(help="Candidate φ values [°] (list or range).")] = "90:180",
+    sigma: str = values_option("sigma", default="2"),
+    robot_speed: str = values_option("robot-speed", default="7.2"),
+    target_speed: str = values_option("target-speed", default="3.6"),
+    sws: str = values_option("sws", default="1:10", extra="candidates"),
+    phi: str = values_option("phi", default="90:180", extra="candidates"),
     preset: Annotated[str, typer.Option(help="paper or reference: the base settings.")] = "paper",
     config: Annotated[
         Path | None,
@@ -76,15 +66,15 @@ def tune(
             help="TOML/JSON overrides on the preset (arena, radio model, estimator, ...).",
         ),
     ] = None,
-    radio_model: Annotated[
-        str | None, typer.Option(help="paper or reference (default: the preset's).")
-    ] = None,
-    estimator: Annotated[
-        str | None, typer.Option(help="mean, median or kalman (default: the preset's).")
-    ] = None,
+    radio_model: str | None = field_option(
+        "radio-model", default=None, extra="(default: the preset's)"
+    ),
+    estimator: Estimator | None = field_option(
+        "estimator", default=None, extra="(default: the preset's)"
+    ),
     seeds: Annotated[int, typer.Option(min=2, max=1_000_000, help="Seeds per candidate.")] = 100,
     first_seed: Annotated[int, typer.Option(min=0, help="Seeds are first..first+N-1.")] = 1,
-    cycles: Annotated[int, typer.Option(min=1, max=100_000_000, help="Cycles per run.")] = 2000,
+    cycles: int = field_option("cycles"),
     metric: Annotated[
         str, typer.Option(help="avg_distance_m (minimised), cycles_in_range or cycles_in_halt.")
     ] = "avg_distance_m",
@@ -114,35 +104,36 @@ def tune(
     from hotcold.cli.reproduce import check_scheduler
     from hotcold.experiments.tune import METRICS, Condition, run_dask, write_table
     from hotcold.experiments.tune import tune as run_tune
-    from hotcold.radio_models import RADIO_MODELS
-    from hotcold.registry import ESTIMATORS, PRESETS
+    from hotcold.radio_models import check_radio_model
+    from hotcold.registry import PRESETS
     from hotcold.sim.config import SimConfig, explain_validation, load_config
 
     output_file(out, "--out", (".csv", ".parquet"))
     if preset not in PRESETS:
         raise typer.BadParameter(f"{preset!r}; valid: {', '.join(PRESETS)}", param_hint="--preset")
-    if radio_model is not None and radio_model not in RADIO_MODELS:
-        raise typer.BadParameter(
-            f"{radio_model!r}; valid: {', '.join(RADIO_MODELS)}", param_hint="--radio-model"
-        )
-    if estimator is not None and estimator not in ESTIMATORS:
-        raise typer.BadParameter(
-            f"{estimator!r}; valid: {', '.join(ESTIMATORS)}", param_hint="--estimator"
-        )
+    if radio_model is not None:
+        try:
+            check_radio_model(radio_model)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint="--radio-model") from None
     if metric not in METRICS:
         raise typer.BadParameter(f"{metric!r}; valid: {', '.join(METRICS)}", param_hint="--metric")
-    sigmas = parse_values(sigma, "--sigma")
-    speeds = parse_values(robot_speed, "--robot-speed")
-    targets = parse_values(target_speed, "--target-speed")
-    sws_values = parse_values(sws, "--sws", integer=True)
-    phis = parse_values(phi, "--phi")
+    sigmas, speeds, targets = (
+        parse_values(ctx.params[o.replace("-", "_")], field_at(o).flag) for o in CONDITION_AXES
+    )
+    sws_values, phis = (
+        parse_values(
+            ctx.params[o.replace("-", "_")], field_at(o).flag, integer=field_at(o).kind is int
+        )
+        for o in CANDIDATE_AXES
+    )
     scheduler = check_scheduler(scheduler)
     base = load_config(config, preset=preset) if config is not None else SimConfig.preset(preset)
     over: dict = {"cycles": cycles, "radio": {}, "policy": {}}
     if radio_model is not None:
         over["radio"]["model"] = radio_model
     if estimator is not None:
-        over["policy"]["estimator"] = estimator
+        over["policy"]["estimator"] = estimator.value
     conditions = [Condition(s, r, t) for s in sigmas for r in speeds for t in targets]
     try:
         base = base.with_(**over)

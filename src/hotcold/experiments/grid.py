@@ -20,24 +20,22 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from itertools import product
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
 from pydantic_core import PydanticCustomError
 
+from hotcold.fields import field_at
 from hotcold.policies.follower import follower_names
-from hotcold.radio_config import RadioModelName
-from hotcold.registry import ESTIMATORS
 from hotcold.registry import PRESETS as ALL_PRESETS
 from hotcold.sim import SimConfig
 
-__all__ = ["PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "point_key"]
+__all__ = ["AXES", "PRESETS", "Grid", "Point", "base_config", "expand", "flatten", "point_key"]
 
 #: the presets of the paper's simulation figures, which ``reproduce`` remakes; a grid may
 #: name any preset of the registry (the robot program's ``prototype`` too)
 PRESETS = ("reference", "paper")
 PresetName = Literal[tuple(ALL_PRESETS)]  # type: ignore[valid-type]
-EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
 
 
 def base_config(preset: str) -> SimConfig:
@@ -45,8 +43,45 @@ def base_config(preset: str) -> SimConfig:
     return SimConfig.preset(preset)
 
 
-class Grid(BaseModel):
-    """A parameter grid: every combination of the listed values is one setting."""
+def column_name(path: tuple[str, ...]) -> str:
+    """The table column of the configuration field at ``path`` (:func:`flatten`'s rule,
+    before a follower's option is renamed for a clash): the aliases, a policy field's own
+    name, ``<section>_<field>`` otherwise."""
+    if path in _ALIASES:
+        return _ALIASES[path]
+    if len(path) == 1 or path[0] == "policy":
+        return path[-1]
+    return "_".join(path)
+
+
+_ALIASES = {
+    ("policy", "name"): "policy",
+    ("radio", "model"): "radio_model",
+    ("radio", "sigma_db"): "sigma_db",
+}
+
+#: the swept axes: grid key (the field's column in a sweep's table) -> the field's option
+#: (``hotcold.fields``), in the order they are combined
+AXES = {
+    column_name(field_at(option).path): option
+    for option in ("sws", "sigma", "robot-speed", "estimator", "kalman-r", "radio-model")
+}
+
+
+def _axis_type(option: str) -> Any:
+    """The type of one value of an axis: the field's choices, or its plain number type
+    (bounds are checked on the settings built, where the option's applicability is known:
+    a Kalman R is not a bound broken by a mean-estimator setting that ignores it)."""
+    entry = field_at(option)
+    if entry.choices() is not None:
+        ann = entry.info.annotation
+        return Annotated[ann, *entry.info.metadata] if entry.info.metadata else ann
+    return entry.kind
+
+
+class _GridBase(BaseModel):
+    """The axes that are not configuration fields' (the preset, the followers), the seeds,
+    the cycles and the overrides; :class:`Grid` adds one list per axis of :data:`AXES`."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -63,34 +98,16 @@ class Grid(BaseModel):
     policy: list[str] = Field(
         default_factory=lambda: ["hotcold"], description="followers (hotcold policies list)"
     )
-    sws: list[int] | None = Field(None, description="None: the preset's SWS")
-    sigma_db: list[float] | None = None
-    robot_speed_kmh: list[float] | None = None
-    estimator: list[EstimatorName] | None = None
-    kalman_r: list[float] | None = None
-    radio_model: list[RadioModelName] | None = Field(
-        None, description="None: the preset's link budget"
-    )
     seeds: list[int] = Field(default_factory=lambda: list(range(1, 6)))
     cycles: int | None = Field(None, ge=1, le=100_000_000, description="None: the preset's")
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="nested overrides applied to every setting"
     )
 
-    @field_validator(
-        "preset",
-        "policy",
-        "sws",
-        "sigma_db",
-        "robot_speed_kmh",
-        "estimator",
-        "kalman_r",
-        "radio_model",
-        mode="before",
-    )
+    @field_validator("*", mode="before")
     @classmethod
-    def _not_empty(cls, v: Any) -> Any:
-        if isinstance(v, (list, tuple)) and len(v) == 0:
+    def _not_empty(cls, v: Any, info: ValidationInfo) -> Any:
+        if info.field_name != "seeds" and isinstance(v, (list, tuple)) and len(v) == 0:
             raise PydanticCustomError(
                 "empty_list", "an empty list runs nothing; give at least one value or leave it out"
             )
@@ -110,6 +127,24 @@ class Grid(BaseModel):
     def points(self) -> list[Point]:
         """The settings of this grid, in a fixed order, without duplicates."""
         return expand([self])
+
+
+#: A parameter grid: every combination of the listed values is one setting. Its axes are
+#: :data:`AXES` (a list of values each, ``None``: the preset's value) besides the preset and
+#: the followers.
+Grid = create_model(
+    "Grid",
+    __base__=_GridBase,
+    __module__=__name__,
+    __doc__="A parameter grid: every combination of the listed values is one setting.",
+    **{
+        key: (
+            list[_axis_type(option)] | None,  # type: ignore[misc]
+            Field(None, description=f"{field_at(option).label()}; None: the preset's"),
+        )
+        for key, option in AXES.items()
+    },
+)
 
 
 @dataclass(frozen=True)
@@ -140,26 +175,37 @@ def _axis(values: Sequence[Any] | None) -> list[Any]:
     return [None] if values is None else list(values)
 
 
+#: whether an axis's value applies to a setting of this follower and estimator (an axis
+#: that does not is left at the preset's value, so that no setting runs twice under two
+#: labels); an axis not named here always applies
+_APPLIES = {
+    "sws": lambda policy, estimator: policy == "hotcold",
+    # adaptive Hot-Cold chooses its SWS from its table, but has a window estimator
+    "estimator": lambda policy, estimator: policy in ("hotcold", "adaptive"),
+    "kalman_r": lambda policy, estimator: (
+        policy in ("hotcold", "adaptive") and estimator == "kalman"
+    ),
+}
+
+
 def _config(grid: Grid, preset: str, combo: dict[str, Any]) -> SimConfig:
     base = base_config(preset)
-    over: dict[str, Any] = {"policy": {"name": combo["policy"]}, "radio": {}, "robot": {}}
+    over: dict[str, Any] = {"policy": {"name": combo["policy"]}}
     if grid.cycles is not None:
         over["cycles"] = grid.cycles
-    hotcold = combo["policy"] == "hotcold"
-    windowed = combo["policy"] in ("hotcold", "adaptive")  # adaptive: SWS from its table
-    if hotcold and combo["sws"] is not None:
-        over["policy"]["sws"] = int(combo["sws"])
-    if windowed and combo["estimator"] is not None:
-        over["policy"]["estimator"] = combo["estimator"]
-    estimator = over["policy"].get("estimator", base.policy.estimator)
-    if windowed and estimator == "kalman" and combo["kalman_r"] is not None:
-        over["policy"]["kalman_r"] = float(combo["kalman_r"])
-    if combo["sigma_db"] is not None:
-        over["radio"]["sigma_db"] = float(combo["sigma_db"])
-    if combo["radio_model"] is not None:
-        over["radio"]["model"] = combo["radio_model"]
-    if combo["robot_speed_kmh"] is not None:
-        over["robot"]["speed_kmh"] = float(combo["robot_speed_kmh"])
+    estimator = getattr(base.policy, "estimator", None)
+    if combo.get("estimator") is not None and _APPLIES["estimator"](combo["policy"], None):
+        estimator = combo["estimator"]
+    for key, option in AXES.items():
+        value = combo[key]
+        applies = _APPLIES.get(key)
+        if value is None or (applies is not None and not applies(combo["policy"], estimator)):
+            continue
+        entry = field_at(option)
+        node = over
+        for part in entry.path[:-1]:
+            node = node.setdefault(part, {})
+        node[entry.path[-1]] = entry.kind(value) if entry.kind in (int, float) else value
     cfg = base.with_(**over)
     return cfg.with_(**grid.overrides) if grid.overrides else cfg
 
@@ -169,15 +215,7 @@ def expand(grids: Iterable[Grid]) -> list[Point]:
     order: list[str] = []
     found: dict[str, tuple[str, SimConfig, list[int]]] = {}
     for grid in grids:
-        axes = {
-            "policy": grid.policy,
-            "sws": _axis(grid.sws),
-            "sigma_db": _axis(grid.sigma_db),
-            "robot_speed_kmh": _axis(grid.robot_speed_kmh),
-            "estimator": _axis(grid.estimator),
-            "kalman_r": _axis(grid.kalman_r),
-            "radio_model": _axis(grid.radio_model),
-        }
+        axes = {"policy": grid.policy, **{k: _axis(getattr(grid, k)) for k in AXES}}
         names = list(axes)
         for preset in grid.preset:
             for values in product(*axes.values()):
@@ -197,11 +235,6 @@ RESERVED_COLUMNS = frozenset(
     {"point_key", "seed", "range_m", "avg_distance_m", "cycles_in_range", "cycles_in_halt",
      "decisions", "correct_decisions", "preset"}
 )  # fmt: skip
-_ALIASES = {
-    ("policy", "name"): "policy",
-    ("radio", "model"): "radio_model",
-    ("radio", "sigma_db"): "sigma_db",
-}
 
 
 def flatten(preset: str, config: SimConfig) -> dict[str, Any]:

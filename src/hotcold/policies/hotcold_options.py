@@ -34,7 +34,7 @@ class HotColdConfig(PolicyConfig):
         lt=360,
         allow_inf_nan=False,
         description="Hot-Cold rotation angle φ on cold",
-        json_schema_extra={"option": "phi", "unit": "deg"},
+        json_schema_extra={"option": "phi", "unit": "degrees"},
     )
     rotation: Literal["ccw", "cw"] = Field(
         "ccw", description="sense of the rotation: counter-clockwise (ccw) or clockwise (cw)"
