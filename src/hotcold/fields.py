@@ -33,6 +33,7 @@ __all__ = [
     "field_table",
     "format_number",
     "option_of_key",
+    "unit_of",
 ]
 
 
@@ -48,6 +49,11 @@ def format_number(v: float) -> str:
 def _extra(info: FieldInfo) -> dict[str, Any]:
     extra = info.json_schema_extra
     return extra if isinstance(extra, dict) else {}
+
+
+def unit_of(info: FieldInfo) -> str | None:
+    """The unit a field declares in its metadata (``json_schema_extra={"unit": "dB"}``)."""
+    return _extra(info).get("unit")
 
 
 def _plain(ann: Any) -> Any:
@@ -91,7 +97,7 @@ class FieldOption:
 
     @property
     def unit(self) -> str | None:
-        return _extra(self.info).get("unit")
+        return unit_of(self.info)
 
     @property
     def description(self) -> str:

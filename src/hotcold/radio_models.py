@@ -46,6 +46,7 @@ __all__ = [
     "get_radio_model",
     "radio_model_names",
     "register_radio_model",
+    "unregister_radio_model",
 ]
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
@@ -89,6 +90,14 @@ def register_radio_model(model: RadioModel, *, replace: bool = False) -> RadioMo
             )
         _MODELS[model.name] = model
     return model
+
+
+def unregister_radio_model(name: str) -> None:
+    """Forget the model registered as ``name`` (a test's, a script's); a built-in one stays."""
+    if name in ("paper", "reference"):
+        raise ConfigError(f"radio model {name!r} is built in and stays registered")
+    with _LOCK:
+        _MODELS.pop(name, None)
 
 
 def radio_model_names() -> list[str]:

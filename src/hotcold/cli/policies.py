@@ -128,6 +128,7 @@ def show(
     from rich.table import Table
 
     from hotcold.errors import ConfigError
+    from hotcold.fields import unit_of
     from hotcold.policies.follower import PolicyConfig, get_follower
 
     load_modules(modules)
@@ -147,6 +148,7 @@ def show(
                 "type": kind,
                 "default": default,
                 "bounds": bounds,
+                "unit": unit_of(info) or "",
                 "shared": key in shared,
                 "description": info.description or "",
             }
@@ -155,7 +157,7 @@ def show(
         typer.echo(json.dumps({"name": spec.name, "summary": spec.summary, "options": rows}))
         return
     table = Table(title=f"{spec.name}: {spec.summary}", caption="* shared by every follower")
-    for col in ("option", "type", "default", "bounds", "description"):
+    for col in ("option", "type", "default", "bounds", "unit", "description"):
         table.add_column(col)
     for r in rows:
         table.add_row(
@@ -163,6 +165,7 @@ def show(
             r["type"],
             r["default"],
             r["bounds"],
+            r["unit"],
             r["description"],
         )
     Console().print(table)

@@ -40,9 +40,9 @@ def simulate(
     ctx: typer.Context,
     policy: str = field_option(
         "policy",
-        help="The follower: "
+        extra="Known: "
         + ", ".join(follower_names())
-        + ", or one that --policy-module registers (hotcold policies list).",
+        + ", or one that --policy-module registers.",
     ),
     policy_module: PolicyModuleOption = None,
     policy_option: PolicyOptionOption = None,
