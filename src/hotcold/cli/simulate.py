@@ -40,9 +40,7 @@ def simulate(
     ctx: typer.Context,
     policy: str = field_option(
         "policy",
-        extra="Known: "
-        + ", ".join(follower_names())
-        + ", or one that --policy-module registers.",
+        extra="Known: " + ", ".join(follower_names()) + ", or one that --policy-module registers.",
     ),
     policy_module: PolicyModuleOption = None,
     policy_option: PolicyOptionOption = None,
