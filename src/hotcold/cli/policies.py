@@ -111,7 +111,7 @@ def list_followers(modules: PolicyModuleOption = None) -> None:
     table.add_column("from")
     table.add_column("what it does")
     for name, spec in registered_followers().items():
-        table.add_row(name, spec.options.__module__, spec.summary)
+        table.add_row(name, getattr(spec.step, "py_func", spec.step).__module__, spec.summary)
     Console().print(table)
 
 
