@@ -8,6 +8,7 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic_core import PydanticCustomError
 
 from hotcold.fields import ChoicesFrom
 from hotcold.interference_config import InterferenceConfig
@@ -31,8 +32,15 @@ MAX_SCHEDULE = 32
 MAX_ZONES = 16
 
 
+def _registered(name: str) -> str:
+    try:
+        return check_radio_model(name)
+    except ValueError as exc:  # one message, without pydantic's "Value error," before it
+        raise PydanticCustomError("unknown_radio_model", str(exc).replace("{", "(")) from None
+
+
 #: a registered radio model's name (``hotcold.radio_models``), checked when validated
-RadioModelName = Annotated[str, AfterValidator(check_radio_model), ChoicesFrom(radio_model_names)]
+RadioModelName = Annotated[str, AfterValidator(_registered), ChoicesFrom(radio_model_names)]
 
 
 class SigmaSegment(BaseModel):
