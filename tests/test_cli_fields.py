@@ -245,3 +245,16 @@ def test_radio_model_names_are_checked_when_registered() -> None:
         register_radio_model(RadioModel("Bad Name", "", RADIO_MODELS["paper"].link))
     with pytest.raises(ConfigError, match="already registered"):
         register_radio_model(RadioModel("paper", "", RADIO_MODELS["reference"].link))
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("windoww=3", "did you mean 'window'?"), ("window=0", "greater than or equal to 3")],
+)
+def test_sweep_sets_a_followers_own_options_and_names_a_bad_one(tmp_path, option, message):
+    out = tmp_path / "s.csv"
+    args = ["sweep", "--out", str(out), "--policy", "gradient", "-O", option]
+    res = CliRunner().invoke(app, args, terminal_width=300)
+    assert res.exit_code == 2, res.output
+    assert f"-O {option.split('=')[0]}" in res.output and message in res.output
+    assert not out.exists()

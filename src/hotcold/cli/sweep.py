@@ -17,7 +17,12 @@ from hotcold.cli.options import (
     nonempty_path,
     output_file,
 )
-from hotcold.cli.policies import PolicyModuleOption, load_modules
+from hotcold.cli.policies import (
+    PolicyModuleOption,
+    PolicyOptionOption,
+    load_modules,
+    parse_policy_options,
+)
 from hotcold.cli.reproduce import check_scheduler
 from hotcold.experiments.grid import AXES
 from hotcold.fields import field_at
@@ -110,6 +115,7 @@ def sweep(
         ),
     ] = None,
     policy_module: PolicyModuleOption = None,
+    policy_option: PolicyOptionOption = None,
     sws: str | None = values_option("sws", extra="default: the preset's"),
     sigma: str | None = values_option("sigma", extra="default: the preset's"),
     robot_speed: str | None = values_option("robot-speed", extra="default: the preset's"),
@@ -165,6 +171,13 @@ def sweep(
     }
     spec.update({k: v for k, v in given.items() if v is not None})
     spec.setdefault("seeds", list(range(first_seed, first_seed + seeds)))
+    own = parse_policy_options(policy_option)  # a follower's options, for every setting
+    if own:
+        over = spec.get("overrides")
+        over = dict(over) if isinstance(over, dict) else {}
+        section = over.get("policy")
+        over["policy"] = {**(section if isinstance(section, dict) else {}), **own}
+        spec["overrides"] = over
     try:
         grid = Grid.model_validate(spec)
     except ValidationError as exc:
@@ -176,6 +189,7 @@ def sweep(
     except ValidationError as exc:
         keys = set(error_keys(exc))
         names = sorted({_name(_GRID_KEY_OF[k], given) for k in keys if k in _GRID_KEY_OF})
+        names += sorted({f"-O {k[7:]}" for k in keys if k[7:] in own and k.startswith("policy.")})
         hint = ", ".join(names) or "grid key 'overrides'"
         raise typer.BadParameter(explain_validation(exc), param_hint=hint) from exc
     except ConfigError as exc:
