@@ -31,16 +31,16 @@ from hotcold.policies.follower import follower_names
 __all__ = ["sweep"]
 
 
-#: grid key -> the option that sets it (for messages that name what the user typed): the
-#: axes' options come from their fields (hotcold.experiments.grid.AXES)
+#: the grid keys that set a configuration field -> the field's option: the followers, the
+#: axes (hotcold.experiments.grid.AXES) and the cycles
+_KEYS = {"policy": "policy", **AXES, "cycles": "cycles"}
+#: grid key -> the option that sets it (for messages that name what the user typed)
 _OPTION_OF = {
-    "preset": "--preset",
-    "policy": "--policy",
-    **{key: field_at(option).flag for key, option in AXES.items()},
-    "cycles": "--cycles",
+    "preset": "--preset",  # a preset is no configuration field
+    **{key: field_at(option).flag for key, option in _KEYS.items()},
 }
 #: a setting's configuration key -> the grid key that sets it
-_GRID_KEY_OF = {field_at(option).key: key for key, option in AXES.items()} | {"cycles": "cycles"}
+_GRID_KEY_OF = {field_at(option).key: key for key, option in _KEYS.items()}
 
 
 def _name(key: str, given: dict[str, Any]) -> str:
