@@ -146,6 +146,15 @@ class FieldOption:
                 hi, hi_open = m.lt, True
         return lo, hi, lo_open, hi_open
 
+    def within(self, value: float) -> bool:
+        """Whether the finite ``value`` lies within the field's bounds."""
+        lo, hi, lo_open, hi_open = self.bounds()
+        if not math.isfinite(value):
+            return False
+        if lo is not None and (value < lo or (lo_open and value == lo)):
+            return False
+        return not (hi is not None and (value > hi or (hi_open and value == hi)))
+
     def int_bounds(self) -> tuple[int | None, int | None]:
         """The closed integer bounds of an integer field."""
         lo, hi, lo_open, hi_open = self.bounds()

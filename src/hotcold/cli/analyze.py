@@ -10,7 +10,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from hotcold.cli.field_options import field_option
 from hotcold.cli.options import nonempty_path
+from hotcold.fields import field_at
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -81,9 +83,11 @@ def _int_range(lo_opt: str, hi_opt: str, lo: int, hi: int, minimum: int, maximum
 
 
 def _angle(opt: str, v: float) -> float:
-    if not math.isfinite(v) or not 0.0 < v < 360.0:
+    """An angle φ, within Hot-Cold's field's range (``policy.phi_deg``: (0, 360) degrees)."""
+    entry = field_at("phi")
+    if not entry.within(v):
         raise typer.BadParameter(
-            f"must be a finite angle in (0, 360) degrees, got {v}", param_hint=f"'{opt}'"
+            f"must be a finite angle {entry.range_text()} degrees, got {v}", param_hint=f"'{opt}'"
         )
     return v
 
@@ -322,7 +326,7 @@ def exhaustive(
     "convergence", short_help="4.4: Lemma 2's thresholds (SymPy), Lemmas 1-2 by simulation."
 )
 def convergence(
-    phi: Annotated[float, typer.Option("--phi", help="Rotation angle (deg, in (0, 360)).")] = 137.0,
+    phi: float = field_option("phi", extra="Lemma 2 is undefined at 90, 180 and 270."),
     cases: Annotated[
         int, typer.Option("--cases", help="Random geometries to check (0-5000000).")
     ] = 100_000,
@@ -350,7 +354,6 @@ def convergence(
         write_convergence_outputs,
     )
 
-    _angle("--phi", phi)
     if any(math.isclose(phi, deg, abs_tol=1e-9) for deg in (90.0, 180.0, 270.0)):
         raise typer.BadParameter(
             f"Lemma 2 is undefined at phi = {phi:g}: its thresholds divide by sin(phi) and "
