@@ -56,10 +56,11 @@ def field_option(
     parameter is annotated with :func:`choice_enum`); a choice from a registry is left to
     the field's validator, whose error names the option."""
     entry = field_at(option)
-    text = (help if help is not None else entry.help()) + (f" {extra}" if extra else "")
+    text = help if help is not None else entry.help()
     choices = entry.choices()
     if choices is not None and not entry.fixed_choices():  # a registry's, as it is now
         text += f" Registered: {', '.join(choices)}."
+    text += f" {extra}" if extra else ""
     value = entry.default if default is FIELD_DEFAULT else default
     kwargs: dict[str, Any] = {"help": text, "hidden": hidden}
     if entry.fixed_choices():
