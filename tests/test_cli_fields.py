@@ -24,7 +24,7 @@ ROOT = typer.main.get_command(app)
 NOT_FIELDS = {
     "simulate": {"policy-module", "policy-option", "runs", "seed", "radio", "config", "json"},
     "sweep": {
-        "out", "grid", "preset", "policy", "policy-module", "seeds", "first-seed",
+        "out", "grid", "preset", "policy", "policy-module", "policy-option", "seeds", "first-seed",
         "scheduler", "workers", "seed-block", "progress", "crash-after",
     },
     "tune": {
