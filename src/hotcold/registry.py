@@ -1,14 +1,14 @@
 """The named parts that are not plug-ins: Hot-Cold's variants, trilateration's designs,
-estimators, mobility models, signal-loss rules, radio models and configuration presets.
+estimators, mobility models, signal-loss rules and configuration presets.
 
 Each name maps to the integer code that the compiled stages dispatch on. The typed
 configurations (their ``Literal`` choices), the command line's choices and the sweep grid
 all read these tables, so a part is named here once. This module imports nothing heavy:
 the command line reads it to build its help without loading numba.
 
-Followers and safety rules are plug-ins with registries of their own
-(``hotcold.policies.follower``, ``hotcold.safety_rules``): a new one registers itself, and
-nothing here changes.
+Followers, safety rules and radio models are plug-ins with registries of their own
+(``hotcold.policies.follower``, ``hotcold.safety_rules``, ``hotcold.radio_models``): a new
+one registers itself, and nothing here changes.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ __all__ = [
     "HOTCOLD_VARIANTS",
     "MOBILITY_MODELS",
     "PRESETS",
-    "RADIO_MODELS",
     "SIGNAL_LOSS_RULES",
     "TRILATERATION_DESIGNS",
 ]
@@ -42,8 +41,6 @@ SIGNAL_LOSS_RULES = MappingProxyType({"continue": 0, "stop": 1, "reverse": 2})
 MOBILITY_MODELS = MappingProxyType(
     {"random_waypoint": 0, "random_walk": 1, "static": 2, "scripted": 3}
 )
-#: link budgets (``hotcold.radio``)
-RADIO_MODELS = ("paper", "reference")
 #: when, inside a cycle, the robot takes its reading
 CYCLE_ORDERS = MappingProxyType(
     {

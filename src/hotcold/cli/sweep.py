@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 import typer
 
+from hotcold.cli.field_options import field_option, values_option
 from hotcold.cli.lists import parse_numbers, parse_words, plural
 from hotcold.cli.options import (
     SchedulerOption,
@@ -16,35 +17,30 @@ from hotcold.cli.options import (
     nonempty_path,
     output_file,
 )
-from hotcold.cli.policies import PolicyModuleOption, load_modules
+from hotcold.cli.policies import (
+    PolicyModuleOption,
+    PolicyOptionOption,
+    load_modules,
+    parse_policy_options,
+)
 from hotcold.cli.reproduce import check_scheduler
+from hotcold.experiments.grid import AXES
+from hotcold.fields import field_at
 from hotcold.policies.follower import follower_names
 
 __all__ = ["sweep"]
 
 
+#: the grid keys that set a configuration field -> the field's option: the followers, the
+#: axes (hotcold.experiments.grid.AXES) and the cycles
+_KEYS = {"policy": "policy", **AXES, "cycles": "cycles"}
 #: grid key -> the option that sets it (for messages that name what the user typed)
 _OPTION_OF = {
-    "sws": "--sws",
-    "sigma_db": "--sigma",
-    "robot_speed_kmh": "--robot-speed",
-    "kalman_r": "--kalman-r",
-    "preset": "--preset",
-    "policy": "--policy",
-    "estimator": "--estimator",
-    "radio_model": "--radio-model",
-    "cycles": "--cycles",
+    "preset": "--preset",  # a preset is no configuration field
+    **{key: field_at(option).flag for key, option in _KEYS.items()},
 }
 #: a setting's configuration key -> the grid key that sets it
-_GRID_KEY_OF = {
-    "policy.sws": "sws",
-    "radio.sigma_db": "sigma_db",
-    "robot.speed_kmh": "robot_speed_kmh",
-    "policy.kalman_r": "kalman_r",
-    "policy.estimator": "estimator",
-    "radio.model": "radio_model",
-    "cycles": "cycles",
-}
+_GRID_KEY_OF = {field_at(option).key: key for key, option in _KEYS.items()}
 
 
 def _name(key: str, given: dict[str, Any]) -> str:
@@ -76,7 +72,16 @@ def _grid_keys(spec: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _parse_axis(text: str | None, option: str) -> list | None:
+    """An axis option's values: words for a field of choices, numbers otherwise."""
+    entry = field_at(option)
+    if entry.choices() is not None:
+        return parse_words(text, entry.flag)
+    return parse_numbers(text, entry.flag, integer=entry.kind is int)
+
+
 def sweep(
+    ctx: typer.Context,
     out: Annotated[
         Path,
         typer.Option(
@@ -110,34 +115,20 @@ def sweep(
         ),
     ] = None,
     policy_module: PolicyModuleOption = None,
-    sws: Annotated[
-        str | None,
-        typer.Option(help="Samples window sizes, e.g. 1,2,3 or 1:10 (default: the preset's)."),
-    ] = None,
-    sigma: Annotated[
-        str | None,
-        typer.Option(help="Shadowing σ values [dB], e.g. 0,2,4 or 0:6:2 (default: the preset's)."),
-    ] = None,
-    robot_speed: Annotated[
-        str | None,
-        typer.Option(help="Robot speeds [km/h], a list or range (default: the preset's)."),
-    ] = None,
-    estimator: Annotated[
-        str | None, typer.Option(help="Estimators: mean,median,kalman (default: the preset's).")
-    ] = None,
-    kalman_r: Annotated[
-        str | None,
-        typer.Option(help="Kalman R values [dB²], a list or range (default: the preset's)."),
-    ] = None,
-    radio_model: Annotated[
-        str | None, typer.Option(help="paper,reference (default: the preset's)")
-    ] = None,
+    policy_option: PolicyOptionOption = None,
+    sws: str | None = values_option("sws", extra="default: the preset's"),
+    sigma: str | None = values_option("sigma", extra="default: the preset's"),
+    robot_speed: str | None = values_option("robot-speed", extra="default: the preset's"),
+    estimator: str | None = values_option("estimator", extra="default: the preset's"),
+    kalman_r: str | None = values_option("kalman-r", extra="default: the preset's"),
+    radio_model: str | None = values_option("radio-model", extra="default: the preset's"),
     seeds: Annotated[int, typer.Option(min=1, max=1_000_000, help="Seeds per setting.")] = 5,
     first_seed: Annotated[int, typer.Option(min=0, help="Seeds are first..first+N-1.")] = 1,
-    cycles: Annotated[
-        int | None,
-        typer.Option(min=1, max=100_000_000, help="Cycles per run (default: the preset's, 2000)."),
-    ] = None,
+    cycles: int | None = field_option(
+        "cycles",
+        default=None,
+        extra=f"(default: the preset's, {field_at('cycles').default})",
+    ),
     scheduler: SchedulerOption = None,
     workers: WorkersOption = 2,
     seed_block: Annotated[int, typer.Option(min=1, help="Seeds per task.")] = 10,
@@ -172,16 +163,21 @@ def sweep(
     given = {
         "preset": parse_words(preset, "--preset"),
         "policy": parse_words(policy, "--policy"),
-        "sws": parse_numbers(sws, "--sws", integer=True),
-        "sigma_db": parse_numbers(sigma, "--sigma"),
-        "robot_speed_kmh": parse_numbers(robot_speed, "--robot-speed"),
-        "estimator": parse_words(estimator, "--estimator"),
-        "kalman_r": parse_numbers(kalman_r, "--kalman-r"),
-        "radio_model": parse_words(radio_model, "--radio-model"),
+        **{
+            key: _parse_axis(ctx.params[option.replace("-", "_")], option)
+            for key, option in AXES.items()
+        },
         "cycles": cycles,
     }
     spec.update({k: v for k, v in given.items() if v is not None})
     spec.setdefault("seeds", list(range(first_seed, first_seed + seeds)))
+    own = parse_policy_options(policy_option)  # a follower's options, for every setting
+    if own:
+        over = spec.get("overrides")
+        over = dict(over) if isinstance(over, dict) else {}
+        section = over.get("policy")
+        over["policy"] = {**(section if isinstance(section, dict) else {}), **own}
+        spec["overrides"] = over
     try:
         grid = Grid.model_validate(spec)
     except ValidationError as exc:
@@ -193,6 +189,7 @@ def sweep(
     except ValidationError as exc:
         keys = set(error_keys(exc))
         names = sorted({_name(_GRID_KEY_OF[k], given) for k in keys if k in _GRID_KEY_OF})
+        names += sorted({f"-O {k[7:]}" for k in keys if k[7:] in own and k.startswith("policy.")})
         hint = ", ".join(names) or "grid key 'overrides'"
         raise typer.BadParameter(explain_validation(exc), param_hint=hint) from exc
     except ConfigError as exc:
