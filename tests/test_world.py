@@ -376,3 +376,12 @@ obstacles = [[[10.0, 10.0], [12.0, 10.0], [12.0, 12.0]]]
         ConfigError, match=r"robot.start: \(11.5, 10.5\) lies inside obstacles\[0\]"
     ):
         load_config(path)
+
+
+def test_the_world_package_re_exports_the_whole_compiled_geometry() -> None:
+    import hotcold.world
+    from hotcold.world import geometry
+
+    assert set(hotcold.world._GEOMETRY) == set(geometry.__all__)
+    for name in geometry.__all__:
+        assert getattr(hotcold.world, name) is getattr(geometry, name)

@@ -5,20 +5,7 @@ from typing import Any
 
 from hotcold.world.config import Hall, RobotGeometry, WorldConfig, compile_world
 
-__all__ = [
-    "Hall",
-    "RobotGeometry",
-    "WorldConfig",
-    "clearance",
-    "compile_world",
-    "free_distance",
-    "point_segment_distance",
-    "ray_distance",
-    "sector_distance",
-    "ultrasonic_ranges",
-    "walls_crossed",
-]
-
+#: the compiled geometry, loaded on first use (``hotcold.world.geometry.__all__``)
 _GEOMETRY = (
     "clearance",
     "free_distance",
@@ -28,6 +15,8 @@ _GEOMETRY = (
     "ultrasonic_ranges",
     "walls_crossed",
 )
+
+__all__ = ["Hall", "RobotGeometry", "WorldConfig", "compile_world", *_GEOMETRY]
 
 
 def __getattr__(name: str) -> Any:
