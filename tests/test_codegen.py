@@ -36,17 +36,25 @@ def test_an_edit_to_a_follower_leaves_the_shared_cache_folder_alone(copy: Path) 
 
 
 def test_every_follower_module_is_a_plug_in_and_no_shared_module_imports_one(copy: Path) -> None:
-    modules = {get_follower(n).options.__module__ for n in follower_names()}
-    files = {
-        copy.joinpath(*m.split(".")[1:]).with_suffix(".py")
-        for m in modules
-        if m.startswith("hotcold.")
-    }
+    def files_of(modules: set[str]) -> set[Path]:
+        return {
+            copy.joinpath(*m.split(".")[1:]).with_suffix(".py")
+            for m in modules
+            if m.startswith("hotcold.")
+        }
+
+    # a follower's module is the one of its compiled step
+    files = files_of({get_follower(n).step.py_func.__module__ for n in follower_names()})
     assert len(files) == 7  # hotcold adaptive trilateration static particle gradient optimised
     for f in files:
         assert "\n__hotcold_plugin__ = True" in f.read_text(), f
     shared = set(_jit_cache.compiled_sources(copy))
     assert not shared & files
+    # options kept in a module of their own (Hot-Cold's, read by the help without numba)
+    # are no shared compiled source either: an edit to them re-keys no other follower
+    options = files_of({get_follower(n).options.__module__ for n in follower_names()})
+    assert copy / "policies" / "hotcold_options.py" in options
+    assert not shared & options
     assert copy / "policies" / "core.py" in shared and copy / "sim" / "kernel.py" in shared
 
 

@@ -13,6 +13,10 @@ from hotcold.registry import ESTIMATORS, HOTCOLD_VARIANTS
 
 __all__ = ["EstimatorName", "HotColdConfig", "VariantName"]
 
+#: part of Hot-Cold's follower (``hotcold._jit_cache``): an edit here re-keys Hot-Cold's
+#: generated code only, not the shared cache (which the help's import of it would pull in)
+__hotcold_plugin__ = True
+
 VariantName = Literal[tuple(HOTCOLD_VARIANTS)]  # type: ignore[valid-type]
 EstimatorName = Literal[tuple(ESTIMATORS)]  # type: ignore[valid-type]
 
