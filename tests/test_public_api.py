@@ -125,7 +125,16 @@ def test_the_registry_names_the_choices_everywhere() -> None:
     from hotcold.cli import app
 
     shown = CliRunner().invoke(app, ["simulate", "--help"], terminal_width=200).output
-    assert all(name in shown for name in followers)  # the help lists every follower
+    # the help lists every follower of the package (one registered later in this process, by
+    # another test or a --policy-module, comes after the help was made: "or one that ...")
+    from hotcold.policies.follower import get_follower
+
+    builtin = {
+        n for n in followers if get_follower(n).step.py_func.__module__.startswith("hotcold.")
+    }
+    assert {"hotcold", "trilateration", "static", "adaptive", "gradient"} <= builtin
+    assert all(name in shown for name in builtin), shown
+    assert "or one that --policy-module registers" in shown
     assert {p.value for p in cli_simulate.Radio} == set(registry.PRESETS)
     for name in registry.PRESETS:
         assert isinstance(SimConfig.preset(name), SimConfig)
