@@ -8,7 +8,7 @@ metadata, ``json_schema_extra={"option": "sigma"}``, and its unit the same way
 description, its default, its bounds (``ge``/``gt``/``le``/``lt``) and its choices (a
 ``Literal``, or a registry read through a callable in the field's metadata, such as the
 radio models'). :func:`field_table` collects them; the commands build their options from it
-(``hotcold.cli.fields``), the sweep grid's and ``tune``'s axes are entries of it, and an
+(``hotcold.cli.field_options``), the sweep grid's and ``tune``'s axes are entries of it, and an
 error about a configuration key names the option that set it through it.
 
 This module imports no numba: the command line reads it to build its help.
