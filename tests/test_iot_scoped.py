@@ -74,6 +74,11 @@ def test_an_ingest_token_must_name_its_platforms(node, tmp_path, capsys) -> None
     # a relay token (whose verified_by is kept) is bound the same way
     assert run(["tokens", "create", "node-a", "--db", db, "--scope", "relay"]) == 2
     assert "--thing" in capsys.readouterr().err
+    # a refused request writes nothing: no database appears
+    fresh = tmp_path / "never.db"
+    assert run(["tokens", "create", "node-b", "--db", str(fresh), "--scope", "relay"]) == 2
+    assert "--thing" in capsys.readouterr().err
+    assert not list(tmp_path.glob("never.db*"))
     assert run(["tokens", "create", "node-a", "--db", db, "--scope", "relay",
                 "--thing", "P3"]) == 0  # fmt: skip
     capsys.readouterr()

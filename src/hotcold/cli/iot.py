@@ -303,12 +303,12 @@ def tokens_create(
     """Create a token and print it once (only its hash is stored)."""
     import time
 
-    from hotcold.iot.auth import TokenStore
+    from hotcold.iot.auth import TokenStore, check_token
 
     until = None if expires is None else time.time() + parse_duration(expires, "--expires")
-    token = TokenStore(db).create(
-        name, tuple(scope or ["read"]), things=thing or None, expires=until
-    )
+    scopes, things = tuple(scope or ["read"]), thing or None
+    check_token(name, scopes, things, until)  # a bad request: refused before --db is opened
+    token = TokenStore(db).create(name, scopes, things=things, expires=until)
     typer.echo(token)
 
 

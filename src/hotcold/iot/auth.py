@@ -51,6 +51,7 @@ __all__ = [
     "Principal",
     "TokenInfo",
     "TokenStore",
+    "check_token",
     "require",
 ]
 
@@ -118,6 +119,43 @@ def _digest(token: str) -> bytes:
     return hashlib.sha256(token.encode("utf-8")).digest()
 
 
+def check_token(
+    name: str,
+    scopes: tuple[str, ...] | list[str],
+    things: tuple[str, ...] | list[str] | None = None,
+    expires: float | None = None,
+) -> tuple[tuple[str, ...], tuple[str, ...] | None]:
+    """Check a token's name, scopes, platforms and expiry (:meth:`TokenStore.create`'s
+    arguments) before anything is written; return the scopes and platforms without repeats.
+    A bad one is a ``ConfigError`` naming it."""
+    from hotcold.iot.keys import PLATFORM_ID_RE
+
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        raise ConfigError(
+            f"token name {name!r} is invalid: 1-64 of A-Z a-z 0-9 . _ @ -, "
+            "starting with a letter or digit"
+        )
+    scopes = tuple(dict.fromkeys(scopes))
+    bad = [s for s in scopes if s not in SCOPES]
+    if bad or not scopes:
+        raise ConfigError(f"token scopes {list(scopes)!r} invalid: choose from {SCOPES}")
+    if things is not None:
+        things = tuple(dict.fromkeys(things))
+        wrong = [t for t in things if t != ALL_THINGS and not PLATFORM_ID_RE.fullmatch(t)]
+        if wrong or not things:
+            raise ConfigError(f"--thing {wrong[0] if wrong else ''!r}: not a platform id")
+        if not set(WRITE_SCOPES) & set(scopes):
+            raise ConfigError("--thing: only an ingest or relay token is bound to platforms")
+    elif set(WRITE_SCOPES) & set(scopes) and "admin" not in scopes:
+        raise ConfigError(
+            "an ingest or relay token must name the platforms it may write: --thing ID "
+            "(repeatable), or --thing '*' for any"
+        )
+    if expires is not None and not expires > time.time():
+        raise ConfigError("--expires: the token would be expired already")
+    return scopes, things
+
+
 class TokenStore:
     """The tokens of one node, in the ``tokens`` table of an SQLite file."""
 
@@ -153,31 +191,7 @@ class TokenStore:
 
         ``things``: the platform ids an ``ingest`` token may write (required for one, ``["*"]``
         for any); ``expires``: the Unix time at which the token stops being valid."""
-        from hotcold.iot.keys import PLATFORM_ID_RE
-
-        if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
-            raise ConfigError(
-                f"token name {name!r} is invalid: 1-64 of A-Z a-z 0-9 . _ @ -, "
-                "starting with a letter or digit"
-            )
-        scopes = tuple(dict.fromkeys(scopes))
-        bad = [s for s in scopes if s not in SCOPES]
-        if bad or not scopes:
-            raise ConfigError(f"token scopes {list(scopes)!r} invalid: choose from {SCOPES}")
-        if things is not None:
-            things = tuple(dict.fromkeys(things))
-            wrong = [t for t in things if t != ALL_THINGS and not PLATFORM_ID_RE.fullmatch(t)]
-            if wrong or not things:
-                raise ConfigError(f"--thing {wrong[0] if wrong else ''!r}: not a platform id")
-            if not set(WRITE_SCOPES) & set(scopes):
-                raise ConfigError("--thing: only an ingest or relay token is bound to platforms")
-        elif set(WRITE_SCOPES) & set(scopes) and "admin" not in scopes:
-            raise ConfigError(
-                "an ingest or relay token must name the platforms it may write: --thing ID "
-                "(repeatable), or --thing '*' for any"
-            )
-        if expires is not None and not expires > time.time():
-            raise ConfigError("--expires: the token would be expired already")
+        scopes, things = check_token(name, scopes, things, expires)
         stored_things = (
             None if things is None else ALL_THINGS if ALL_THINGS in things else " ".join(things)
         )
