@@ -1,10 +1,131 @@
-"""Numba's start-up without its BLAS probe (``hotcold._numba_start``): the simulator runs
-without importing ``scipy.linalg``, and compiled linear algebra still works afterwards."""
+"""Numba's start-up, trimmed to loading cached code (``hotcold._numba_start``).
 
+- A process that only loads cached code imports none of numba's compile-time registries and
+  gets bit-identical results to one that loads as numba does.
+- A cached function that hashes (it links against the hash secret's symbols) loads and runs.
+- After such a load, compiling new code still works (the refresh happens then).
+- Every module of the installed numba that registers C symbols is one the shortcut handles.
+- The simulator runs without importing ``scipy.linalg``, and compiled BLAS still works.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
 import subprocess
 import sys
+from pathlib import Path
 
-SCRIPT = """
+import numba
+import pytest
+
+from hotcold import _numba_start
+
+CHECKED = _numba_start._checked_release()
+
+
+def _python(code: str, env: dict | None = None, cwd: Path | None = None) -> str:
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+        env=env,
+        cwd=cwd,
+    ).stdout
+
+
+RUN = """
+import json, sys
+{before}
+from hotcold.sim.config import SimConfig
+from hotcold.sim.engine import simulate
+r = simulate([SimConfig(cycles=300)], [1, 2, 3])
+print(json.dumps({{
+    "kpis": {{k: [float(x) for x in v] for k, v in r.runs.to_dict("list").items()}},
+    "registries": sorted(m for m in ("numba.typed.typeddict", "numba.np.random.generator_methods",
+                                     "numba.np.polynomial.polynomial_functions", "cffi") if m in sys.modules),
+}}))
+"""
+NUMBAS_OWN = "import hotcold._numba_start as s; s._started = True  # numba's own load"
+
+
+@pytest.mark.skipif(not CHECKED, reason=f"numba {numba.__version__} loads as numba does")
+def test_a_cached_load_skips_the_registries_and_changes_no_result():
+    _python(RUN.format(before=""))  # compile, if the cache is cold
+    trimmed = json.loads(_python(RUN.format(before="")))
+    numbas = json.loads(_python(RUN.format(before=NUMBAS_OWN)))
+    assert trimmed["registries"] == []
+    assert numbas["registries"] != []  # numba's own load imports them: the check can fail
+    assert trimmed["kpis"] == numbas["kpis"]
+    assert len(trimmed["kpis"]) > 3
+
+
+HASHING_MODULE = '''
+import numpy as np
+from numba import njit
+
+@njit(cache=True)
+def distinct(a):
+    s = set()
+    for x in a:
+        s.add(x)
+    return len(s), hash("hot-cold")
+'''
+
+CALL = """
+import hotcold.rng  # installs the trimmed cached load
+import sys
+sys.path.insert(0, ".")
+import numpy as np
+import hashmod
+print(*hashmod.distinct(np.array([3, 1, 3, 2, 1])))
+from numba import njit
+
+@njit
+def joined(n):  # compiled after the trimmed load: needs the registries
+    d = dict()
+    for i in range(n):
+        d[i] = str(i)
+    return len(d)
+
+print("compiled", joined(4))
+"""
+
+
+def test_a_cached_function_that_hashes_loads_and_new_code_still_compiles(tmp_path):
+    (tmp_path / "hashmod.py").write_text(HASHING_MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONHASHSEED": "7"}
+    env.pop("HOTCOLD_CACHE_DIR", None)  # the package would point numba at its own folder
+    env["HOTCOLD_CACHE_DIR"] = str(tmp_path / "cache")
+    first = _python(CALL, env=env, cwd=tmp_path).split()
+    assert list((tmp_path / "cache").rglob("*distinct*.nbi")), "the function was not cached"
+    second = _python(CALL, env=env, cwd=tmp_path).split()
+    assert first[0] == second[0] == "3"
+    assert first[1] == second[1]  # the same hash secret: the symbols were registered
+    assert second[-2:] == ["compiled", "4"]
+
+
+def _symbol_modules() -> set[str]:
+    root = Path(numba.__file__).parent
+    found = set()
+    for p in root.rglob("*.py"):
+        rel = p.relative_to(root)
+        if "tests" in rel.parts:
+            continue
+        if re.search(r"\badd_symbol\(", p.read_text(encoding="utf-8", errors="replace")):
+            found.add(".".join(("numba", *rel.with_suffix("").parts)))
+    return found
+
+
+@pytest.mark.skipif(not CHECKED, reason=f"numba {numba.__version__} loads as numba does")
+def test_every_module_of_numba_that_registers_symbols_is_handled():
+    assert _symbol_modules() == set(_numba_start.SYMBOL_MODULES)
+
+
+BLAS = """
 import sys
 import numpy as np
 from hotcold.sim.config import SimConfig
@@ -27,9 +148,7 @@ print("after dot:", "scipy.linalg" in sys.modules)
 
 
 def test_simulator_runs_without_scipy_linalg_and_blas_still_works():
-    out = subprocess.run(
-        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, check=True, timeout=300
-    ).stdout
+    out = _python(BLAS)
     assert "after simulate: False" in out
     assert "blas flag: True" in out  # numba's own answer, restored
     assert "products: (3.0, 3.0)" in out

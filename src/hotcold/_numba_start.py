@@ -1,12 +1,32 @@
-"""Numba's start-up without its BLAS probe.
+"""Numba's start-up, trimmed to what loading cached machine code needs.
 
-When numba loads its first compiled function it imports its array-math registry, which probes
-for BLAS by importing ``scipy.linalg`` (0.1-0.25 s here, a tenth to a quarter of a short
-``hotcold simulate``), only to decide how ``np.correlate`` and ``np.convolve`` compile. No
-compiled code of the package uses BLAS or LAPACK. So the registry is imported once with the
-probe answered "not yet", and numba's answer is then restored: the flag is set to whether
-SciPy is installed, exactly what the probe would have found, and the linear-algebra functions
-load SciPy's BLAS themselves when compiled code first needs them.
+Two costs of numba's start are spent on compiling, and a run that only loads cached code
+skips them:
+
+- **The registry refresh.** Before it loads the first cached function, numba refreshes its
+  typing and target contexts: it imports every implementation registry (its string, array,
+  set, random, typed-container and linear-algebra modules, cffi's C parser) and installs
+  them. That is 0.3-0.4 s of a 1.3 s ``hotcold simulate --runs 1`` here, and loading machine
+  code uses none of it: the registries type and lower code that is being compiled. Of what
+  the refresh does, loading needs only what registers C symbols that compiled code links
+  against: the runtime (NRT) and the hash secret (``numba.cpython.hashing``). Every other
+  ``llvmlite.binding.add_symbol`` in numba runs when numba itself is imported, when the CPU
+  context is made, or in a cached function's own re-initialisers (the threading layer of a
+  ``parallel=True`` function), all of which still run. So a cached load here starts the
+  runtime, imports the hash module, and loads; only when the cache has no entry (the
+  function is about to be compiled) does it refresh first, exactly as numba does.
+  ``SYMBOL_MODULES`` lists the modules of the installed numba that register symbols, and a
+  test checks the list against numba's source, so a numba release that adds one fails that
+  test rather than a run. The shortcut is taken only for the numba releases whose source
+  was checked (``CHECKED_RELEASES``); others load as numba does.
+- **The BLAS probe.** When numba imports its array-math registry it probes for BLAS by
+  importing ``scipy.linalg`` (0.1-0.25 s here), only to decide how ``np.correlate`` and
+  ``np.convolve`` compile. No compiled code of the package uses BLAS or LAPACK. So the
+  registry is imported with the probe answered "not yet", and numba's answer is then
+  restored: the flag is set to whether SciPy is installed, exactly what the probe would have
+  found, and the linear-algebra functions load SciPy's BLAS themselves when compiled code
+  first needs them. This happens before the first cached load, since the environment of a
+  cached function can name that module (numba then imports it to rebuild the environment).
 """
 
 from __future__ import annotations
@@ -14,9 +34,21 @@ from __future__ import annotations
 import importlib.util
 import sys
 
-__all__ = ["defer_blas_probe"]
+__all__ = ["CHECKED_RELEASES", "SYMBOL_MODULES", "defer_blas_probe", "start"]
 
 _PROBED = ("scipy.linalg", "scipy.linalg.cython_blas")
+
+CHECKED_RELEASES = ((0, 68),)  # numba releases whose symbol registrations were read
+# numba's modules that call ``llvmlite.binding.add_symbol``, and when each runs for a load
+SYMBOL_MODULES = {
+    "numba.core.base": "imported with numba",
+    "numba.core.externals": "when the CPU context is made",
+    "numba.core.runtime.nrt": "rtsys.initialize, called before every cached load",
+    "numba.cpython.hashing": "imported before every cached load",
+    "numba.np.ufunc.parallel": "a parallel function's re-initialiser, run by its load",
+}
+
+_started = False
 
 
 def defer_blas_probe() -> None:
@@ -31,3 +63,40 @@ def defer_blas_probe() -> None:
         for name in _PROBED:
             del sys.modules[name]
     arraymath._HAVE_BLAS = importlib.util.find_spec("scipy") is not None
+
+
+def _checked_release() -> bool:
+    import numba
+
+    try:
+        major, minor = (int(p) for p in numba.__version__.split(".")[:2])
+    except ValueError:
+        return False
+    return (major, minor) in CHECKED_RELEASES
+
+
+def start() -> None:
+    """Make numba load cached functions without refreshing its registries (once)."""
+    global _started
+    if _started:
+        return
+    _started = True
+    if not _checked_release():
+        defer_blas_probe()  # numba's own load imports the registries: probe-free, at least
+        return
+    import numba.cpython.hashing  # noqa: F401  # registers the hash secret's symbols
+    from numba.core import caching
+    from numba.core.runtime import rtsys
+
+    numbas_load = caching.Cache.load_overload
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)  # the runtime's symbols (idempotent)
+        defer_blas_probe()  # a cached function's environment may import the array-math module
+        with self._guard_against_spurious_io_errors():
+            data = self._load_overload(sig, target_context)
+        if data is not None:
+            return data
+        return numbas_load(self, sig, target_context)  # refresh, then look again (a race)
+
+    caching.Cache.load_overload = load_overload

@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hotcold._numba_start import defer_blas_probe
+from hotcold import _numba_start
 
 __all__ = [
     "STREAM_FADING",
@@ -52,7 +52,7 @@ __all__ = [
     "uniform",
 ]
 
-defer_blas_probe()  # every compiled stage imports this module first
+_numba_start.start()  # every compiled stage imports this module first
 
 STREAM_MOBILITY = 0
 STREAM_FADING = 1  # antenna a uses stream STREAM_FADING + a
