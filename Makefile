@@ -23,7 +23,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
-	$(BIN)/python -m pytest -q --durations=20
+	$(BIN)/python -m pytest -q --durations=20 -n 2 --dist loadgroup
 
 # the unit tests, without the subprocess, Dask, browser, fuzz, reproduce and slow ones
 # (markers: tests/conftest.py). Measured with a warm compile cache on 2 cores shared with other

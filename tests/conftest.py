@@ -2,7 +2,13 @@
 
 ``make test`` runs everything; ``make test-fast`` runs
 ``pytest -m "not (subprocess or dask or browser or fuzz or reproduce or slow)"``.
-The markers are registered in pyproject.toml. Each heavy test is named once in ``HEAVY``
+The markers are registered in pyproject.toml.
+
+``make test`` runs the suite on two pytest-xdist workers (``--dist loadgroup``), a module at
+a time: each module's tests run in one worker, in order, so its fixtures are made once.
+The tests that serve or discover on loopback (the IoT modules) and those that start a Dask
+cluster share one group, so they never run beside each other (two DNS-SD responders or two
+clusters on one machine are a test's own business, not the suite's). Each heavy test is named once in ``HEAVY``
 below, by the rule of the key:
 
 - ``"test_x.py"``: every test of the module;
@@ -146,3 +152,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             stale.append(key)
     if stale:
         raise pytest.UsageError(f"tests/conftest.py HEAVY names no test function: {stale}")
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
+
+
+NETWORK_GROUP = "loopback-services"  # servers, DNS-SD and Dask clusters: one at a time
+
+
+def _group(item: pytest.Item) -> str:
+    """The pytest-xdist group of a test: its module's, or the loopback services' one."""
+    if item.path.name.startswith("test_iot_") or item.get_closest_marker(DASK) is not None:
+        return NETWORK_GROUP
+    return item.path.name
