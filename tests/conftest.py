@@ -8,8 +8,9 @@ The markers are registered in pyproject.toml.
 a time: each module's tests run in one worker, in order, so its fixtures are made once.
 The tests that serve or discover on loopback (the IoT modules) and those that start a Dask
 cluster share one group, so they never run beside each other (two DNS-SD responders or two
-clusters on one machine are a test's own business, not the suite's). Each heavy test is named once in ``HEAVY``
-below, by the rule of the key:
+clusters on one machine are a test's own business, not the suite's).
+
+Each heavy test is named once in ``HEAVY`` below, by the rule of the key:
 
 - ``"test_x.py"``: every test of the module;
 - ``"test_x.py::test_name"``: every parametrisation of that test function;

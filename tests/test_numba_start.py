@@ -39,14 +39,15 @@ def _python(code: str, env: dict | None = None, cwd: Path | None = None) -> str:
 
 RUN = """
 import json, sys
+REGISTRIES = ("numba.typed.typeddict", "numba.np.random.generator_methods",
+              "numba.np.polynomial.polynomial_functions", "cffi")
 {before}
 from hotcold.sim.config import SimConfig
 from hotcold.sim.engine import simulate
 r = simulate([SimConfig(cycles=300)], [1, 2, 3])
 print(json.dumps({{
     "kpis": {{k: [float(x) for x in v] for k, v in r.runs.to_dict("list").items()}},
-    "registries": sorted(m for m in ("numba.typed.typeddict", "numba.np.random.generator_methods",
-                                     "numba.np.polynomial.polynomial_functions", "cffi") if m in sys.modules),
+    "registries": sorted(m for m in REGISTRIES if m in sys.modules),
 }}))
 """
 NUMBAS_OWN = "import hotcold._numba_start as s; s._started = True  # numba's own load"
@@ -63,7 +64,7 @@ def test_a_cached_load_skips_the_registries_and_changes_no_result():
     assert len(trimmed["kpis"]) > 3
 
 
-HASHING_MODULE = '''
+HASHING_MODULE = """
 import numpy as np
 from numba import njit
 
@@ -73,7 +74,7 @@ def distinct(a):
     for x in a:
         s.add(x)
     return len(s), hash("hot-cold")
-'''
+"""
 
 CALL = """
 import hotcold.rng  # installs the trimmed cached load
