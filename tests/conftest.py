@@ -24,6 +24,9 @@ that starts a process, a Dask cluster or a browser belongs here (or in its modul
 
 from __future__ import annotations
 
+import signal
+import warnings
+
 import pytest
 
 SUBPROCESS = "subprocess"  # starts a Python interpreter, the CLI or a server process
@@ -124,6 +127,40 @@ HEAVY: dict[str, tuple[str, ...]] = {
         SUBPROCESS,
     ),
 }
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # A test run started in the background by a non-interactive shell (`make test &`, a job
+    # runner's script) has SIGINT ignored, and an ignored signal stays ignored in every process
+    # it starts: Python then installs no Ctrl-C handler in the commands the tests interrupt,
+    # and those tests would wait out their timeouts. A handled signal is reset to the default
+    # in a started process, so the run (and each pytest-xdist worker) takes Python's own
+    # handler back.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture(autouse=True)
+def _sigint_left_as_found(request: pytest.FixtureRequest):
+    """Each test finds SIGINT as the run set it: handled, and not blocked. The commands that
+    tests interrupt inherit both (an ignored or a blocked signal stays so in a started
+    process), so a test, or a library it drives, that leaves SIGINT ignored or blocked would
+    make every later Ctrl-C test in the same process wait out its timeout. It is put back,
+    and the test that changed it is named in a warning."""
+    handler = signal.getsignal(signal.SIGINT)
+    yield
+    changed = []
+    if signal.getsignal(signal.SIGINT) is not handler and handler is not None:
+        changed.append(f"handler {signal.getsignal(signal.SIGINT)!r}")
+        signal.signal(signal.SIGINT, handler)
+    if signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []):
+        changed.append("blocked")
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+    if changed:
+        warnings.warn(
+            f"{request.node.nodeid} left SIGINT changed ({', '.join(changed)}): restored",
+            stacklevel=1,
+        )
 
 
 def _keys(item: pytest.Item) -> list[str]:

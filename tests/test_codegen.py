@@ -71,16 +71,19 @@ def test_a_followers_key_covers_the_modules_it_compiles_and_no_other(copy: Path)
     assert "policies/adaptive.py" not in hot and "policies/trilateration.py" not in hot
 
 
-def test_generated_modules_name_only_their_followers_and_are_reused() -> None:
+def test_generated_modules_name_only_their_follower_and_are_reused() -> None:
     hot, tri = get_follower("hotcold"), get_follower("trilateration")
-    one = codegen.kernel_module([hot], {(0, True)})
-    assert codegen.kernel_module([hot], {(0, True)}) is one
+    one = codegen.kernel_module(hot, {True})
+    assert codegen.kernel_module(hot, {True}) is one
     text = Path(one.__file__).read_text()
     assert "loop_function('hotcold', False)" in text and "trilateration" not in text
-    assert "_cycles_0_general" not in text  # only the loop a run needs
-    both = codegen.kernel_module([hot, tri], {(0, True), (1, False)})
+    assert "_cycles_general" not in text  # only the loop a run needs
+    both = codegen.kernel_module(hot, {True, False})
     assert Path(both.__file__).name != Path(one.__file__).name
-    assert "loop_function('trilateration', True)" in Path(both.__file__).read_text()
+    both_text = Path(both.__file__).read_text()
+    assert "loop_function('hotcold', True)" in both_text and "in_open_field" in both_text
+    other = Path(codegen.kernel_module(tri, {True}).__file__).read_text()
+    assert "loop_function('trilateration', False)" in other and "'hotcold'" not in other
     # each follower's loop is a module of its own, shared by every block that uses it
     loop = codegen.loop_module(hot, False)
     assert "registered_step('hotcold')" in Path(loop.__file__).read_text()

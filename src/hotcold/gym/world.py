@@ -21,7 +21,7 @@ from hotcold.gym import kernel as GK
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.safety import pack_safety_state
 from hotcold.sim.config import SimConfig, _merge, explain_validation
-from hotcold.sim.engine import _World
+from hotcold.sim.engine import PackedWorld
 from hotcold.sim.metrics import METRICS_DTYPE
 from hotcold.sim.motion import ROBOT_DTYPE
 
@@ -131,7 +131,7 @@ class EnvWorld:
         self.window = int(window)
         # the engine's own packing of a configuration into its stages' records (one block of
         # one setting), so the environment runs on exactly the records a run of the engine has
-        packed = _World([cfg], [0])
+        packed = PackedWorld([cfg], [0])
         # one-record arrays (the compiled steps read record 0)
         self.radio = packed.radio
         self.safety = packed.safety

@@ -5,12 +5,13 @@ The engine's loop (``hotcold.sim.kernel.run_cycles``) and the controller's batch
 ``follower_step``. For each follower a run uses, this module writes a small module in which
 the loop's text is compiled with ``follower_step`` resolved to that follower's step (and
 ``GENERAL``: the open field's loop or the general one), and numba caches it there
-(:func:`loop_module`); for each set of followers a block runs together, a module of entry
-points (``simulate_block`` / ``simulate_block_serial``) that dispatch each run to its
-follower's loop (:func:`kernel_module`); for the controller, ``step_batch`` per follower
-(:func:`batch_module`). A run thus compiles the followers it uses and no other, each loop
-once whatever the followers beside it, and every follower's step is compiled into its own
-loop (inlined when it asks for it, as Hot-Cold's does).
+(:func:`loop_module`); for a block of the follower's runs (the engine runs each follower's
+configurations in blocks of their own), a module of entry points (``simulate_block`` /
+``simulate_block_serial``) that take each run through the loop its path needs, the open
+field's or the general one (:func:`kernel_module`); for the controller, ``step_batch`` per
+follower (:func:`batch_module`). A run thus compiles the followers it uses and no other,
+each loop once, and every follower's step is compiled into its own loop (inlined when it
+asks for it, as Hot-Cold's does).
 
 A generated module's file name is a hash of its text and of every source it compiles: the
 template modules, each follower's module and whatever package modules those import (the
@@ -115,15 +116,14 @@ def _folder() -> Path:
     return _TMP
 
 
-def _load(kind: str, text: str, specs: list[Follower]) -> types.ModuleType:
+def _load(kind: str, text: str, spec: Follower) -> types.ModuleType:
     h = hashlib.sha256(text.encode())
-    for spec in specs:
-        h.update(spec.name.encode())
-        h.update(source_digest(spec).encode())
-        # the modules the compiled code refers to by name (a script run as __main__ and the
-        # same file loaded by --policy-module are two modules to the cache)
-        h.update(getattr(spec.step, "py_func", spec.step).__module__.encode())
-        h.update(spec.options.__module__.encode())
+    h.update(spec.name.encode())
+    h.update(source_digest(spec).encode())
+    # the modules the compiled code refers to by name (a script run as __main__ and the
+    # same file loaded by --policy-module are two modules to the cache)
+    h.update(getattr(spec.step, "py_func", spec.step).__module__.encode())
+    h.update(spec.options.__module__.encode())
     key = f"{kind}_{h.hexdigest()[:20]}"
     with _LOCK:
         mod = _MODULES.get(key)
@@ -167,17 +167,18 @@ WHAT = {what_repr}
 '''
 
 
-def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.ModuleType:
-    """The engine's entry points for the followers ``specs`` (follower ``i`` is
-    ``settings.follower == i``), compiling the loop of follower ``i`` in the open field
-    (``(i, True)`` in ``paths``: no world, one antenna, no trajectory) and/or in general
-    (``(i, False)``)."""
+def kernel_module(spec: Follower, paths: set[bool]) -> types.ModuleType:
+    """The engine's entry points for a block of the follower ``spec``, compiling its loop in
+    the open field (``True`` in ``paths``: no world, one antenna, no trajectory) and/or in
+    general (``False``)."""
     from hotcold.sim import kernel as K
-    from hotcold.sim.kernel import RUN_FOLLOWERS, SETTING_FOLLOWERS
 
-    # the fixed records, one by one, in the order of run_cycles' arguments
-    fixed = ", ".join(
+    # the records, one by one, in the order of run_cycles' arguments
+    records = ", ".join(
         [
+            f"setting_records[{K.SETTING_FOLLOWER}][c]",
+            f"run_records[{K.RUN_FOLLOWER}][r]",
+            "c, r, k0, nk, targets, fading, ikey, segments",
             f"setting_records[{K.SETTING_SETTINGS}]",
             f"setting_records[{K.SETTING_RADIO}]",
             f"setting_records[{K.SETTING_SAFETY}]",
@@ -189,40 +190,28 @@ def kernel_module(specs: list[Follower], paths: set[tuple[int, bool]]) -> types.
             f"run_records[{K.RUN_SAFETY}]",
             f"run_records[{K.RUN_METRICS}]",
             f"run_records[{K.RUN_TRAJ}]",
+            "aux, no_trace",
         ]
     )
-
-    what = "the simulator for " + ", ".join(s.name for s in specs)
+    what = f"the simulator for {spec.name}"
     lines = [_HEADER.format(what=what, what_repr=repr(what))]
     lines.append("from hotcold.policies.codegen import loop_function")
     lines.append("from hotcold.sim import kernel as _k\n")
-    for i, spec in enumerate(specs):
-        for open_field in (True, False):
-            if (i, open_field) in paths:
-                tag = "open" if open_field else "general"
-                general = not open_field
-                lines.append(f"_cycles_{i}_{tag} = loop_function({spec.name!r}, {general})")
+    for open_field in sorted(paths, reverse=True):
+        tag = "open" if open_field else "general"
+        lines.append(f"_cycles_{tag} = loop_function({spec.name!r}, {not open_field})")
     lines.append("\n\n@njit(nogil=True, error_model='numpy')")
     lines.append(f"def _advance_run({_KERNEL_ARGS}):")
-    lines.append("    setting = setting_records[_k.SETTING_SETTINGS][c]")
-    lines.append("    open_field = _k.in_open_field(setting, run_records[_k.RUN_TRAJ_ROWS][r])")
-    lines.append("    f = setting.follower")
-    first = True
-    for i in range(len(specs)):
-        for open_field in (True, False):
-            if (i, open_field) not in paths:
-                continue
-            tag = "open" if open_field else "general"
-            cond = f"f == {i} and {'' if open_field else 'not '}open_field"
-            lines.append(f"    {'if' if first else 'elif'} {cond}:")
-            lines.append(
-                # literal positions: a tuple of records of several types is indexed by
-                # constants only
-                f"        _cycles_{i}_{tag}(setting_records[{SETTING_FOLLOWERS + i}][c], "
-                f"run_records[{RUN_FOLLOWERS + i}][r], c, r, k0, nk, targets, fading, "
-                f"ikey, segments, {fixed}, aux, no_trace)"
-            )
-            first = False
+    # literal positions: a tuple of records of several types is indexed by constants only
+    if len(paths) == 1:
+        tag = "open" if next(iter(paths)) else "general"
+        lines.append(f"    _cycles_{tag}({records})")
+    else:
+        lines.append("    setting = setting_records[_k.SETTING_SETTINGS][c]")
+        lines.append("    if _k.in_open_field(setting, run_records[_k.RUN_TRAJ_ROWS][r]):")
+        lines.append(f"        _cycles_open({records})")
+        lines.append("    else:")
+        lines.append(f"        _cycles_general({records})")
     lines.append(
         "\n\n_seed = njit(nogil=True, error_model='numpy')("
         "bind(_k.simulate_seed, advance_run=_advance_run))"
@@ -245,7 +234,7 @@ def simulate_block_serial({_BLOCK_ARGS}):
         _seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)
 """
     )
-    return _load("kernel", "\n".join(lines) + "\n", specs)
+    return _load("kernel", "\n".join(lines) + "\n", spec)
 
 
 def loop_module(spec: Follower, general: bool) -> types.ModuleType:
@@ -268,7 +257,7 @@ def loop_module(spec: Follower, general: bool) -> types.ModuleType:
         + template
     )
     tag = "general" if general else "open"
-    return _load(f"loop_{spec.name}_{tag}", text, [spec])
+    return _load(f"loop_{spec.name}_{tag}", text, spec)
 
 
 def loop_function(name: str, general: bool) -> Any:
@@ -289,4 +278,4 @@ def batch_module(spec: Follower) -> types.ModuleType:
         + f"def step_batch({_BATCH_ARGS}):\n"
         + f"    _batch({_BATCH_ARGS})\n"
     )
-    return _load("batch", text, [spec])
+    return _load("batch", text, spec)

@@ -13,8 +13,8 @@ follower run together: the target positions and fading draws of each seed are pr
 (``hotcold.sim.kernel``). Each follower runs apart from the others, through entry points
 compiled for it alone (``hotcold.policies.codegen``): a run of Hot-Cold beside any other
 followers reuses the entry points every Hot-Cold run uses, instead of compiling a set of
-its own for each combination of followers (each costs about 10 s of compilation); a
-block of several followers prepares its seeds' paths and draws once per follower.
+its own for each combination of followers (each costs about 10 s of compilation); a batch
+of several followers thus prepares its seeds' paths and draws once per follower.
 
 Memory is bounded whatever the batch: seeds are processed in blocks of at most
 ``block_runs`` runs (4096), and each thread prepares a seed's target path and fading draws
@@ -62,6 +62,7 @@ from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
 __all__ = [
     "KPI_COLUMNS",
     "RUN_COLUMNS",
+    "PackedWorld",
     "SimResult",
     "pack_drive",
     "prepare",
@@ -249,7 +250,7 @@ def _blocks(configs: list[SimConfig], seed_arr: np.ndarray, block_runs: int):
     for i, cfg in enumerate(configs):
         groups.setdefault(_block_key(cfg), []).append(i)
     for members in groups.values():
-        world = _World([configs[i] for i in members], members)
+        world = PackedWorld([configs[i] for i in members], members)
         buf_bytes = 8 * max(configs[i].policy.buffer_size() for i in members)
         runs_cap = max(1, min(block_runs, BLOCK_BUFFER_BYTES // buf_bytes))
         nb = max(1, runs_cap // len(members))
@@ -278,29 +279,21 @@ def pack_drive(cfg: SimConfig) -> np.ndarray:
     return rec
 
 
-class _World:
-    """The configurations of one world, packed once into their stages' records."""
+class PackedWorld:
+    """The configurations of one block (a world and a follower, :func:`_block_key`), packed
+    once into their stages' records: what the engine's entry points read, and what the
+    Gymnasium environment steps on (``hotcold.gym.world``)."""
 
     def __init__(self, cfgs: list[SimConfig], indices: list[int]) -> None:
         self.world = cfgs[0]
         self.indices = np.asarray(indices, dtype=np.int64)
         n = len(cfgs)
         self.radio = np.empty(n, dtype=RADIO_DTYPE)
-        # the followers of these configurations, each with a parameter record per setting
-        # (the rows of the settings of other followers stay zero)
-        self.followers = []
-        for cfg in cfgs:
-            spec = cfg.policy.spec()
-            if all(f is not spec for f in self.followers):
-                self.followers.append(spec)
-        # in a fixed order: the same followers in another order use the same entry points
-        self.followers.sort(key=lambda f: f.name)
-        self.follower_index = [
-            next(i for i, f in enumerate(self.followers) if f is cfg.policy.spec()) for cfg in cfgs
-        ]
-        self.policy: list[np.ndarray] = [
-            np.zeros(n, dtype=spec.params_dtype()) for spec in self.followers
-        ]
+        # the block's follower, with a parameter record per setting
+        self.follower = cfgs[0].policy.spec()
+        if any(cfg.policy.spec() is not self.follower for cfg in cfgs):
+            raise ValueError("a block's configurations share one follower (see _block_key)")
+        self.policy = np.zeros(n, dtype=self.follower.params_dtype())
         self.drive = np.zeros(n, dtype=DRIVE_DTYPE)
         self.safety = np.zeros(n, dtype=SAFETY_DTYPE)
         self.metrics = np.zeros(n, dtype=METRICS_PARAMS_DTYPE)
@@ -326,7 +319,7 @@ class _World:
                 link = cfg.radio.link_budget()
                 known = radios[cfg.radio] = (link, pack_radio(cfg.radio, link), link.range_m)
             link, self.radio[c], range_m = known
-            self.policy[self.follower_index[c]][c] = pack_policy(cfg.policy, link)
+            self.policy[c] = pack_policy(cfg.policy, link)
             self.drive[c] = pack_drive(cfg)
             self.safety[c] = pack_safety(cfg.robot.safety)
             self.metrics[c] = (
@@ -345,7 +338,6 @@ class _World:
         self.settings["antennas"] = [a for a, _ in layout]
         self.settings["antenna_spacing_m"] = [s for _, s in layout]
         self.settings["world"] = self.in_world
-        self.settings["follower"] = self.follower_index
         self.antennas = int(self.settings["antennas"].max())
 
     def _traj_rows(
@@ -372,23 +364,21 @@ class _World:
         traj_rows, _ = self._traj_rows(seeds, wanted)
         paths = self._paths(traj_rows, seeds.shape[0])
         return (
-            tuple(f.name for f in self.followers),
+            self.follower.name,
             tuple(sorted(paths)),
             self._parallel(seeds.shape[0]),
         )
 
-    def _paths(self, traj_rows: np.ndarray, ns: int) -> set[tuple[int, bool]]:
-        """The loops the block's runs take: ``(follower index, open field)`` pairs, by the
-        kernel's own rule (``hotcold.sim.kernel.in_open_field``)."""
+    def _paths(self, traj_rows: np.ndarray, ns: int) -> set[bool]:
+        """The loops the block's runs take (``True``: the open field's), by the kernel's own
+        rule (``hotcold.sim.kernel.in_open_field``, run here as Python)."""
+        rule = K.in_open_field.py_func
+        settings = self.settings.view(np.recarray)
         paths = set()
-        for c, i in enumerate(self.follower_index):
-            setting = self.settings[c]
-            open_ok = setting["world"] == 0 and setting["antennas"] == 1
+        for c in range(settings.shape[0]):
             rows = traj_rows[c * ns : (c + 1) * ns]
-            if open_ok and (rows < 0).any():
-                paths.add((i, True))
-            if not open_ok or (rows >= 0).any():
-                paths.add((i, False))
+            for row in np.unique(np.minimum(rows, 0)).tolist():  # -1: no trajectory, 0: one
+                paths.add(bool(rule(settings[c], row)))
         return paths
 
     def run(
@@ -422,18 +412,15 @@ class _World:
         stage = pack_safety_state(n)
         policy_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_POLICY, policy_keys)
-        states = []
-        for spec in self.followers:  # a state record per run for each follower of the block
-            state = np.zeros(n, dtype=state_dtype(spec))
-            state["rng_key"] = np.tile(policy_keys, nc)
-            states.append(state)
+        state = np.zeros(n, dtype=state_dtype(self.follower))  # the follower's, per run
+        state["rng_key"] = np.tile(policy_keys, nc)
         buf = np.zeros((n, self.buf_size))
         metrics = np.zeros(n, dtype=METRICS_DTYPE)
         if chunk_cycles is None:
             chunk_cycles = DEFAULT_CHUNK_CYCLES
         chunk = min(chunk_cycles, w.cycles)
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
-        kernel = kernel_module(self.followers, self._paths(traj_rows, ns))
+        kernel = kernel_module(self.follower, self._paths(traj_rows, ns))
         block = kernel.simulate_block if self._parallel(ns) else kernel.simulate_block_serial
         # segments of at most SEGMENT_WORK Hot-Cold-equivalent robot-cycles: Ctrl-C is
         # honoured between them
@@ -444,17 +431,16 @@ class _World:
             segment = segment // chunk * chunk
         world = (self.mobility, self.script, self.segments)
         seed_records = (mobility_keys, fading_keys, interference_keys, target_state)
-        # flat tuples (kernel.SETTING_*, kernel.RUN_*): the fixed records, then the block's
-        # followers' parameter and state arrays
+        # flat tuples, in the order of kernel.SETTING_* and kernel.RUN_*
         setting_records = (
             self.settings,
             self.radio,
             self.safety,
             self.drive,
             self.metrics,
-            *self.policy,
+            self.policy,
         )
-        run_records = (traj_rows, buf, robot, stage, metrics, traj, *states)
+        run_records = (traj_rows, buf, robot, stage, metrics, traj, state)
         if compile_only:  # no cycle: the call compiles the entry point for these types
             block(0, 0, chunk, world, seed_records, setting_records, run_records)
             return {}, {}

@@ -76,7 +76,6 @@ SETTING_DTYPE = np.dtype(
         ("antennas", np.int64),  # readings per broadcast: 1, or 3 (trilateration three_probe)
         ("antenna_spacing_m", np.float64),  # three antennas: distance between them
         ("world", np.int64),  # 1: drive_world among the segments (0: the open field's drive)
-        ("follower", np.int64),  # index of the setting's follower in the generated kernel
     ]
 )
 TRAJ_FIELDS = (
@@ -110,14 +109,19 @@ TRAJ_FIELDS = (
 ) = range(len(TRAJ_FIELDS))
 
 
-#: the records of ``setting_records`` (one entry per setting), by position: then one
-#: parameter array per follower of the block (``SETTING_FOLLOWERS + i``: follower ``i``). A
-#: flat tuple: numba's parallel loop does not take a tuple of arrays nested in its arguments
-SETTING_SETTINGS, SETTING_RADIO, SETTING_SAFETY, SETTING_DRIVE, SETTING_METRICS = range(5)
-SETTING_FOLLOWERS = 5
-#: the records of ``run_records`` (one entry per run): then one state array per follower
-RUN_TRAJ_ROWS, RUN_BUF, RUN_ROBOT, RUN_SAFETY, RUN_METRICS, RUN_TRAJ = range(6)
-RUN_FOLLOWERS = 6
+#: the records of ``setting_records`` (one entry per setting), by position, the block's
+#: follower's parameters last. A flat tuple: numba's parallel loop does not take a tuple of
+#: arrays nested in its arguments
+(
+    SETTING_SETTINGS,
+    SETTING_RADIO,
+    SETTING_SAFETY,
+    SETTING_DRIVE,
+    SETTING_METRICS,
+    SETTING_FOLLOWER,
+) = range(6)
+#: the records of ``run_records`` (one entry per run), the follower's state last
+RUN_TRAJ_ROWS, RUN_BUF, RUN_ROBOT, RUN_SAFETY, RUN_METRICS, RUN_TRAJ, RUN_FOLLOWER = range(7)
 
 #: bound by ``hotcold.policies.codegen``: False in the loop of the runs in the open field,
 #: True in the general one (a constant of each compiled copy)
