@@ -98,9 +98,8 @@ print("compiled", joined(4))
 
 def test_a_cached_function_that_hashes_loads_and_new_code_still_compiles(tmp_path):
     (tmp_path / "hashmod.py").write_text(HASHING_MODULE)
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONHASHSEED": "7"}
-    env.pop("HOTCOLD_CACHE_DIR", None)  # the package would point numba at its own folder
-    env["HOTCOLD_CACHE_DIR"] = str(tmp_path / "cache")
+    # a cache of the test's own (the package points numba at a folder under it)
+    env = {**os.environ, "HOTCOLD_CACHE_DIR": str(tmp_path / "cache"), "PYTHONHASHSEED": "7"}
     first = _python(CALL, env=env, cwd=tmp_path).split()
     assert list((tmp_path / "cache").rglob("*distinct*.nbi")), "the function was not cached"
     second = _python(CALL, env=env, cwd=tmp_path).split()

@@ -377,8 +377,10 @@ class PackedWorld:
         paths = set()
         for c in range(settings.shape[0]):
             rows = traj_rows[c * ns : (c + 1) * ns]
-            for row in np.unique(np.minimum(rows, 0)).tolist():  # -1: no trajectory, 0: one
-                paths.add(bool(rule(settings[c], row)))
+            if (rows < 0).any():  # runs without a trajectory
+                paths.add(bool(rule(settings[c], -1)))
+            if (rows >= 0).any():  # runs with one
+                paths.add(bool(rule(settings[c], 0)))
         return paths
 
     def run(
