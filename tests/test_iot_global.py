@@ -407,7 +407,13 @@ def test_the_client_exports_what_the_node_stored_as_csv_and_parquet(
     # a full disk (issue 18, item 7): one line, the earlier export intact, no temporary file
     import errno
 
-    before = {p.name: p.read_bytes() for p in d.tmp.iterdir() if p.is_file()}
+    def listing() -> dict[str, bytes]:
+        """The folder's files, less the live node's database (it checkpoints as it likes)."""
+        files = [p for p in d.tmp.iterdir() if p.is_file() and ".db" not in p.name]
+        return {p.name: p.read_bytes() for p in files}
+
+    before = listing()
+    assert {"p1.csv", "p1.parquet"} <= before.keys()
 
     def no_space(*args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
@@ -423,4 +429,4 @@ def test_the_client_exports_what_the_node_stored_as_csv_and_parquet(
     monkeypatch.setattr(pd.DataFrame, "to_parquet", half_written)
     assert run([*base, "--format", "parquet", "--out", str(pq)]) == 2
     assert capsys.readouterr().err == f"hotcold: error: no space left on {pq}\n"
-    assert {p.name: p.read_bytes() for p in d.tmp.iterdir() if p.is_file()} == before
+    assert listing() == before
