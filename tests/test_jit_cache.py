@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import hotcold
-from hotcold._jit_cache import compiled_sources, memo_digest, sources_digest
+from hotcold._jit_cache import (
+    closure_digest,
+    compiled_sources,
+    dependency_closure,
+    memo_digest,
+    sources_digest,
+)
 
 PACKAGE = Path(hotcold.__file__).parent
 
@@ -53,6 +60,43 @@ def test_the_remembered_key_follows_every_edit(tmp_path: Path) -> None:
     assert memo_digest(base, root) == sources_digest(root)
     memo.write_text('{"stats": [], "digest": "stale"}')
     assert memo_digest(base, root) == sources_digest(root)
+
+
+def test_a_followers_remembered_digest_follows_every_edit_of_its_sources(tmp_path: Path) -> None:
+    """A follower's sources (its own file outside the package and the package modules it
+    imports): the remembered digest equals one computed from scratch after every edit."""
+    root = tmp_path / "hotcold"
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    base = tmp_path / "cache"
+    base.mkdir()
+    mine = tmp_path / "my_follower.py"
+    mine.write_text("from hotcold.policies.decision import HOT\n")
+
+    def plain() -> str:  # the digest computed from scratch, as the test reads it
+        h = hashlib.sha256()
+        for f in sorted(dependency_closure([mine], root)):
+            h.update(str(f).encode())
+            h.update(f.read_bytes())
+        return h.hexdigest()[:16]
+
+    assert root / "policies" / "decision.py" in dependency_closure([mine], root)
+    first = closure_digest({mine}, root, base)
+    assert first == plain() and len(list(base.glob("closures-*.json"))) == 1
+    assert closure_digest([mine], root, base) == first  # remembered
+    mine.write_text(mine.read_text() + "# edited\n")  # the follower's own file
+    second = closure_digest([mine], root, base)
+    assert second == plain() != first
+    dec = root / "policies" / "decision.py"  # a package module it imports
+    dec.write_text(dec.read_text() + "\n# edited\n")
+    third = closure_digest([mine], root, base)
+    assert third == plain() != second
+    cli = root / "cli" / "simulate.py"  # a module outside its sources
+    cli.write_text(cli.read_text() + "\n# edited\n")
+    assert closure_digest([mine], root, base) == third
+    memo = next(base.glob("closures-*.json"))
+    for damaged in ("{not json", '{"stats": [], "closures": {"x": 1}}', "[1, 2]"):
+        memo.write_text(damaged)
+        assert closure_digest([mine], root, base) == third  # recomputed, never trusted
 
 
 def test_numba_is_pointed_at_the_keyed_folder(tmp_path: Path) -> None:

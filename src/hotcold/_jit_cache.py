@@ -19,7 +19,8 @@ The chosen parent is exported as ``$HOTCOLD_CACHE_DIR``, so that child processes
 inherit the ``NUMBA_CACHE_DIR`` set here, use the same folder.
 This runs at ``import hotcold`` and does not import numba. The digest is remembered beside
 the modules' modification times and sizes (``sources-*.json`` in the cache folder's parent),
-so a start reads the modules only after one of them changed.
+so a start reads the modules only after one of them changed; so are the followers' digests
+(``closures-*.json``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import time
 from pathlib import Path
 
 __all__ = [
+    "closure_digest",
     "compiled_sources",
     "configure",
     "dependency_closure",
@@ -106,6 +108,54 @@ def compiled_sources(root: Path = _PACKAGE) -> list[Path]:
     return sorted(seen)
 
 
+def closure_digest(
+    files: set[Path] | list[Path], root: Path = _PACKAGE, base: Path | None = None
+) -> str:
+    """A short hash of :func:`dependency_closure` of ``files`` (their paths and contents).
+
+    Remembered, as :func:`memo_digest` is, in ``base`` (default: the cache folder's parent;
+    none without a writable cache) beside the modification times and sizes of the package's
+    modules and of ``files``: the modules are read again only after one of them changed."""
+    files = sorted(Path(f).resolve() for f in files)
+    key = "\n".join(map(str, files))
+    if base is None and _FOLDER is not None:
+        base = _FOLDER.parent
+    memo = None if base is None else base / (
+        f"closures-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}.json"
+    )
+    stats = _stats(root)
+    try:
+        own = [[str(f), f.stat().st_mtime_ns, f.stat().st_size] for f in files]
+    except OSError:
+        own = None
+    saved: dict = {}
+    if memo is not None and own is not None:
+        try:
+            saved = json.loads(memo.read_text())
+            if saved.get("stats") != stats:
+                saved = {}
+            entry = saved.get("closures", {}).get(key)
+            if entry is not None and entry[0] == own:
+                return entry[1]
+        except (OSError, ValueError, TypeError, AttributeError, IndexError):
+            saved = {}
+    h = hashlib.sha256()
+    for f in dependency_closure(files, root):
+        h.update(str(f).encode())
+        h.update(f.read_bytes())
+    digest = h.hexdigest()[:16]
+    if memo is not None and own is not None:
+        closures = saved.get("closures", {}) if isinstance(saved.get("closures"), dict) else {}
+        closures[key] = [own, digest]
+        tmp = memo.with_suffix(f".{os.getpid()}.tmp")
+        try:
+            tmp.write_text(json.dumps({"stats": stats, "closures": closures}))
+            os.replace(tmp, memo)
+        except OSError:
+            pass  # a read-only cache: the digest is computed again next time
+    return digest
+
+
 def sources_digest(root: Path = _PACKAGE) -> str:
     """A short hash of :func:`compiled_sources` (their paths and contents)."""
     h = hashlib.sha256()
@@ -119,7 +169,8 @@ def _prune(keep: Path) -> None:
     """Remove the caches of sources not used for ``STALE_DAYS`` days. Caches of other
     checkouts in use (a second work tree, a CI clone) are kept: each run touches its own."""
     cutoff = time.time() - STALE_DAYS * 86400
-    for old in keep.parent.glob("sources-*.json"):  # digests remembered for old checkouts
+    remembered = [*keep.parent.glob("sources-*.json"), *keep.parent.glob("closures-*.json")]
+    for old in remembered:  # digests remembered for old checkouts
         try:
             if old.stat().st_mtime < cutoff:
                 old.unlink()

@@ -89,14 +89,10 @@ def _module_file(obj: Any) -> Path | None:
 def source_digest(spec: Follower) -> str:
     """A hash of the sources a follower's compiled code depends on: the files of its step
     and of its options, and every package module they import (transitively)."""
-    from hotcold._jit_cache import dependency_closure
+    from hotcold._jit_cache import closure_digest
 
     files = {f for f in (_module_file(spec.step), _module_file(spec.options)) if f is not None}
-    h = hashlib.sha256()
-    for f in sorted(dependency_closure(files)):
-        h.update(str(f).encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return closure_digest(files)
 
 
 def _folder() -> Path:

@@ -35,6 +35,7 @@ followers.
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -302,7 +303,9 @@ def register_follower(spec: Follower, *, replace: bool = False) -> Follower:
     return spec
 
 
+@functools.cache
 def _entry_points() -> dict[str, metadata.EntryPoint]:
+    # read once a process: each reading scans every installed distribution's metadata
     return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
 
 
