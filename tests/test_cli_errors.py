@@ -288,6 +288,10 @@ def test_runs_at_the_advertised_maximum_stay_within_the_memory_bound(tmp_path: P
     assert peak_kib < 500 * 1024, res.stderr[-2000:]
 
 
+#: how long a command may take to show that it is working (a first compilation included)
+READY_WITHIN_S = 400
+
+
 def interrupt(
     args: list[str],
     cwd: Path,
@@ -322,7 +326,7 @@ def interrupt(
     reader = threading.Thread(target=read)
     reader.start()
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 240:
+    while time.monotonic() - t0 < READY_WITHIN_S:
         text = b"".join(seen).decode(errors="replace")
         # the command line has loaded (it handles SIGTERM) and its output says it is working
         started = catches(proc.pid, signal.SIGTERM) and re.search(ready, text)
@@ -330,6 +334,11 @@ def interrupt(
             break
         assert proc.poll() is None, f"finished before it could be interrupted: {text}"
         time.sleep(0.05)
+    else:  # never signal a command that has not shown it is working: the test would prove nothing
+        proc.kill()
+        proc.wait()
+        reader.join(timeout=10)
+        pytest.fail(f"{args[0]} did not show {ready!r} within {READY_WITHIN_S} s: {text[-2000:]}")
     if group:
         os.killpg(proc.pid, sig)
     else:
@@ -431,15 +440,21 @@ def test_ctrl_c_stops_reproduce(tmp_path: Path, sig: int, status: int) -> None:
     assert "again to resume" in err and "Traceback" not in err
 
 
+@pytest.mark.timeout(2 * READY_WITHIN_S + 120)
 def test_sigterm_stops_tune_and_compare_as_ctrl_c_does(tmp_path: Path) -> None:
     """The two remaining long commands, stopped by a process manager once they compute: the
     same one-line message as Ctrl-C (what was kept, how to go on), exit 143."""
-    tune = ["tune", "--out", str(tmp_path / "t.csv"), "--sigma", "0,2,4,6", "--seeds", "400"]
-    tune += ["--cycles", "20000", "--workers", "0"]
-    compare = ["compare", "--out", str(tmp_path / "c"), "--seeds", "200", "--workers", "0"]
+    # tune in this process says nothing until a condition is tuned, then one line each: the
+    # signal comes 1.5 s after the first of seven (each takes seconds on any machine)
+    tune = ["tune", "--out", str(tmp_path / "t.csv"), "--sigma", "0,1,2,3,4,5,6"]
+    tune += ["--seeds", "200", "--cycles", "20000", "--workers", "0"]
+    tuned = r"(?m)^σ \d+ dB, robot"
+    # compare compiles every follower, then its progress bar counts runs
+    compare = ["compare", "--out", str(tmp_path / "c"), "--seeds", "400", "--workers", "0"]
     compare += ["--no-costs"]
-    for args in (tune, compare):
-        status, elapsed, err = interrupt(args, tmp_path, ready=r"\| *[1-9]\d*/\d+ \[", sig=15)
+    counted = r"\| *[1-9]\d*/\d+ \["
+    for args, ready in ((tune, tuned), (compare, counted)):
+        status, elapsed, err = interrupt(args, tmp_path, ready=ready, sig=15)
         assert status == 143 and elapsed < 2.0, (args[0], status, elapsed, err[-2000:])
         assert "hotcold: interrupted by SIGTERM" in err and "again" in err, err[-2000:]
         assert "Traceback" not in err and "UserWarning" not in err
