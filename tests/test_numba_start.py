@@ -39,8 +39,10 @@ def _python(code: str, env: dict | None = None, cwd: Path | None = None) -> str:
 
 RUN = """
 import json, sys
+# (numba.np.arraymath too: no cached environment of the simulator's names it, and it is
+# imported only when something needs it)
 REGISTRIES = ("numba.typed.typeddict", "numba.np.random.generator_methods",
-              "numba.np.polynomial.polynomial_functions", "cffi")
+              "numba.np.polynomial.polynomial_functions", "cffi", "numba.np.arraymath")
 {before}
 from hotcold.sim.config import SimConfig
 from hotcold.sim.engine import simulate

@@ -25,12 +25,16 @@ skips them:
   registry is imported with the probe answered "not yet", and numba's answer is then
   restored: the flag is set to whether SciPy is installed, exactly what the probe would have
   found, and the linear-algebra functions load SciPy's BLAS themselves when compiled code
-  first needs them. This happens before the first cached load, since the environment of a
-  cached function can name that module (numba then imports it to rebuild the environment).
+  first needs them. An import hook does this whenever the module is imported: when a
+  cached function's environment names it (numba imports it to rebuild the environment),
+  when numba refreshes its registries before a compilation, or when a user imports it. A
+  run that loads only cached code whose environments do not name it never imports it.
 """
 
 from __future__ import annotations
 
+import importlib.abc
+import importlib.machinery
 import importlib.util
 import sys
 
@@ -51,18 +55,55 @@ SYMBOL_MODULES = {
 _started = False
 
 
-def defer_blas_probe() -> None:
-    """Import numba's array-math registry without importing ``scipy.linalg``."""
-    if "numba.np.arraymath" in sys.modules or any(m in sys.modules for m in _PROBED):
-        return  # already loaded, or SciPy's BLAS is loaded anyway: nothing to save
-    for name in _PROBED:
-        sys.modules[name] = None  # type: ignore[assignment]  # import raises ImportError
-    try:
-        import numba.np.arraymath as arraymath
-    finally:
+_ARRAYMATH = "numba.np.arraymath"
+
+
+class _ProbeDeferringLoader(importlib.abc.Loader):
+    """Runs numba's array-math module with the BLAS probe answered "not yet" (the probe's
+    modules made unimportable while it runs), then gives the flag numba's own answer."""
+
+    def __init__(self, loader: importlib.abc.Loader) -> None:
+        self._loader = loader
+
+    def create_module(self, spec):  # noqa: ANN001, ANN201 - the import system's protocol
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module) -> None:  # noqa: ANN001
+        module.__loader__ = module.__spec__.loader = self._loader  # as a plain import has it
+        if any(m in sys.modules for m in _PROBED):  # SciPy's BLAS is loaded anyway
+            self._loader.exec_module(module)
+            return
         for name in _PROBED:
-            del sys.modules[name]
-    arraymath._HAVE_BLAS = importlib.util.find_spec("scipy") is not None
+            sys.modules[name] = None  # type: ignore[assignment]  # import raises ImportError
+        try:
+            self._loader.exec_module(module)
+        finally:
+            for name in _PROBED:
+                del sys.modules[name]
+        module._HAVE_BLAS = importlib.util.find_spec("scipy") is not None
+
+
+class _DeferBlasProbe(importlib.abc.MetaPathFinder):
+    """Finds numba's array-math module, whoever imports it, with a loader that defers the
+    probe: a cached function's environment that names it, numba's registry refresh before
+    a compilation, or a user's import."""
+
+    def find_spec(self, name, path=None, target=None):  # noqa: ANN001, ANN201
+        if name != _ARRAYMATH:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path, target)
+        if spec is None or spec.loader is None:
+            return None
+        spec.loader = _ProbeDeferringLoader(spec.loader)
+        return spec
+
+
+def defer_blas_probe() -> None:
+    """From now on, numba's array-math module is imported without importing ``scipy.linalg``
+    (whenever something imports it: nothing is imported here)."""
+    if _ARRAYMATH in sys.modules or any(isinstance(f, _DeferBlasProbe) for f in sys.meta_path):
+        return
+    sys.meta_path.insert(0, _DeferBlasProbe())
 
 
 def _checked_release() -> bool:
@@ -81,8 +122,8 @@ def start() -> None:
     if _started:
         return
     _started = True
+    defer_blas_probe()  # whoever imports the array-math module (numba's own load included)
     if not _checked_release():
-        defer_blas_probe()  # numba's own load imports the registries: probe-free, at least
         return
     import numba.cpython.hashing  # noqa: F401  # registers the hash secret's symbols
     from numba.core import caching
@@ -92,7 +133,6 @@ def start() -> None:
 
     def load_overload(self, sig, target_context):
         rtsys.initialize(target_context)  # the runtime's symbols (idempotent)
-        defer_blas_probe()  # a cached function's environment may import the array-math module
         with self._guard_against_spurious_io_errors():
             data = self._load_overload(sig, target_context)
         if data is not None:

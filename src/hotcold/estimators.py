@@ -76,12 +76,42 @@ def estimator_add(params, state, window: np.ndarray, count: int, reading: float)
             state.kf_p = p
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _order_statistic(values: np.ndarray, n: int, k: int) -> float:
+    """The ``k``-th smallest (from 0) of ``values[:n]``, read in place: the value with fewer
+    than ``k + 1`` values below it and at least ``k + 1`` at or below it."""
+    for i in range(n):
+        v = values[i]
+        below = 0
+        equal = 0
+        for j in range(n):
+            if values[j] < v:
+                below += 1
+            elif values[j] == v:
+                equal += 1
+        if below <= k < below + equal:
+            return v
+    return np.nan  # only when a NaN is among the values (never a reading)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def window_median(values: np.ndarray, n: int) -> float:
+    """``np.median(values[:n])`` for finite values, bit for bit: the middle value, or the
+    half-sum of the two middle ones (numba's ``np.median`` compiles its quickselect into
+    every loop that names it, 1.8 s of Hot-Cold's 12 s cold compile, and makes every cached
+    load import its array-math module; a window is short, so counting ranks is as quick)."""
+    half = n >> 1
+    if n & 1:
+        return _order_statistic(values, n, half)
+    return (_order_statistic(values, n, half - 1) + _order_statistic(values, n, half)) / 2
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def estimator_value(params, state, window: np.ndarray, count: int) -> float:
     """The value of a full window of ``count`` samples."""
     code = params.estimator
     if code == ESTIMATOR_MEDIAN:
-        return np.median(window[:count])
+        return window_median(window, count)
     if code == ESTIMATOR_KALMAN:
         return state.kf_x
     if code == ESTIMATOR_MEAN:
