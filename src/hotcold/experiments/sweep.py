@@ -204,7 +204,13 @@ def read_parts(folder: Path) -> pd.DataFrame | None:
     table = pd.concat(frames, ignore_index=True)
     # a follower's option is a column of its rows only: a part without that follower lacks
     # the column (NaN after concat) where another has None; one empty value whatever the split
-    for col in table.select_dtypes(include="object").columns:
+    # (text columns: object, and pandas 3's str, which select_dtypes("object") stops taking)
+    text = [
+        c
+        for c, dt in table.dtypes.items()
+        if pd.api.types.is_object_dtype(dt) or isinstance(dt, pd.StringDtype)
+    ]
+    for col in text:
         table[col] = table[col].where(table[col].notna(), None)
     return table
 
