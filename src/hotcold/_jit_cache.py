@@ -199,10 +199,20 @@ def is_cold() -> bool:
 
 def _stats(root: Path = _PACKAGE) -> list[list]:
     # every package module's path, modification time and size: what the digest depends on
+    # (read with os.scandir and sorted as strings: a start does this for 140 modules, and
+    # sorting pathlib paths took longer than reading the file system)
     out = []
-    for p in sorted(root.rglob("*.py")):
-        st = p.stat()
-        out.append([str(p.relative_to(root)), st.st_mtime_ns, st.st_size])
+    todo = [(str(root), "")]
+    while todo:
+        folder, rel = todo.pop()
+        with os.scandir(folder) as entries:
+            for e in entries:
+                if e.is_dir(follow_symlinks=False):
+                    todo.append((e.path, f"{rel}{e.name}/"))
+                elif e.name.endswith(".py"):
+                    st = e.stat()
+                    out.append([f"{rel}{e.name}", st.st_mtime_ns, st.st_size])
+    out.sort(key=lambda row: row[0].split("/"))
     return out
 
 
