@@ -96,3 +96,23 @@ def test_a_steps_own_code_is_not_cached_apart_from_its_entry_points() -> None:
     for name in follower_names():
         step = get_follower(name).step
         assert type(step._cache).__name__ == "NullCache", name
+
+
+def test_a_templates_text_is_what_inspect_reads() -> None:
+    """The engine's loop is generated from its template's text, read from the file's lines
+    without tokenising: the same text as ``inspect.getsource`` for every top-level function
+    of the modules that hold templates or steps (so the generated files stay the same)."""
+    import importlib
+    import inspect
+
+    names = ["hotcold.sim.kernel", "hotcold.policies.core", "hotcold.policies.codegen"]
+    names += ["hotcold.policies.hotcold", "hotcold.policies.gradient", "hotcold.sim.motion"]
+    checked = 0
+    for name in names:
+        module = importlib.import_module(name)
+        for obj in vars(module).values():
+            fn = getattr(obj, "py_func", obj)
+            if inspect.isfunction(fn) and fn.__module__ == name and "." not in fn.__qualname__:
+                assert codegen._function_source(fn) == inspect.getsource(fn), fn.__qualname__
+                checked += 1
+    assert checked >= 30  # (40 when written)

@@ -26,6 +26,7 @@ import hashlib
 import importlib.util
 import inspect
 import itertools
+import linecache
 import os
 import sys
 import tempfile
@@ -233,6 +234,33 @@ def simulate_block_serial({_BLOCK_ARGS}):
     return _load("kernel", "\n".join(lines) + "\n", spec)
 
 
+def _last_line(code: types.CodeType) -> int:
+    # the last line any of its instructions spans (a string literal's too), nested code's
+    last = max((p[1] for p in code.co_positions() if p[1] is not None), default=0)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            last = max(last, _last_line(const))
+    return max(last, code.co_firstlineno)
+
+
+def _function_source(fn: Any) -> str:
+    """The text of the top-level function ``fn``, as ``inspect.getsource`` gives it (tested):
+    from its first decorator's line to the end of its block, read from the file's lines
+    after its last instruction's (``inspect`` tokenises the block: 8 ms of every start for
+    the engine's loop)."""
+    code = fn.__code__
+    lines = linecache.getlines(code.co_filename)
+    start = code.co_firstlineno - 1
+    end = _last_line(code)
+    # lines up to the next one that starts a statement at the left margin (a closing bracket
+    # there ends an expression, not the function)
+    while end < len(lines) and (not lines[end].strip() or lines[end][0] in " \t#)]}"):
+        end += 1
+    while end > start + 1 and (not lines[end - 1].strip() or lines[end - 1][0] == "#"):
+        end -= 1  # blank lines and comments after the block are not the function's
+    return "".join(lines[start:end])
+
+
 def loop_module(spec: Follower, general: bool) -> types.ModuleType:
     """The engine's loop (``hotcold.sim.kernel.run_cycles``) for one follower, in the open
     field or in general: the template's text, its names resolved to the follower's step and
@@ -240,7 +268,7 @@ def loop_module(spec: Follower, general: bool) -> types.ModuleType:
     it (whatever the other followers of its block) reuses it."""
     from hotcold.sim import kernel
 
-    template = inspect.getsource(kernel.run_cycles)
+    template = _function_source(kernel.run_cycles)
     what = f"{spec.name}'s loop ({'general' if general else 'open field'})"
     text = (
         _HEADER.format(what=what, what_repr=repr(what))
