@@ -180,6 +180,12 @@ def test_bad_seeds(seeds: list[object]) -> None:
         simulate(SimConfig.paper(cycles=10), seeds)  # type: ignore[arg-type]
 
 
+def test_a_repeated_seed_is_named_as_such() -> None:
+    with pytest.raises(ConfigError, match="^seeds: seeds must be distinct$"):
+        simulate(SimConfig.paper(cycles=10), [3, 1, np.int64(3)])
+    assert simulate(SimConfig.paper(cycles=10), [3, 1, 2]).seeds == [3, 1, 2]
+
+
 def test_turns_take_the_configured_cycles() -> None:
     cfg = SimConfig.paper(
         cycles=400, robot={"turn_cycles": 3}, radio={"sigma_db": 1.0}, policy={"sws": 2}

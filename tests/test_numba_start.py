@@ -1,7 +1,7 @@
 """Numba's start-up, trimmed to loading cached code (``hotcold._numba_start``).
 
-- A process that only loads cached code imports none of numba's compile-time registries and
-  gets bit-identical results to one that loads as numba does.
+- A process that only loads cached code imports none of numba's compile-time registries (nor
+  ``numpy.ma``) and gets bit-identical results to one that loads as numba does.
 - A cached function that hashes (it links against the hash secret's symbols) loads and runs.
 - After such a load, compiling new code still works (the refresh happens then).
 - Every module of the installed numba that registers C symbols is one the shortcut handles.
@@ -47,9 +47,20 @@ REGISTRIES = ("numba.typed.typeddict", "numba.np.random.generator_methods",
 from hotcold.sim.config import SimConfig
 from hotcold.sim.engine import simulate
 r = simulate([SimConfig(cycles=300)], [1, 2, 3])
+masked_before = "numpy.ma" in sys.modules
+import numpy as np
+import numba
+from numba.core import errors
+try:  # a masked array is still refused, once numpy.ma exists
+    numba.typeof(np.ma.array([1.0, 2.0]))
+    refused = False
+except errors.NumbaTypeError:
+    refused = True
 print(json.dumps({{
     "kpis": {{k: [float(x) for x in v] for k, v in r.runs.to_dict("list").items()}},
     "registries": sorted(m for m in REGISTRIES if m in sys.modules),
+    "masked_before": masked_before,
+    "masked_refused": refused,
 }}))
 """
 NUMBAS_OWN = "import hotcold._numba_start as s; s._started = True  # numba's own load"
@@ -61,6 +72,9 @@ def test_a_cached_load_skips_the_registries_and_changes_no_result():
     trimmed = json.loads(_python(RUN.format(before="")))
     numbas = json.loads(_python(RUN.format(before=NUMBAS_OWN)))
     assert trimmed["registries"] == []
+    # typing the records did not import numpy.ma, and a masked array is refused as before
+    assert trimmed["masked_before"] is False and numbas["masked_before"] is True
+    assert trimmed["masked_refused"] is True and numbas["masked_refused"] is True
     assert numbas["registries"] != []  # numba's own load imports them: the check can fail
     assert trimmed["kpis"] == numbas["kpis"]
     assert len(trimmed["kpis"]) > 3

@@ -1,7 +1,7 @@
 """Numba's start-up, trimmed to what loading cached machine code needs.
 
-Two costs of numba's start are spent on compiling, and a run that only loads cached code
-skips them:
+Three costs of numba's start are spent on what a run that only loads cached code does not
+need, and it skips them:
 
 - **The registry refresh.** Before it loads the first cached function, numba refreshes its
   typing and target contexts: it imports every implementation registry (its string, array,
@@ -29,6 +29,12 @@ skips them:
   cached function's environment names it (numba imports it to rebuild the environment),
   when numba refreshes its registries before a compilation, or when a user imports it. A
   run that loads only cached code whose environments do not name it never imports it.
+- **numpy.ma.** Typing an array of records (numba types those in Python, for every call of
+  an entry point) first asks whether it is a masked array, and that question imports
+  ``numpy.ma``. Before ``numpy.ma`` is imported no value can be a masked array, so numba's
+  typing module is given a view of numpy that answers with a class of which nothing is an
+  instance until then, and with numpy's own afterwards (a test checks that a masked array
+  is still refused).
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ import importlib.abc
 import importlib.machinery
 import importlib.util
 import sys
+import types
+from typing import Any
 
 __all__ = ["CHECKED_RELEASES", "SYMBOL_MODULES", "defer_blas_probe", "start"]
 
@@ -106,6 +114,27 @@ def defer_blas_probe() -> None:
     sys.meta_path.insert(0, _DeferBlasProbe())
 
 
+class _NumpyBeforeMa:
+    """numpy, as numba's ``typeof`` module sees it, until ``numpy.ma`` is imported.
+
+    Typing an array of records (numba types those in Python) first asks whether it is a
+    masked array, and ``np.ma`` imports ``numpy.ma`` (12 ms of a start). No value can be a
+    masked array before that module is imported, so until then the question is answered
+    with a class of which nothing is an instance; afterwards with numpy's own."""
+
+    class _Ma:
+        class MaskedArray:  # nothing is an instance of it
+            pass
+
+    def __init__(self, numpy: types.ModuleType) -> None:
+        self._numpy = numpy
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "ma" and "numpy.ma" not in sys.modules:
+            return self._Ma
+        return getattr(self._numpy, name)
+
+
 def _checked_release() -> bool:
     import numba
 
@@ -126,6 +155,10 @@ def start() -> None:
     if not _checked_release():
         return
     import numba.cpython.hashing  # noqa: F401  # registers the hash secret's symbols
+    from numba.core.typing import typeof
+
+    if isinstance(typeof.np, types.ModuleType):
+        typeof.np = _NumpyBeforeMa(typeof.np)
     from numba.core import caching
     from numba.core.runtime import rtsys
 

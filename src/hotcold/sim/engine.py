@@ -140,10 +140,9 @@ def _validate_seeds(seeds: Iterable[int]) -> np.ndarray:
         out.append(int(s))
     if not out:
         raise ConfigError("seeds: at least one seed is required")
-    arr = np.array(out, dtype=np.int64)
-    if np.unique(arr).shape[0] != arr.shape[0]:
+    if len(set(out)) != len(out):
         raise ConfigError("seeds: seeds must be distinct")
-    return arr
+    return np.array(out, dtype=np.int64)
 
 
 def _block_key(cfg: SimConfig) -> tuple:
