@@ -32,6 +32,7 @@ import re
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 __all__ = [
@@ -108,6 +109,28 @@ def compiled_sources(root: Path = _PACKAGE) -> list[Path]:
     return sorted(seen)
 
 
+def _hash_files(files: list[Path], name: Callable[[Path], str]) -> str:
+    # a short hash of each file's name (as ``name`` gives it) and contents, in order
+    h = hashlib.sha256()
+    for p in files:
+        h.update(name(p).encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _memo_file(base: Path, kind: str, root: Path) -> Path:
+    return base / f"{kind}-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}.json"
+
+
+def _remember(memo: Path, data: dict) -> None:
+    tmp = memo.with_suffix(f".{os.getpid()}.tmp")
+    try:
+        tmp.write_text(json.dumps(data))
+        os.replace(tmp, memo)
+    except OSError:
+        pass  # a read-only cache: the digest is computed again next time
+
+
 def closure_digest(
     files: set[Path] | list[Path], root: Path = _PACKAGE, base: Path | None = None
 ) -> str:
@@ -117,52 +140,36 @@ def closure_digest(
     none without a writable cache) beside the modification times and sizes of the package's
     modules and of ``files``: the modules are read again only after one of them changed."""
     files = sorted(Path(f).resolve() for f in files)
-    key = "\n".join(map(str, files))
     if base is None and _FOLDER is not None:
         base = _FOLDER.parent
-    memo = None if base is None else base / (
-        f"closures-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}.json"
-    )
-    stats = _stats(root)
     try:
-        own = [[str(f), f.stat().st_mtime_ns, f.stat().st_size] for f in files]
+        own = [[str(f), (st := f.stat()).st_mtime_ns, st.st_size] for f in files]
     except OSError:
         own = None
-    saved: dict = {}
-    if memo is not None and own is not None:
-        try:
-            saved = json.loads(memo.read_text())
-            if saved.get("stats") != stats:
-                saved = {}
-            entry = saved.get("closures", {}).get(key)
+    if base is None or own is None:  # nothing to remember it by
+        return _hash_files(dependency_closure(files, root), str)
+    memo = _memo_file(base, "closures", root)
+    key = "\n".join(map(str, files))
+    stats = _stats(root)
+    closures: dict = {}
+    try:
+        saved = json.loads(memo.read_text())
+        if saved["stats"] == stats:
+            closures = dict(saved["closures"])
+            entry = closures.get(key)
             if entry is not None and entry[0] == own:
                 return entry[1]
-        except (OSError, ValueError, TypeError, AttributeError, IndexError):
-            saved = {}
-    h = hashlib.sha256()
-    for f in dependency_closure(files, root):
-        h.update(str(f).encode())
-        h.update(f.read_bytes())
-    digest = h.hexdigest()[:16]
-    if memo is not None and own is not None:
-        closures = saved.get("closures", {}) if isinstance(saved.get("closures"), dict) else {}
-        closures[key] = [own, digest]
-        tmp = memo.with_suffix(f".{os.getpid()}.tmp")
-        try:
-            tmp.write_text(json.dumps({"stats": stats, "closures": closures}))
-            os.replace(tmp, memo)
-        except OSError:
-            pass  # a read-only cache: the digest is computed again next time
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        closures = {}
+    digest = _hash_files(dependency_closure(files, root), str)
+    closures[key] = [own, digest]
+    _remember(memo, {"stats": stats, "closures": closures})
     return digest
 
 
 def sources_digest(root: Path = _PACKAGE) -> str:
     """A short hash of :func:`compiled_sources` (their paths and contents)."""
-    h = hashlib.sha256()
-    for p in compiled_sources(root):
-        h.update(str(p.relative_to(root)).encode())
-        h.update(p.read_bytes())
-    return h.hexdigest()[:16]
+    return _hash_files(compiled_sources(root), lambda p: str(p.relative_to(root)))
 
 
 def _prune(keep: Path) -> None:
@@ -220,7 +227,7 @@ def memo_digest(base: Path, root: Path = _PACKAGE) -> str:
     """:func:`sources_digest`, remembered in ``base`` beside the modules' modification times
     and sizes: it is computed again (every module read) only when one of them changed."""
     stats = _stats(root)
-    memo = base / f"sources-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}.json"
+    memo = _memo_file(base, "sources", root)
     try:
         saved = json.loads(memo.read_text())
         if saved["stats"] == stats:
@@ -228,12 +235,7 @@ def memo_digest(base: Path, root: Path = _PACKAGE) -> str:
     except (OSError, ValueError, KeyError, TypeError):
         pass
     digest = sources_digest(root)
-    tmp = memo.with_suffix(f".{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps({"stats": stats, "digest": digest}))
-        os.replace(tmp, memo)
-    except OSError:
-        pass  # a read-only cache: the digest is recomputed next time
+    _remember(memo, {"stats": stats, "digest": digest})
     return digest
 
 
