@@ -39,14 +39,16 @@ def _python(code: str, env: dict | None = None, cwd: Path | None = None) -> str:
 
 RUN = """
 import json, sys
-# (numba.np.arraymath too: no cached environment of the simulator's names it, and it is
-# imported only when something needs it)
+# (numba.np.arraymath and numba.np.arrayobj too: no cached environment of the simulator's
+# names them, serial or parallel, and they are imported only when something needs them)
 REGISTRIES = ("numba.typed.typeddict", "numba.np.random.generator_methods",
-              "numba.np.polynomial.polynomial_functions", "cffi", "numba.np.arraymath")
+              "numba.np.polynomial.polynomial_functions", "cffi", "numba.np.arraymath",
+              "numba.np.arrayobj")
 {before}
 from hotcold.sim.config import SimConfig
 from hotcold.sim.engine import simulate
 r = simulate([SimConfig(cycles=300)], [1, 2, 3])
+many = simulate([SimConfig(cycles=300)], range(1, 251))  # on the worker threads
 masked_before = "numpy.ma" in sys.modules
 import numpy as np
 import numba
@@ -58,6 +60,7 @@ except errors.NumbaTypeError:
     refused = True
 print(json.dumps({{
     "kpis": {{k: [float(x) for x in v] for k, v in r.runs.to_dict("list").items()}},
+    "parallel": {{k: [float(x) for x in v] for k, v in many.runs.to_dict("list").items()}},
     "registries": sorted(m for m in REGISTRIES if m in sys.modules),
     "masked_before": masked_before,
     "masked_refused": refused,
@@ -77,7 +80,8 @@ def test_a_cached_load_skips_the_registries_and_changes_no_result():
     assert trimmed["masked_refused"] is True and numbas["masked_refused"] is True
     assert numbas["registries"] != []  # numba's own load imports them: the check can fail
     assert trimmed["kpis"] == numbas["kpis"]
-    assert len(trimmed["kpis"]) > 3
+    assert trimmed["parallel"] == numbas["parallel"]
+    assert len(trimmed["kpis"]) > 3 and len(trimmed["parallel"]["seed"]) == 250
 
 
 HASHING_MODULE = """

@@ -47,7 +47,9 @@ _TMP: Path | None = None
 _KERNEL_ARGS = (
     "c, r, k0, nk, targets, fading, ikey, segments, setting_records, run_records, aux, no_trace"
 )
-_BLOCK_ARGS = "k_start, k_end, chunk, world, seed_records, setting_records, run_records"
+_BLOCK_ARGS = (
+    "k_start, k_end, chunk, world, seed_records, setting_records, run_records, scratch"
+)
 _BATCH_ARGS = (
     "params, state, buf, readings, x, y, heading, out_move, out_heading, out_halted, "
     "out_indication, aux, turning, out_window"
@@ -155,7 +157,7 @@ hash of its text and of the sources it compiles."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
 from hotcold.policies.codegen import bind, registered_step
 
@@ -219,16 +221,19 @@ def kernel_module(spec: Follower, paths: set[bool]) -> types.ModuleType:
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def simulate_block({_BLOCK_ARGS}):
     for s in prange(seed_records[0].shape[0]):
+        t = get_thread_id()  # the thread's own work arrays (in [0, get_num_threads()))
         # prange's index is unsigned: as int64 it selects the serial path's compiled seed
         # loop (one compilation of the pipeline instead of two)
         _seed(np.int64(s), k_start, k_end, chunk, world, seed_records, setting_records,
-              run_records)
+              run_records, (scratch[0][t], scratch[1][t], scratch[2][t], scratch[3]))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def simulate_block_serial({_BLOCK_ARGS}):
+    work = (scratch[0][0], scratch[1][0], scratch[2][0], scratch[3])
     for s in range(seed_records[0].shape[0]):
-        _seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records)
+        _seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records,
+              work)
 """
     )
     return _load("kernel", "\n".join(lines) + "\n", spec)

@@ -33,6 +33,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 
 from hotcold.errors import ConfigError
@@ -422,7 +423,10 @@ class PackedWorld:
         chunk = min(chunk_cycles, w.cycles)
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
         kernel = kernel_module(self.follower, self._paths(traj_rows, ns))
-        block = kernel.simulate_block if self._parallel(ns) else kernel.simulate_block_serial
+        if self._parallel(ns):
+            block, threads = kernel.simulate_block, numba.get_num_threads()
+        else:
+            block, threads = kernel.simulate_block_serial, 1
         # segments of at most SEGMENT_WORK Hot-Cold-equivalent robot-cycles: Ctrl-C is
         # honoured between them
         segment = max(1, SEGMENT_WORK // (n * self.cost))
@@ -442,12 +446,13 @@ class PackedWorld:
             self.policy,
         )
         run_records = (traj_rows, buf, robot, stage, metrics, traj, state)
+        scratch = K.scratch_arrays(threads, chunk)
         if compile_only:  # no cycle: the call compiles the entry point for these types
-            block(0, 0, chunk, world, seed_records, setting_records, run_records)
+            block(0, 0, chunk, world, seed_records, setting_records, run_records, scratch)
             return {}, {}
         for k_start in range(0, w.cycles, segment):
             end = min(k_start + segment, w.cycles)
-            block(k_start, end, chunk, world, seed_records, setting_records, run_records)
+            block(k_start, end, chunk, world, seed_records, setting_records, run_records, scratch)
         part = {
             "config": np.repeat(self.indices, ns),
             "seed": np.tile(seeds, nc),

@@ -293,19 +293,41 @@ def run_cycles(
             after_step(m, d_read, halted, win, ind)
 
 
-def simulate_seed(s, k_start, k_end, chunk, world, seed_records, setting_records, run_records):
+#: the work arrays of one thread's seed loop, in the order of ``scratch``
+SCRATCH_TARGETS, SCRATCH_FADING, SCRATCH_AUX, SCRATCH_NO_TRACE = range(4)
+
+
+def scratch_arrays(threads: int, chunk: int) -> tuple[np.ndarray, ...]:
+    """The seed loops' work arrays, one set per thread (row ``t`` is thread ``t``'s): the
+    chunk's target positions ``[chunk + 1, 2]``, its fading draws ``[3, chunk]`` (one row per
+    antenna), the extra antennas' ``aux[6]``, and the empty trace ``[0, 2]`` of a drive that
+    records none. They are made here, in Python, once per block: an array made in compiled
+    code would make every load of the cached kernel import numba's array module (23 ms of
+    a start), which rebuilds the environment of its ``np.empty``."""
+    return (
+        np.empty((threads, chunk + 1, 2)),
+        np.zeros((threads, 3, chunk)),
+        np.empty((threads, 6)),
+        np.empty((0, 2)),
+    )
+
+
+def simulate_seed(
+    s, k_start, k_end, chunk, world, seed_records, setting_records, run_records, scratch
+):
     """All the runs of seed row ``s`` (run ``c·ns + s`` of setting ``c``), chunk by chunk:
     the seed's target path and fading draws are prepared once per chunk and read by each of
-    its runs."""
+    its runs. ``scratch``: the calling thread's work arrays (one row of each of
+    :func:`scratch_arrays`; every value is written before it is read)."""
     mobility, script, segments = world
     mobility_keys, fading_keys, interference_keys, target_state = seed_records
     ns = mobility_keys.shape[0]
     nc = setting_records[0].shape[0]
-    targets = np.empty((chunk + 1, 2))
-    aux = np.empty(6)
-    no_trace = np.empty((0, 2))
+    targets = scratch[SCRATCH_TARGETS]
+    fading = scratch[SCRATCH_FADING]
+    aux = scratch[SCRATCH_AUX]
+    no_trace = scratch[SCRATCH_NO_TRACE]
     antennas = fading_keys.shape[1]
-    fading = np.zeros((3, chunk))
     mob = mobility[0]
     mkey = mobility_keys[s]
     ikey = interference_keys[s]
