@@ -90,6 +90,37 @@ def test_generated_modules_name_only_their_follower_and_are_reused() -> None:
     assert codegen.loop_module(hot, False) is loop
 
 
+BOUND_NAMES = """
+from hotcold.policies import codegen, get_follower
+hot = get_follower("hotcold")
+for paths in ({True}, {False}, {True, False}):
+    print(codegen.kernel_module(hot, paths)._seed.py_func.__qualname__)
+print(codegen.batch_module(hot)._batch.py_func.__qualname__)
+"""
+
+
+def test_bound_copies_are_named_by_the_module_that_binds_them() -> None:
+    """Numba names compiled code by module, qualified name, a per-process counter and the
+    argument types; the kernels of one follower's three loop sets bind one template with
+    the same argument types, so their copies must differ by name, and by the same name in
+    every process (cached code compiled by several processes is linked into one)."""
+    import subprocess
+    import sys
+
+    hot = get_follower("hotcold")
+    kernels = [codegen.kernel_module(hot, p) for p in ({True}, {False}, {True, False})]
+    names = [k._seed.py_func.__qualname__ for k in kernels]
+    assert len(set(names)) == 3
+    for kernel, name in zip(kernels, names, strict=True):
+        assert name == "simulate_seed__" + kernel.__name__.rpartition(".")[2]
+    batch = codegen.batch_module(hot)._batch.py_func.__qualname__
+    assert batch == "decide_batch__" + codegen.batch_module(hot).__name__.rpartition(".")[2]
+    other = subprocess.run(
+        [sys.executable, "-c", BOUND_NAMES], capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert other == [*names, batch]
+
+
 def test_a_steps_own_code_is_not_cached_apart_from_its_entry_points() -> None:
     # a cache=True step would be keyed by its own file alone and could keep stale code of
     # the modules it calls; its code is cached inside the generated entry points instead

@@ -56,9 +56,17 @@ _BATCH_ARGS = (
 )
 
 
-def bind(template: types.FunctionType, **names: Any) -> types.FunctionType:
+def bind(template: types.FunctionType, owner: str, /, **names: Any) -> types.FunctionType:
     """``template`` with its module's globals plus ``names``: the same code, resolving
-    ``names`` (for example ``follower_step``) to the given objects when numba compiles it."""
+    ``names`` (for example ``follower_step``) to the given objects when numba compiles it.
+
+    ``owner``: the name of the generated module that binds it, which becomes part of the
+    copy's qualified name (``simulate_seed__kernel_<hash>``). Numba names compiled code by
+    module, qualified name, a counter of its own process and the argument types, and that
+    name must be unique: cached code compiled by different processes is linked into one,
+    and two definitions of one name are taken for the same function. Two copies of a
+    template bound to different names (another follower, the other loop) have the same
+    argument types, so only this part of the name tells them apart in every process."""
     scope = dict(template.__globals__)
     scope.update(names)
     # a code object of its own (code objects compare by content: the name makes it differ):
@@ -68,7 +76,7 @@ def bind(template: types.FunctionType, **names: Any) -> types.FunctionType:
     fn = types.FunctionType(
         code, scope, template.__name__, template.__defaults__, template.__closure__
     )
-    fn.__qualname__ = template.__qualname__
+    fn.__qualname__ = f"{template.__qualname__}__{owner.rpartition('.')[2]}"
     fn.__doc__ = template.__doc__
     fn.__module__ = template.__module__
     return fn
@@ -213,7 +221,7 @@ def kernel_module(spec: Follower, paths: set[bool]) -> types.ModuleType:
         lines.append(f"        _cycles_general({records})")
     lines.append(
         "\n\n_seed = njit(nogil=True, error_model='numpy')("
-        "bind(_k.simulate_seed, advance_run=_advance_run))"
+        "bind(_k.simulate_seed, __name__, advance_run=_advance_run))"
     )
     lines.append(
         f"""
@@ -302,7 +310,7 @@ def batch_module(spec: Follower) -> types.ModuleType:
         + "from hotcold.policies import core as _core\n\n"
         + f"_step = registered_step({spec.name!r})\n"
         + "_batch = njit(nogil=True, error_model='numpy')("
-        + "bind(_core.decide_batch, follower_step=_step))\n\n\n"
+        + "bind(_core.decide_batch, __name__, follower_step=_step))\n\n\n"
         + '@njit(cache=True, nogil=True, error_model="numpy")\n'
         + f"def step_batch({_BATCH_ARGS}):\n"
         + f"    _batch({_BATCH_ARGS})\n"
