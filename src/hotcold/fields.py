@@ -11,6 +11,14 @@ radio models'). :func:`field_table` collects them; the commands build their opti
 (``hotcold.cli.field_options``), the sweep grid's and ``tune``'s axes are entries of it, and an
 error about a configuration key names the option that set it through it.
 
+Any other model whose fields declare their options the same way has its own table,
+``field_table(Model)`` (the section-4 analyses' parameters, ``hotcold.analysis.params``); a
+field may also declare a ``"note"`` that its option's help adds after the range. A list
+field's option takes the field's item type and bounds, each value checked.
+:func:`field_errors` turns a model's ``ValidationError`` into messages per field, so that the
+Python caller and the command line each name the fields in their own words (``phi_min``,
+``--phi-min``); :func:`fields_error` is the error a model validator raises about several.
+
 This module imports no numba: the command line reads it to build its help.
 """
 
@@ -23,14 +31,18 @@ from dataclasses import dataclass
 from types import UnionType
 from typing import Any, Literal, Union, get_args, get_origin
 
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
+from pydantic_core import PydanticCustomError
+from pydantic_core.core_schema import ErrorType
 
 __all__ = [
     "ChoicesFrom",
     "FieldOption",
     "field_at",
+    "field_errors",
     "field_table",
+    "fields_error",
     "format_number",
     "option_of_key",
     "unit_of",
@@ -108,9 +120,27 @@ class FieldOption:
         return self.info.default
 
     @property
+    def note(self) -> str | None:
+        """What the option's help says after the range (``json_schema_extra={"note": ...}``):
+        a rule of the model's validators, say."""
+        return _extra(self.info).get("note")
+
+    @property
+    def is_list(self) -> bool:
+        """Whether the field is a list (or tuple) of values, each with the item's bounds."""
+        return get_origin(_plain(self.info.annotation)) in (list, tuple)
+
+    @functools.cached_property
+    def _value(self) -> FieldInfo:
+        """The field's own type and constraints, or its items' for a list field."""
+        if self.is_list:
+            return FieldInfo.from_annotation(get_args(_plain(self.info.annotation))[0])
+        return self.info
+
+    @property
     def kind(self) -> type:
-        """``int``, ``float``, ``bool`` or ``str`` (a choice)."""
-        ann = _plain(self.info.annotation)
+        """``int``, ``float``, ``bool`` or ``str`` (a choice); a list field's items'."""
+        ann = _plain(self._value.annotation)
         if get_origin(ann) is Literal or self.choices() is not None:
             return str
         return ann if ann in (int, float, bool) else str
@@ -118,10 +148,10 @@ class FieldOption:
     def choices(self) -> list[str] | None:
         """The values the field accepts, when it is a choice: a ``Literal``'s, or those a
         callable in its metadata gives (a registry's, read when asked)."""
-        ann = _plain(self.info.annotation)
+        ann = _plain(self._value.annotation)
         if get_origin(ann) is Literal:
             return [str(a) for a in get_args(ann)]
-        for m in self.info.metadata:
+        for m in self._value.metadata:
             if isinstance(m, ChoicesFrom):
                 return list(m.names())
         return None
@@ -129,13 +159,14 @@ class FieldOption:
     def fixed_choices(self) -> bool:
         """Whether the field's choices are a ``Literal``'s (fixed when the model is built),
         not a registry's (which may grow)."""
-        return get_origin(_plain(self.info.annotation)) is Literal
+        return get_origin(_plain(self._value.annotation)) is Literal
 
     def bounds(self) -> tuple[float | None, float | None, bool, bool]:
-        """``(lo, hi, lo_open, hi_open)`` from the field's constraints (``None``: none)."""
+        """``(lo, hi, lo_open, hi_open)`` from the field's constraints (``None``: none); a
+        list field's items'."""
         lo = hi = None
         lo_open = hi_open = False
-        for m in self.info.metadata:
+        for m in self._value.metadata:
             if getattr(m, "ge", None) is not None:
                 lo, lo_open = m.ge, False
             if getattr(m, "gt", None) is not None:
@@ -178,15 +209,17 @@ class FieldOption:
         """The description with its unit: ``shadowing σ [dB]``."""
         return self.description + (f" [{self.unit}]" if self.unit else "")
 
-    def help(self, *, plural: bool = False) -> str:
-        """The option's help: ``Shadowing σ [dB], in [0, 50].`` (``plural``: of a list
-        option, whose values are each in the range)."""
+    def help(self, *, plural: bool | None = None) -> str:
+        """The option's help: ``Shadowing σ [dB], in [0, 50].`` and the field's note
+        (``plural``: of a list option, whose values are each in the range; default: whether
+        the field is a list)."""
         text = self.label()
         text = text[:1].upper() + text[1:]
         rng = self.range_text()
         if rng:
-            text += (", each " if plural else ", ") + rng
-        return text + "."
+            each = self.is_list if plural is None else plural
+            text += (", each " if each else ", ") + rng
+        return text + "." + (f" {self.note}" if self.note else "")
 
 
 def _walk(model: type[BaseModel], prefix: tuple[str, ...], out: dict[str, FieldOption]) -> None:
@@ -205,10 +238,15 @@ def _walk(model: type[BaseModel], prefix: tuple[str, ...], out: dict[str, FieldO
 
 
 @functools.cache
-def field_table() -> dict[str, FieldOption]:
+def field_table(model: type[BaseModel] | None = None) -> dict[str, FieldOption]:
     """Every configuration field that the command line sets, by option name: those of
     ``SimConfig`` and its sections, the options every follower shares, and Hot-Cold's own
-    (the default follower's; another follower's options are set with ``-O KEY=VALUE``)."""
+    (the default follower's; another follower's options are set with ``-O KEY=VALUE``);
+    or, given ``model``, the fields of that model (and its sections) that declare an option."""
+    if model is not None:
+        own: dict[str, FieldOption] = {}
+        _walk(model, (), own)
+        return own
     from hotcold.policies.follower import PolicyConfig
     from hotcold.policies.hotcold_options import HotColdConfig
     from hotcold.sim.config import SimConfig
@@ -220,9 +258,10 @@ def field_table() -> dict[str, FieldOption]:
     return out
 
 
-def field_at(option: str) -> FieldOption:
-    """The field the option ``option`` (``sigma`` or ``--sigma``) sets."""
-    return field_table()[option.removeprefix("--")]
+def field_at(option: str, model: type[BaseModel] | None = None) -> FieldOption:
+    """The field the option ``option`` (``sigma`` or ``--sigma``) sets: the configuration's,
+    or ``model``'s."""
+    return field_table(model)[option.removeprefix("--")]
 
 
 def option_of_key(key: str) -> FieldOption | None:
@@ -231,3 +270,51 @@ def option_of_key(key: str) -> FieldOption | None:
         if entry.key == key:
             return entry
     return None
+
+
+#: the errors of a value past a field's bounds, which :func:`field_errors` words by its range
+_BOUND_ERRORS = frozenset(
+    {"greater_than", "greater_than_equal", "less_than", "less_than_equal", "finite_number"}
+)
+#: pydantic's own errors (a validator's own, ``PydanticCustomError``, says what it means)
+_PYDANTIC_ERRORS = frozenset(get_args(ErrorType))
+
+
+def fields_error(fields: Iterable[str], message: str) -> PydanticCustomError:
+    """The error a model validator raises about several of its ``fields`` together (a range
+    whose lowest is above its highest, a job too large): ``message`` names none of them,
+    :func:`field_errors` gives their names apart."""
+    return PydanticCustomError("fields", message, {"fields": tuple(fields)})
+
+
+def field_errors(exc: ValidationError, model: type[BaseModel]) -> list[tuple[tuple[str, ...], str]]:
+    """Each error of ``model``'s ``exc`` as (the names of the fields it concerns, a message
+    that names none of them): a value past its field's bounds as ``must be in [1, 359], got
+    0`` (the field's range, a list field's items'), a model validator's error about several
+    fields (:func:`fields_error`) with those fields, a validator's own error as it says it, and
+    any other as pydantic says it, with the value given."""
+    out: list[tuple[tuple[str, ...], str]] = []
+    for err in exc.errors():
+        loc = tuple(str(p) for p in err["loc"])
+        ctx = err.get("ctx") or {}
+        if err["type"] == "fields":
+            out.append((tuple(ctx["fields"]), err["msg"]))
+            continue
+        names = loc[:1]
+        info = model.model_fields.get(loc[0]) if loc else None
+        if err["type"] in _BOUND_ERRORS and info is not None:
+            entry = FieldOption(loc[0], (loc[0],), info)
+            words = ["each must be" if entry.is_list else "must be"]
+            words += ["a finite number"] if entry.kind is float else []
+            words += [entry.range_text()] if entry.range_text() else []
+            msg = f"{' '.join(words)}, got {err['input']!r}"
+        elif err["type"] == "extra_forbidden":
+            msg = f"unknown parameter; known: {', '.join(model.model_fields)}"
+        elif err["type"] not in _PYDANTIC_ERRORS:
+            msg = err["msg"]
+        else:
+            msg = err["msg"][:1].lower() + err["msg"][1:]
+            if "input" in err and not isinstance(err["input"], (dict, list, tuple)):
+                msg += f" (got {err['input']!r})"
+        out.append((names, msg))
+    return out

@@ -7,20 +7,29 @@ field's bounds and choices as it is parsed); ``values_option("sigma")`` is a lis
 of values (``0,2,4``, ``0:6:2``; a sweep's or ``tune``'s axis), each checked when the
 settings are built. :func:`hint_for` names, for a validation error, the options that set the
 keys it names.
+
+The same goes for the fields of any model that declare their options (``model=``: the
+section-4 analyses' parameters): ``field_option("phi-min", model=NumericalParams)``, a list
+field's option repeatable with each value checked, and :func:`bad_parameter` for the model's
+``ValidationError``, naming the options of the fields it concerns.
 """
 
 from __future__ import annotations
 
 from enum import Enum, StrEnum
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from hotcold.cli.options import finite_float
-from hotcold.fields import field_at, field_table, option_of_key
+from hotcold.fields import field_at, field_errors, field_table, option_of_key
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel, ValidationError
 
 __all__ = [
     "FIELD_DEFAULT",
+    "bad_parameter",
     "choice_enum",
     "field_option",
     "given_overrides",
@@ -45,32 +54,57 @@ def choice_enum(option: str, *, exclude: tuple[str, ...] = ()) -> type[StrEnum]:
 def field_option(
     option: str,
     *,
+    model: type[BaseModel] | None = None,
     default: Any = FIELD_DEFAULT,
     help: str | None = None,
     extra: str = "",
     hidden: bool = False,
 ) -> Any:
-    """The ``--option`` of one value of its field: its help (``help``, else the field's,
-    followed by ``extra``), its default (the field's unless ``default`` is given: ``None``
-    for "the preset's"), and its check: the field's bounds, or its fixed choices (the
-    parameter is annotated with :func:`choice_enum`); a choice from a registry is left to
-    the field's validator, whose error names the option."""
-    entry = field_at(option)
+    """The ``--option`` of one value of its field (the configuration's, or ``model``'s): its
+    help (``help``, else the field's, followed by ``extra``), its default (the field's unless
+    ``default`` is given: ``None`` for "the preset's"), and its check: the field's bounds, or
+    its fixed choices (the parameter is annotated with :func:`choice_enum`); a choice from a
+    registry is left to the field's validator, whose error names the option. A list field's
+    option is repeatable (the parameter is annotated ``list[T]``), each value checked."""
+    entry = field_at(option, model)
     text = help if help is not None else entry.help()
     choices = entry.choices()
     if choices is not None and not entry.fixed_choices():  # a registry's, as it is now
         text += f" Registered: {', '.join(choices)}."
     text += f" {extra}" if extra else ""
     value = entry.default if default is FIELD_DEFAULT else default
+    if entry.is_list and isinstance(value, tuple):
+        value = list(value)  # typer's default of a repeatable option
     kwargs: dict[str, Any] = {"help": text, "hidden": hidden}
     if entry.fixed_choices():
         pass  # the option is annotated with choice_enum(option): click checks the choice
     elif entry.kind is int:
-        kwargs["min"], kwargs["max"] = entry.int_bounds()
+        kwargs["min"], kwargs["max"] = entry.int_bounds()  # click checks each of a list
     elif entry.kind is float:
         lo, hi, lo_open, hi_open = entry.bounds()
-        kwargs["callback"] = finite_float(lo, hi, lo_open=lo_open, hi_open=hi_open)
+        check = finite_float(lo, hi, lo_open=lo_open, hi_open=hi_open)
+        kwargs["callback"] = _each(check) if entry.is_list else check
     return typer.Option(value, entry.flag, **kwargs)
+
+
+def _each(check):
+    """The callback ``check`` of one value, applied to each value of a repeatable option."""
+
+    def run(ctx: typer.Context, param: typer.CallbackParam, values):
+        if values is None:
+            return values
+        return [check(ctx, param, v) for v in values]
+
+    return run
+
+
+def bad_parameter(exc: ValidationError, model: type[BaseModel]) -> typer.BadParameter:
+    """The usage error of ``model``'s ``ValidationError`` (its first error, one line), named
+    by the options of the fields it concerns (``'--phi-min/--phi-max'``)."""
+    names, message = field_errors(exc, model)[0]
+    flags = {e.path[-1]: e.flag for e in field_table(model).values()}
+    hint = "/".join(flags.get(n, n) for n in names)
+    return typer.BadParameter(message, param_hint=f"'{hint}'" if hint else None)
 
 
 def values_option(option: str, *, default: str | None = None, extra: str = "") -> Any:
