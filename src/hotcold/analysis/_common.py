@@ -11,29 +11,7 @@ import numpy as np
 
 from hotcold.errors import ConfigError
 
-__all__ = ["check_angle", "check_int_range", "check_phi_list", "check_positive", "write_csv"]
-
-
-def check_int_range(name: str, lo: int, hi: int, *, minimum: int, maximum: int) -> None:
-    """Raise ConfigError unless ``minimum <= lo <= hi <= maximum`` (all integers)."""
-    for label, value in ((f"{name} min", lo), (f"{name} max", hi)):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{label} must be an integer, got {value!r}")
-        if not minimum <= value <= maximum:
-            raise ConfigError(f"{label} must be in [{minimum}, {maximum}], got {value}")
-    if lo > hi:
-        raise ConfigError(f"{name} range is empty: min {lo} > max {hi}")
-
-
-def check_angle(name: str, value: float) -> float:
-    """Return ``value`` as float if it is a finite angle in the open interval (0, 360) degrees."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name} must be a number in (0, 360) degrees, got {value!r}") from exc
-    if not math.isfinite(v) or not 0.0 < v < 360.0:
-        raise ConfigError(f"{name} must be a finite angle in (0, 360) degrees, got {value!r}")
-    return v
+__all__ = ["check_phi_list", "check_positive", "write_csv"]
 
 
 def check_positive(name: str, value: float) -> float:
@@ -54,16 +32,17 @@ def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]
     return path
 
 
-def check_phi_list(phis: Sequence[int]) -> np.ndarray:
-    """``phis`` as an int64 array if they are distinct whole degrees in [1, 359] (at least one)."""
+def check_phi_list(phis: Sequence[int], lo: int, hi: int) -> np.ndarray:
+    """``phis`` as an int64 array if they are distinct whole degrees in [lo, hi] (at least
+    one)."""
     values = list(phis)
     if not values:
         raise ConfigError("phi: at least one angle is required")
     for v in values:
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
             raise ConfigError(f"phi: angles must be whole degrees, got {v!r}")
-        if not 1 <= int(v) <= 359:
-            raise ConfigError(f"phi: angles must be in [1, 359], got {v}")
+        if not lo <= int(v) <= hi:
+            raise ConfigError(f"phi: angles must be in [{lo}, {hi}], got {v}")
     if len(set(int(v) for v in values)) != len(values):
         raise ConfigError(f"phi: angles must be distinct, got {values}")
     return np.array([int(v) for v in values], dtype=np.int64)

@@ -24,8 +24,8 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import brentq
 
-from hotcold.analysis._common import check_angle, check_int_range, write_csv
-from hotcold.errors import ConfigError
+from hotcold.analysis._common import write_csv
+from hotcold.analysis.params import ConvergenceParams
 
 __all__ = [
     "PRINTED_137",
@@ -47,6 +47,8 @@ PRINTED_137: dict[str, dict[str, float]] = {
 }
 
 PHI, S, T, R = sp.symbols("phi s t r", real=True)
+
+_DEFAULT = ConvergenceParams()
 
 
 def _solve_linear_in_r(expr: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
@@ -115,8 +117,10 @@ def _positive_for_t_above_half_s(alpha: float, beta: float, tol: float = 1e-12) 
 
 
 def thresholds_at(phi_deg: float) -> Thresholds:
-    """Evaluate the symbolic thresholds at ``phi_deg`` and state Lemma 2's conclusion."""
-    phi_deg = check_angle("phi", phi_deg)
+    """Evaluate the symbolic thresholds at ``phi_deg`` and state Lemma 2's conclusion
+    (``phi_deg`` checked by :class:`~hotcold.analysis.params.ConvergenceParams`: in (0, 360),
+    not 90, 180 or 270, where the thresholds divide by zero)."""
+    phi_deg = ConvergenceParams.checked(phi=phi_deg).phi
     sym = symbolic_thresholds()
     val = math.radians(phi_deg)
     coef: dict[str, tuple[float, float]] = {}
@@ -227,12 +231,12 @@ def _lemma2(
 
 
 def check_lemmas(
-    phi: float = 137.0,
-    cases: int = 100_000,
-    walks: int = 200,
-    walk_steps: int = 400,
-    target_step: float = 0.3,
-    seed: int = 0,
+    phi: float = _DEFAULT.phi,
+    cases: int = _DEFAULT.cases,
+    walks: int = _DEFAULT.walks,
+    walk_steps: int = _DEFAULT.walk_steps,
+    target_step: float = _DEFAULT.target_step,
+    seed: int = _DEFAULT.seed,
 ) -> LemmaCheck:
     """Check Lemmas 1 and 2 by simulation (fading-free, SWS = 1, random-walk target).
 
@@ -242,16 +246,16 @@ def check_lemmas(
     a target that makes a random-walk step of length ``target_step`` (in robot steps)
     every cycle. For every geometry the lemma's claim is evaluated against the target's
     position at the decision (the target's random-walk displacement has zero mean). Only
-    cases where the lemma's conditions hold are counted.
+    cases where the lemma's conditions hold are counted. The parameters are checked by
+    :class:`~hotcold.analysis.params.ConvergenceParams` (a ConfigError names the wrong one).
     """
-    phi = check_angle("phi", phi)
-    check_int_range("cases", cases, cases, minimum=0, maximum=10**8)
-    check_int_range("walks", walks, walks, minimum=0, maximum=10**6)
-    check_int_range("walk_steps", walk_steps, walk_steps, minimum=1, maximum=10**6)
-    if not (math.isfinite(target_step) and target_step >= 0):
-        raise ConfigError(f"target_step must be a finite number >= 0, got {target_step!r}")
+    p = ConvergenceParams.checked(
+        phi=phi, cases=cases, walks=walks, walk_steps=walk_steps, target_step=target_step, seed=seed
+    )
+    phi, cases, walks, walk_steps = p.phi, p.cases, p.walks, p.walk_steps
+    target_step = p.target_step
     thr = thresholds_at(phi)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(p.seed)
     acc = np.zeros(6, dtype=np.int64)
 
     def heading(n: int) -> np.ndarray:

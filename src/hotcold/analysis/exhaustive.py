@@ -26,9 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hotcold.analysis._common import check_int_range, check_phi_list
+from hotcold.analysis._common import check_phi_list
 from hotcold.analysis._walk import CAPPED, NON_CONVERGING, walk_kernel
+from hotcold.analysis.params import ExhaustiveParams
 from hotcold.errors import ConfigError
+from hotcold.fields import field_at
 
 __all__ = [
     "CAPPED",
@@ -39,6 +41,8 @@ __all__ = [
     "run_exhaustive",
     "walk_steps",
 ]
+
+_DEFAULT = ExhaustiveParams()
 
 
 def degree_table() -> tuple[np.ndarray, np.ndarray]:
@@ -120,16 +124,16 @@ class ExhaustiveResult:
 
 
 def run_exhaustive(
-    phi_min: int = 121,
-    phi_max: int = 143,
-    beta_min: int = 0,
-    beta_max: int = 359,
-    rho_min: int = 10,
-    rho_max: int = 100,
-    tau_min: int = 1,
-    tau_max: int = 10,
+    phi_min: int = _DEFAULT.phi_min,
+    phi_max: int = _DEFAULT.phi_max,
+    beta_min: int = _DEFAULT.beta_min,
+    beta_max: int = _DEFAULT.beta_max,
+    rho_min: int = _DEFAULT.rho_min,
+    rho_max: int = _DEFAULT.rho_max,
+    tau_min: int = _DEFAULT.tau_min,
+    tau_max: int = _DEFAULT.tau_max,
     *,
-    max_steps: int = 10_000,
+    max_steps: int = _DEFAULT.max_steps,
     halt_before_first_step: bool = True,
     rotate_on_tie: bool = False,
     progress: Callable[[int, int], None] | None = None,
@@ -139,18 +143,30 @@ def run_exhaustive(
     The per-phi overall mean is over all halted walks of that phi (equal to the mean of the
     tau column means when every walk halts). The best phi has the lowest overall mean among
     the phi whose walks all halt (None if no phi qualifies): the mean over the halted walks of
-    a phi where some never halt counts only the easy cases and is not comparable.
+    a phi where some never halt counts only the easy cases and is not comparable. The ranges
+    and the cap are checked by :class:`~hotcold.analysis.params.ExhaustiveParams` (a
+    ConfigError names the wrong one).
     """
-    check_int_range("phi", phi_min, phi_max, minimum=1, maximum=359)
-    return exhaustive_at(
-        list(range(phi_min, phi_max + 1)),
-        beta_min,
-        beta_max,
-        rho_min,
-        rho_max,
-        tau_min,
-        tau_max,
+    p = ExhaustiveParams.checked(
+        phi_min=phi_min,
+        phi_max=phi_max,
+        beta_min=beta_min,
+        beta_max=beta_max,
+        rho_min=rho_min,
+        rho_max=rho_max,
+        tau_min=tau_min,
+        tau_max=tau_max,
         max_steps=max_steps,
+    )
+    return exhaustive_at(
+        list(range(p.phi_min, p.phi_max + 1)),
+        p.beta_min,
+        p.beta_max,
+        p.rho_min,
+        p.rho_max,
+        p.tau_min,
+        p.tau_max,
+        max_steps=p.max_steps,
         halt_before_first_step=halt_before_first_step,
         rotate_on_tie=rotate_on_tie,
         progress=progress,
@@ -159,28 +175,37 @@ def run_exhaustive(
 
 def exhaustive_at(
     phis: Sequence[int],
-    beta_min: int = 0,
-    beta_max: int = 359,
-    rho_min: int = 10,
-    rho_max: int = 100,
-    tau_min: int = 1,
-    tau_max: int = 10,
+    beta_min: int = _DEFAULT.beta_min,
+    beta_max: int = _DEFAULT.beta_max,
+    rho_min: int = _DEFAULT.rho_min,
+    rho_max: int = _DEFAULT.rho_max,
+    tau_min: int = _DEFAULT.tau_min,
+    tau_max: int = _DEFAULT.tau_max,
     *,
-    max_steps: int = 10_000,
+    max_steps: int = _DEFAULT.max_steps,
     halt_before_first_step: bool = True,
     rotate_on_tie: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> ExhaustiveResult:
-    """:func:`run_exhaustive` for a list of distinct whole-degree angles in [1, 359];
+    """:func:`run_exhaustive` for a list of distinct whole-degree angles within the bounds of
+    :class:`~hotcold.analysis.params.ExhaustiveParams`' ``phi_min`` (1 to 359);
     ``progress(done, total)`` is called after each angle."""
-    phi_arr = check_phi_list(phis)
-    check_int_range("beta", beta_min, beta_max, minimum=0, maximum=359)
-    check_int_range("rho", rho_min, rho_max, minimum=1, maximum=1_000_000)
-    check_int_range("tau", tau_min, tau_max, minimum=1, maximum=1_000_000)
-    check_int_range("max_steps", max_steps, max_steps, minimum=1, maximum=10**9)
-    betas = np.arange(beta_min, beta_max + 1)
-    rhos = np.arange(rho_min, rho_max + 1)
-    taus = np.arange(tau_min, tau_max + 1)
+    phi_arr = check_phi_list(phis, *field_at("phi-min", ExhaustiveParams).int_bounds())
+    p = ExhaustiveParams.checked(
+        phi_min=int(phi_arr.min()),
+        phi_max=int(phi_arr.max()),
+        beta_min=beta_min,
+        beta_max=beta_max,
+        rho_min=rho_min,
+        rho_max=rho_max,
+        tau_min=tau_min,
+        tau_max=tau_max,
+        max_steps=max_steps,
+    )
+    max_steps = p.max_steps
+    betas = np.arange(p.beta_min, p.beta_max + 1)
+    rhos = np.arange(p.rho_min, p.rho_max + 1)
+    taus = np.arange(p.tau_min, p.tau_max + 1)
     # one angle at a time (its walks still run in parallel): Ctrl-C is honoured between
     # angles, and the caller can show progress
     steps = np.empty((phi_arr.shape[0], betas.shape[0], rhos.shape[0], taus.shape[0]), np.int32)

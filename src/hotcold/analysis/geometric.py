@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from hotcold.analysis._common import check_angle, check_positive, write_csv
+from hotcold.analysis._common import check_positive, write_csv
+from hotcold.analysis.params import GeometricParams
 
 __all__ = [
     "Construction",
@@ -30,6 +31,8 @@ __all__ = [
     "target_interval",
     "write_geometric_outputs",
 ]
+
+_DEFAULT = GeometricParams()
 
 
 @dataclass(frozen=True)
@@ -49,10 +52,11 @@ class Construction:
         return ((self.b[0] + self.c[0]) / 2, (self.b[1] + self.c[1]) / 2)
 
 
-def construct(phi: float, step: float = 10.0) -> Construction:
-    """The three steps A->B, B->C, C->D with counter-clockwise rotations by ``phi`` degrees."""
-    phi = check_angle("phi", phi)
-    step = check_positive("step", step)
+def construct(phi: float, step: float = _DEFAULT.step) -> Construction:
+    """The three steps A->B, B->C, C->D with counter-clockwise rotations by ``phi`` degrees
+    (checked by :class:`~hotcold.analysis.params.GeometricParams`)."""
+    p = GeometricParams.checked(phis=(phi,), step=step)
+    (phi,), step = p.phis, p.step
     p = math.radians(phi)
     a = (-step / 2, 0.0)
     b = (step / 2, 0.0)
@@ -115,14 +119,18 @@ def target_interval(resolution_deg: float = 0.25, tol_deg: float = 1e-10) -> lis
     return [edge(lo_out, float(grid[first])), edge(hi_out, float(grid[last]))]
 
 
-def run_geometric(phis: tuple[float, ...] = (120.0, 144.0), step: float = 10.0) -> dict[str, Any]:
-    """Constructions for ``phis`` plus the computed interval and its closed form.
+def run_geometric(
+    phis: tuple[float, ...] = _DEFAULT.phis, step: float = _DEFAULT.step
+) -> dict[str, Any]:
+    """Constructions for ``phis`` plus the computed interval and its closed form (the
+    parameters checked by :class:`~hotcold.analysis.params.GeometricParams`).
 
     Closed form: D inside the second half-plane iff |DB| = 2s|cos(phi/2)| < s, i.e.
     phi > 120 deg; D left of the y-axis iff 1/2 + cos(phi) + cos(2 phi) < 0, i.e.
     cos(phi) > -(1 + sqrt 5)/4, phi < 144 deg.
     """
-    cons = [construct(p, step) for p in phis]
+    p = GeometricParams.checked(phis=phis, step=step)
+    cons = [construct(phi, p.step) for phi in p.phis]
     lo, hi = target_interval()
     return {
         "interval": [lo, hi],

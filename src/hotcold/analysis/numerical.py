@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from hotcold.analysis._common import check_int_range, write_csv
+from hotcold.analysis._common import write_csv
+from hotcold.analysis.params import NumericalParams
 
 __all__ = [
     "NumericalResult",
@@ -27,6 +28,8 @@ __all__ = [
 
 UNREACHABLE = -1
 
+_DEFAULT = NumericalParams()
+
 
 def rotations_required(phi: int, theta: np.ndarray, eps: np.ndarray) -> np.ndarray:
     """omega for integer ``phi`` and integer arrays ``theta``, ``eps`` (broadcast together).
@@ -34,8 +37,7 @@ def rotations_required(phi: int, theta: np.ndarray, eps: np.ndarray) -> np.ndarr
     Returns an int64 array; ``UNREACHABLE`` (-1) where no kappa in [0, phi] admits an integer
     omega >= 0.
     """
-    check_int_range("phi", int(phi), int(phi), minimum=1, maximum=359)
-    phi = int(phi)
+    phi = NumericalParams.checked(phi_min=phi, phi_max=phi).phi_min
     theta_b, eps_b = np.broadcast_arrays(np.asarray(theta, np.int64), np.asarray(eps, np.int64))
     omega = np.full(theta_b.shape, UNREACHABLE, dtype=np.int64)
     todo = np.ones(theta_b.shape, dtype=bool)
@@ -77,28 +79,34 @@ class NumericalResult:
 
 
 def run_numerical(
-    phi_min: int = 121,
-    phi_max: int = 143,
-    eps_min: int = 0,
-    eps_max: int = 30,
-    theta_min: int = 0,
-    theta_max: int = 359,
+    phi_min: int = _DEFAULT.phi_min,
+    phi_max: int = _DEFAULT.phi_max,
+    eps_min: int = _DEFAULT.eps_min,
+    eps_max: int = _DEFAULT.eps_max,
+    theta_min: int = _DEFAULT.theta_min,
+    theta_max: int = _DEFAULT.theta_max,
     progress: Callable[[int, int], None] | None = None,
 ) -> NumericalResult:
-    """Solve eq. 3 for every integer phi, epsilon and theta of the given inclusive ranges;
-    ``progress(done, total)`` is called after each phi.
+    """Solve eq. 3 for every integer phi, epsilon and theta of the given inclusive ranges
+    (checked by :class:`~hotcold.analysis.params.NumericalParams`: a ConfigError names the
+    wrong one); ``progress(done, total)`` is called after each phi.
 
     A (phi, epsilon) cell is invalid when some theta is unreachable. Per phi, the overall
     mean is the mean of omega-bar over the valid epsilon cells; the valid fraction is the
     share of (theta, epsilon) trials that have a solution. The best phi (eq. 4) is the one
     with the lowest overall mean among those with no invalid trial.
     """
-    check_int_range("phi", phi_min, phi_max, minimum=1, maximum=359)
-    check_int_range("epsilon", eps_min, eps_max, minimum=0, maximum=359)
-    check_int_range("theta", theta_min, theta_max, minimum=0, maximum=359)
-    phis = np.arange(phi_min, phi_max + 1)
-    eps = np.arange(eps_min, eps_max + 1)
-    thetas = np.arange(theta_min, theta_max + 1)
+    p = NumericalParams.checked(
+        phi_min=phi_min,
+        phi_max=phi_max,
+        eps_min=eps_min,
+        eps_max=eps_max,
+        theta_min=theta_min,
+        theta_max=theta_max,
+    )
+    phis = np.arange(p.phi_min, p.phi_max + 1)
+    eps = np.arange(p.eps_min, p.eps_max + 1)
+    thetas = np.arange(p.theta_min, p.theta_max + 1)
     rows = []
     for i, p in enumerate(phis):
         rows.append(rotations_required(int(p), thetas[None, :], eps[:, None]))
