@@ -1,4 +1,8 @@
-"""`hotcold analyze ...`: the rotation-angle analyses of section 4 of the paper."""
+"""`hotcold analyze ...`: the rotation-angle analyses of section 4 of the paper.
+
+Each command's options are the fields of its analysis's parameters
+(``hotcold.analysis.params``): their help, default and bounds are the field's, and the
+parameters are checked by the model before any work, a wrong one named by its option."""
 
 from __future__ import annotations
 
@@ -6,13 +10,19 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
-from hotcold.cli.field_options import field_option
+from hotcold.analysis.params import (
+    AnalysisParams,
+    ConvergenceParams,
+    ExhaustiveParams,
+    GeometricParams,
+    NumericalParams,
+)
+from hotcold.cli.field_options import bad_parameter, field_option
 from hotcold.cli.options import nonempty_path
-from hotcold.fields import field_at
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -35,10 +45,17 @@ OutOpt = Annotated[
     ),
 ]
 
-#: the largest jobs the command line starts (estimated from the grid before any work)
-MAX_NUMERICAL_CELLS = 20_000_000  # phi x epsilon x theta trials: about 40 s here
-MAX_CASES = 5_000_000  # convergence: random geometries (about 0.5 GB)
-MAX_WALK_STEPS = 100_000_000  # convergence: walks x steps per walk
+P = TypeVar("P", bound=AnalysisParams)
+
+
+def _checked(model: type[P], **values: Any) -> P:
+    """The command's parameters, or its usage error naming the options that are wrong."""
+    from pydantic import ValidationError
+
+    try:
+        return model(**values)
+    except ValidationError as exc:
+        raise bad_parameter(exc, model) from None
 
 
 def _prepare(out: Path | None, as_json: bool, name: str) -> Path | None:
@@ -68,28 +85,6 @@ def _progress(label: str, total: int):
 
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
-
-
-def _int_range(lo_opt: str, hi_opt: str, lo: int, hi: int, minimum: int, maximum: int) -> None:
-    for opt, v in ((lo_opt, lo), (hi_opt, hi)):
-        if not minimum <= v <= maximum:
-            raise typer.BadParameter(
-                f"must be in [{minimum}, {maximum}], got {v}", param_hint=f"'{opt}'"
-            )
-    if lo > hi:
-        raise typer.BadParameter(
-            f"{lo_opt} ({lo}) must be <= {hi_opt} ({hi})", param_hint=f"'{lo_opt}'"
-        )
-
-
-def _angle(opt: str, v: float) -> float:
-    """An angle φ, within Hot-Cold's field's range (``policy.phi_deg``: (0, 360) degrees)."""
-    entry = field_at("phi")
-    if not entry.within(v):
-        raise typer.BadParameter(
-            f"must be a finite angle {entry.range_text()} degrees, got {v}", param_hint=f"'{opt}'"
-        )
-    return v
 
 
 def _table(title: str) -> Table:
@@ -133,23 +128,17 @@ def _fmt(x: float | None, nd: int = 4) -> str:
 
 @app.command("geometric", short_help="4.1: the three-step construction and its interval of φ.")
 def geometric(
-    phi: Annotated[
-        list[float] | None, typer.Option("--phi", help="Angles to draw (deg, repeatable).")
-    ] = None,
-    step: Annotated[
-        float, typer.Option("--step", help="Step length (distance units), in (0, 1e6].")
-    ] = 10.0,
+    phi: list[float] = field_option("phi", model=GeometricParams),
+    step: float = field_option("step", model=GeometricParams),
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Section 4.1: the three-step construction and the interval of phi."""
     from hotcold.analysis.geometric import geometric_json, run_geometric, write_geometric_outputs
 
-    phis = tuple(_angle("--phi", p) for p in (phi or [120.0, 144.0]))
-    if not math.isfinite(step) or not 0 < step <= 1e6:
-        raise typer.BadParameter(f"must be a number in (0, 1e6], got {step}", param_hint="'--step'")
+    params = _checked(GeometricParams, phis=phi, step=step)
     where = _prepare(out, as_json, "geometric")
-    res = run_geometric(phis, step)
+    res = run_geometric(params.phis, params.step)
     files = write_geometric_outputs(res, where) if where is not None else []
     obj = geometric_json(res)
     table = _table("Geometric analysis (section 4.1)")
@@ -171,42 +160,32 @@ def geometric(
 
 @app.command("numerical", short_help="4.2: rotations needed to reach every target angle.")
 def numerical(
-    phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
-    phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
-    eps_min: Annotated[int, typer.Option("--eps-min", help="Lowest deviation (deg, 0-359).")] = 0,
-    eps_max: Annotated[int, typer.Option("--eps-max", help="Highest deviation (deg, 0-359).")] = 30,
-    theta_min: Annotated[
-        int, typer.Option("--theta-min", help="Lowest target angle (deg, 0-359).")
-    ] = 0,
-    theta_max: Annotated[
-        int, typer.Option("--theta-max", help="Highest target angle (deg, 0-359).")
-    ] = 359,
+    phi_min: int = field_option("phi-min", model=NumericalParams),
+    phi_max: int = field_option("phi-max", model=NumericalParams),
+    eps_min: int = field_option("eps-min", model=NumericalParams),
+    eps_max: int = field_option("eps-max", model=NumericalParams),
+    theta_min: int = field_option("theta-min", model=NumericalParams),
+    theta_max: int = field_option("theta-max", model=NumericalParams),
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Section 4.2: rotations required to reach every target angle within +/- epsilon."""
     from hotcold.analysis.numerical import numerical_json, run_numerical, write_numerical_outputs
 
-    _int_range("--phi-min", "--phi-max", phi_min, phi_max, 1, 359)
-    _int_range("--eps-min", "--eps-max", eps_min, eps_max, 0, 359)
-    _int_range("--theta-min", "--theta-max", theta_min, theta_max, 0, 359)
-    cells = (phi_max - phi_min + 1) * (eps_max - eps_min + 1) * (theta_max - theta_min + 1)
-    if cells > MAX_NUMERICAL_CELLS:
-        raise typer.BadParameter(
-            f"{cells:,} phi x epsilon x theta trials is more than the {MAX_NUMERICAL_CELLS:,} "
-            "this command runs (about 40 s); narrow the phi or epsilon range",
-            param_hint="'--phi-min/--phi-max/--eps-min/--eps-max'",
-        )
+    params = _checked(
+        NumericalParams,
+        phi_min=phi_min,
+        phi_max=phi_max,
+        eps_min=eps_min,
+        eps_max=eps_max,
+        theta_min=theta_min,
+        theta_max=theta_max,
+    )
     where = _prepare(out, as_json, "numerical")
     t0 = time.perf_counter()
     res = run_numerical(
-        phi_min,
-        phi_max,
-        eps_min,
-        eps_max,
-        theta_min,
-        theta_max,
-        progress=_progress("numerical", phi_max - phi_min + 1),
+        **params.model_dump(),
+        progress=_progress("numerical", params.phi_max - params.phi_min + 1),
     )
     elapsed = time.perf_counter() - t0
     files = write_numerical_outputs(res, where) if where is not None else []
@@ -232,34 +211,15 @@ def numerical(
 
 @app.command("exhaustive", short_help="4.3: exhaustive fading-free walks, mean steps per φ.")
 def exhaustive(
-    phi_min: Annotated[int, typer.Option("--phi-min", help="Lowest phi (deg, 1-359).")] = 121,
-    phi_max: Annotated[int, typer.Option("--phi-max", help="Highest phi (deg, 1-359).")] = 143,
-    beta_min: Annotated[int, typer.Option("--beta-min", help="Lowest direction (deg, 0-359).")] = 0,
-    beta_max: Annotated[
-        int, typer.Option("--beta-max", help="Highest direction (deg, 0-359).")
-    ] = 359,
-    rho_min: Annotated[
-        int, typer.Option("--rho-min", help="Lowest distance (steps, 1-100000).")
-    ] = 10,
-    rho_max: Annotated[
-        int, typer.Option("--rho-max", help="Highest distance (steps, 1-100000).")
-    ] = 100,
-    tau_min: Annotated[
-        int, typer.Option("--tau-min", help="Lowest halt distance (steps, 1-100000).")
-    ] = 1,
-    tau_max: Annotated[
-        int, typer.Option("--tau-max", help="Highest halt distance (steps, 1-100000).")
-    ] = 10,
-    max_steps: Annotated[
-        int,
-        typer.Option(
-            "--max-steps",
-            help=(
-                "Step cap (steps, 1-100000000); walks proven never to halt stop early, "
-                "the others at the cap."
-            ),
-        ),
-    ] = 10_000,
+    phi_min: int = field_option("phi-min", model=ExhaustiveParams),
+    phi_max: int = field_option("phi-max", model=ExhaustiveParams),
+    beta_min: int = field_option("beta-min", model=ExhaustiveParams),
+    beta_max: int = field_option("beta-max", model=ExhaustiveParams),
+    rho_min: int = field_option("rho-min", model=ExhaustiveParams),
+    rho_max: int = field_option("rho-max", model=ExhaustiveParams),
+    tau_min: int = field_option("tau-min", model=ExhaustiveParams),
+    tau_max: int = field_option("tau-max", model=ExhaustiveParams),
+    max_steps: int = field_option("max-steps", model=ExhaustiveParams),
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -271,24 +231,23 @@ def exhaustive(
         write_exhaustive_outputs,
     )
 
-    _int_range("--phi-min", "--phi-max", phi_min, phi_max, 1, 359)
-    _int_range("--beta-min", "--beta-max", beta_min, beta_max, 0, 359)
-    _int_range("--rho-min", "--rho-max", rho_min, rho_max, 1, 100_000)
-    _int_range("--tau-min", "--tau-max", tau_min, tau_max, 1, 100_000)
-    _int_range("--max-steps", "--max-steps", max_steps, max_steps, 1, 10**8)
+    params = _checked(
+        ExhaustiveParams,
+        phi_min=phi_min,
+        phi_max=phi_max,
+        beta_min=beta_min,
+        beta_max=beta_max,
+        rho_min=rho_min,
+        rho_max=rho_max,
+        tau_min=tau_min,
+        tau_max=tau_max,
+        max_steps=max_steps,
+    )
     where = _prepare(out, as_json, "exhaustive")
     t0 = time.perf_counter()
     res = run_exhaustive(
-        phi_min,
-        phi_max,
-        beta_min,
-        beta_max,
-        rho_min,
-        rho_max,
-        tau_min,
-        tau_max,
-        max_steps=max_steps,
-        progress=_progress("exhaustive", phi_max - phi_min + 1),
+        **params.model_dump(),
+        progress=_progress("exhaustive", params.phi_max - params.phi_min + 1),
     )
     elapsed = time.perf_counter() - t0
     files = write_exhaustive_outputs(res, where) if where is not None else []
@@ -326,23 +285,12 @@ def exhaustive(
     "convergence", short_help="4.4: Lemma 2's thresholds (SymPy), Lemmas 1-2 by simulation."
 )
 def convergence(
-    phi: float = field_option("phi", extra="Lemma 2 is undefined at 90, 180 and 270."),
-    cases: Annotated[
-        int, typer.Option("--cases", help="Random geometries to check (0-5000000).")
-    ] = 100_000,
-    walks: Annotated[
-        int, typer.Option("--walks", help="Hot-Cold walks to check (0-1000000).")
-    ] = 200,
-    walk_steps: Annotated[
-        int,
-        typer.Option(
-            "--walk-steps", help="Steps per walk (1-1000000; walks x steps at most 100000000)."
-        ),
-    ] = 400,
-    target_step: Annotated[
-        float, typer.Option("--target-step", help="Target random-walk step (robot steps, >= 0).")
-    ] = 0.3,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed (>= 0).")] = 0,
+    phi: float = field_option("phi", model=ConvergenceParams),
+    cases: int = field_option("cases", model=ConvergenceParams),
+    walks: int = field_option("walks", model=ConvergenceParams),
+    walk_steps: int = field_option("walk-steps", model=ConvergenceParams),
+    target_step: float = field_option("target-step", model=ConvergenceParams),
+    seed: int = field_option("seed", model=ConvergenceParams),
     out: OutOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -354,30 +302,19 @@ def convergence(
         write_convergence_outputs,
     )
 
-    if any(math.isclose(phi, deg, abs_tol=1e-9) for deg in (90.0, 180.0, 270.0)):
-        raise typer.BadParameter(
-            f"Lemma 2 is undefined at phi = {phi:g}: its thresholds divide by sin(phi) and "
-            "sin(2 phi), which vanish at 90, 180 and 270 deg",
-            param_hint="'--phi'",
-        )
-    _int_range("--cases", "--cases", cases, cases, 0, MAX_CASES)
-    _int_range("--walks", "--walks", walks, walks, 0, 10**6)
-    _int_range("--walk-steps", "--walk-steps", walk_steps, walk_steps, 1, 10**6)
-    if walks * walk_steps > MAX_WALK_STEPS:
-        raise typer.BadParameter(
-            f"{walks:,} walks x {walk_steps:,} steps is more than the {MAX_WALK_STEPS:,} "
-            "steps this command runs",
-            param_hint="'--walks/--walk-steps'",
-        )
-    if not math.isfinite(target_step) or target_step < 0:
-        raise typer.BadParameter(
-            f"must be a finite number >= 0, got {target_step}", param_hint="'--target-step'"
-        )
-    if seed < 0:
-        raise typer.BadParameter(f"must be >= 0, got {seed}", param_hint="'--seed'")
+    params = _checked(
+        ConvergenceParams,
+        phi=phi,
+        cases=cases,
+        walks=walks,
+        walk_steps=walk_steps,
+        target_step=target_step,
+        seed=seed,
+    )
+    phi = params.phi
     where = _prepare(out, as_json, "convergence")
     thr = thresholds_at(phi)
-    chk = check_lemmas(phi, cases, walks, walk_steps, target_step, seed)
+    chk = check_lemmas(**params.model_dump())
     files = write_convergence_outputs(thr, chk, where) if where is not None else []
     obj = convergence_json(thr, chk)
     table = _table(f"Convergence analysis (section 4.4) at phi = {phi:g} deg")
