@@ -128,7 +128,7 @@ def _fmt(x: float | None, nd: int = 4) -> str:
 
 @app.command("geometric", short_help="4.1: the three-step construction and its interval of φ.")
 def geometric(
-    phi: list[float] = field_option("phi", model=GeometricParams),
+    phis: list[float] = field_option("phi", model=GeometricParams),
     step: float = field_option("step", model=GeometricParams),
     out: OutOpt = None,
     as_json: JsonOpt = False,
@@ -136,7 +136,7 @@ def geometric(
     """Section 4.1: the three-step construction and the interval of phi."""
     from hotcold.analysis.geometric import geometric_json, run_geometric, write_geometric_outputs
 
-    params = _checked(GeometricParams, phis=phi, step=step)
+    params = _checked(GeometricParams, phis=phis, step=step)
     where = _prepare(out, as_json, "geometric")
     res = run_geometric(params.phis, params.step)
     files = write_geometric_outputs(res, where) if where is not None else []
