@@ -88,6 +88,23 @@ def test_no_option_restates_what_its_field_says(command: str) -> None:
             assert (param.type.min, param.type.max) == entry.int_bounds(), option
 
 
+def test_analyze_declares_no_option_by_hand_but_out_and_json() -> None:
+    import ast
+
+    import hotcold.cli.analyze as module
+
+    tree = ast.parse(inspect.getsource(module))
+    by_hand = {
+        arg.value
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call) and ast.unparse(node.func) == "typer.Option"
+        for arg in node.args
+        if isinstance(arg, ast.Constant) and str(arg.value).startswith("--")
+    }
+    assert by_hand == {"--out", "--json"}
+    assert "_int_range" not in vars(module) and "MAX_CASES" not in vars(module)
+
+
 @pytest.mark.parametrize(
     ("function", "model"),
     [
