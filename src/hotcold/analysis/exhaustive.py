@@ -43,6 +43,9 @@ __all__ = [
 ]
 
 _DEFAULT = ExhaustiveParams()
+#: the most capped steps one compiled call of :func:`exhaustive_at` may take (walks of a
+#: slice of directions times the cap): about 0.2 s on the 2-core development machine
+CALL_STEPS = 400_000_000
 
 
 def degree_table() -> tuple[np.ndarray, np.ndarray]:
@@ -206,19 +209,25 @@ def exhaustive_at(
     betas = np.arange(p.beta_min, p.beta_max + 1)
     rhos = np.arange(p.rho_min, p.rho_max + 1)
     taus = np.arange(p.tau_min, p.tau_max + 1)
-    # one angle at a time (its walks still run in parallel): Ctrl-C is honoured between
-    # angles, and the caller can show progress
+    # one angle at a time, and its directions in slices of at most CALL_STEPS capped steps
+    # (the walks of a slice still run in parallel): Ctrl-C is honoured between slices, a
+    # fraction of a second apart even at an angle whose walks all run to the cap, and the
+    # caller can show progress after each angle. The walks are independent: slicing
+    # changes no result
     steps = np.empty((phi_arr.shape[0], betas.shape[0], rhos.shape[0], taus.shape[0]), np.int32)
+    per_beta = rhos.shape[0] * taus.shape[0] * max_steps
+    width = max(1, CALL_STEPS // per_beta)
     for i in range(phi_arr.shape[0]):
-        steps[i] = walk_steps(
-            phi_arr[i : i + 1],
-            betas,
-            rhos,
-            taus,
-            max_steps=max_steps,
-            halt_before_first_step=halt_before_first_step,
-            rotate_on_tie=rotate_on_tie,
-        )[0]
+        for b0 in range(0, betas.shape[0], width):
+            steps[i, b0 : b0 + width] = walk_steps(
+                phi_arr[i : i + 1],
+                betas[b0 : b0 + width],
+                rhos,
+                taus,
+                max_steps=max_steps,
+                halt_before_first_step=halt_before_first_step,
+                rotate_on_tie=rotate_on_tie,
+            )[0]
         if progress is not None:
             progress(i + 1, phi_arr.shape[0])
     ok = steps >= 0
