@@ -653,7 +653,7 @@ def create_app(biospace: Biospace):
         request: Request,
         thing: str | None = None,
         after_id: Annotated[int | None, Query(ge=0, le=MAX_ID)] = None,
-        last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0, le=MAX_ID)] = None,
+        last_event_id: Annotated[int | None, Header(ge=0, le=MAX_ID)] = None,  # Last-Event-ID
     ):
         token = request.headers.get("authorization", "").partition(" ")[2].strip()
         if not biospace.streams.open(token):  # counted from here until its response ends
