@@ -184,7 +184,7 @@ def build_app(node) -> FastAPI:
         thing: Annotated[str | None, Query(description="only this platform")] = None,
         last_event_id: Annotated[
             int | None,
-            Header(ge=0, le=2**63 - 1, description="resume after this id (the Last-Event-ID header)"),
+            Header(ge=0, le=2**63 - 1, description="resume after this id (Last-Event-ID)"),
         ] = None,
     ) -> StreamingResponse:
         token = request.headers.get("authorization", "").partition(" ")[2].strip()

@@ -47,9 +47,7 @@ _TMP: Path | None = None
 _KERNEL_ARGS = (
     "c, r, k0, nk, targets, fading, ikey, segments, setting_records, run_records, aux, no_trace"
 )
-_BLOCK_ARGS = (
-    "k_start, k_end, chunk, world, seed_records, setting_records, run_records, scratch"
-)
+_BLOCK_ARGS = "k_start, k_end, chunk, world, seed_records, setting_records, run_records, scratch"
 _BATCH_ARGS = (
     "params, state, buf, readings, x, y, heading, out_move, out_heading, out_halted, "
     "out_indication, aux, turning, out_window"
