@@ -1,5 +1,5 @@
 """The radio link's configuration and its noise-free link budget (``hotcold.radio`` describes
-the propagation and computes it; ``hotcold.radio_models`` holds the named link budgets).
+the propagation and computes it; ``hotcold.radio_models`` holds the named radio models).
 This module imports no numba: the command line reads the fields."""
 
 from __future__ import annotations
@@ -12,7 +12,13 @@ from pydantic_core import PydanticCustomError
 
 from hotcold.fields import ChoicesFrom
 from hotcold.interference_config import InterferenceConfig
-from hotcold.radio_models import check_radio_model, get_radio_model, radio_model_names
+from hotcold.radio_models import (
+    MAX_MODEL_PARAMS,
+    RadioModel,
+    check_radio_model,
+    get_radio_model,
+    radio_model_names,
+)
 
 __all__ = [
     "MAX_SCHEDULE",
@@ -25,7 +31,7 @@ __all__ = [
     "SigmaSegment",
 ]
 
-MIN_DISTANCE_M = 1e-3  # below this the log-distance model is evaluated at 1 mm
+MIN_DISTANCE_M = 1e-3  # below this the mean RSS is evaluated at 1 mm
 
 #: most segments of a σ schedule and most shadowing zones
 MAX_SCHEDULE = 32
@@ -123,37 +129,77 @@ class RadioConfig(BaseModel):
 
 
 class LinkBudget:
-    """Noise-free ``RSS(d) = intercept - slope·log10(d)`` with helpers for range and inverse."""
+    """The noise-free link budget of a radio configuration, with helpers for range and
+    inverse: its model's mean RSS and inverse (``hotcold.radio_models``).
 
-    __slots__ = ("intercept_dbm", "slope_db", "sensitivity_dbm")
+    ``intercept_dbm`` and ``slope_db`` are the log-distance line ``intercept - slope·log10(d)``:
+    the model itself for a log-distance model; for a compiled model, the log-distance
+    approximation that followers invert. ``model`` and ``params`` are a compiled model and
+    its packed parameters (``None`` and ``()`` for a log-distance one); :meth:`rss_dbm`,
+    :meth:`distance_m`, :attr:`range_m` and :meth:`halt_threshold_dbm` read the model."""
 
-    def __init__(self, intercept_dbm: float, slope_db: float, sensitivity_dbm: float) -> None:
-        self.intercept_dbm = float(intercept_dbm)  # RSS at 1 m [dBm]
+    __slots__ = ("intercept_dbm", "slope_db", "sensitivity_dbm", "model", "params")
+
+    def __init__(
+        self,
+        intercept_dbm: float,
+        slope_db: float,
+        sensitivity_dbm: float,
+        model: RadioModel | None = None,
+        params: tuple[float, ...] = (),
+    ) -> None:
+        self.intercept_dbm = float(intercept_dbm)  # RSS at 1 m [dBm] (log-distance line)
         self.slope_db = float(slope_db)  # dB per decade of distance (10·n)
         self.sensitivity_dbm = float(sensitivity_dbm)
+        self.model = model if model is not None and model.compiled else None
+        self.params = tuple(params) if self.model is not None else ()
 
     @classmethod
     def from_config(cls, cfg: RadioConfig) -> LinkBudget:
-        return cls.of_transmitter(cfg, cfg.tx_power_dbm, cfg.tx_gain_dbi, cfg.frequency_hz)
+        model = get_radio_model(cfg.model)
+        lb = cls.of_transmitter(cfg, cfg.tx_power_dbm, cfg.tx_gain_dbi, cfg.frequency_hz)
+        if model.compiled:
+            params = model.params(cfg, cfg.tx_power_dbm, cfg.tx_gain_dbi, cfg.frequency_hz)
+            lb = cls(lb.intercept_dbm, lb.slope_db, lb.sensitivity_dbm, model, params)
+        return lb
 
     @classmethod
     def of_transmitter(
         cls, cfg: RadioConfig, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float
     ) -> LinkBudget:
-        """The link budget of ``cfg``'s propagation model and receiver for a transmitter of
-        this power, antenna gain and frequency (the link's own, or an interferer's)."""
+        """The log-distance link budget of ``cfg``'s propagation model and receiver for a
+        transmitter of this power, antenna gain and frequency (an interferer's: a compiled
+        model's log-distance approximation, its ``link``)."""
         intercept, slope = get_radio_model(cfg.model).link(
             cfg, tx_power_dbm, tx_gain_dbi, frequency_hz
         )
         return cls(intercept, slope, cfg.sensitivity_dbm)
 
+    def model_params(self) -> np.ndarray:
+        """The radio record's ``model_params`` vector (zeros for a log-distance model)."""
+        out = np.zeros(MAX_MODEL_PARAMS)
+        out[: len(self.params)] = self.params
+        return out
+
+    def _each(self, fn, values: float | np.ndarray) -> float | np.ndarray:
+        params = self.model_params()
+        arr = np.asarray(values, dtype=float)
+        out = np.array([fn(params, float(v)) for v in arr.ravel()]).reshape(arr.shape)
+        return float(out) if out.ndim == 0 else out
+
     def rss_dbm(self, distance_m: float | np.ndarray) -> float | np.ndarray:
         """Mean received power at ``distance_m`` [dBm] (no fading)."""
-        return self.intercept_dbm - self.slope_db * np.log10(distance_m)
+        if self.model is None:
+            return self.intercept_dbm - self.slope_db * np.log10(distance_m)
+        mean, _ = self.model.kernels()
+        return self._each(mean, np.maximum(distance_m, MIN_DISTANCE_M))
 
     def distance_m(self, rss_dbm: float | np.ndarray) -> float | np.ndarray:
         """Inverse of :meth:`rss_dbm`: the distance at which the mean RSS equals ``rss_dbm``."""
-        return 10.0 ** ((self.intercept_dbm - np.asarray(rss_dbm, dtype=float)) / self.slope_db)
+        if self.model is None:
+            return 10.0 ** ((self.intercept_dbm - np.asarray(rss_dbm, dtype=float)) / self.slope_db)
+        _, inverse = self.model.kernels()
+        return self._each(inverse, rss_dbm)
 
     @property
     def range_m(self) -> float:
@@ -165,7 +211,8 @@ class LinkBudget:
         return float(self.rss_dbm(halt_distance_m))
 
     def __repr__(self) -> str:
+        model = f", model={self.model.name!r}" if self.model is not None else ""
         return (
             f"LinkBudget(intercept_dbm={self.intercept_dbm:.3f}, slope_db={self.slope_db:.3f}, "
-            f"range_m={self.range_m:.2f})"
+            f"range_m={self.range_m:.2f}{model})"
         )
