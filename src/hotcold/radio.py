@@ -1,11 +1,14 @@
-"""Radio propagation: log-distance path loss with log-normal shadowing.
+"""Radio propagation: a registered model's mean RSS with log-normal shadowing.
 
-The mean RSS is a log-distance link budget, ``RSS(d) = A - 10·n·log10(d)`` [dBm, d in m],
-whose intercept ``A`` and slope ``10·n`` come from the named radio model of
-``RadioConfig.model``, a registered entry of ``hotcold.radio_models`` (``paper``: the paper's
-eq. 2; ``reference``: the published simulator's link budget; or a user's). The compiled
-stage below reads only the intercept and slope; that module says what a model that is not
-log-distance would need.
+The mean RSS is that of the named radio model of ``RadioConfig.model``, a registered entry of
+``hotcold.radio_models`` (whose docstring gives the contract). A log-distance model
+(``paper``: the paper's eq. 2; ``reference``: the published simulator's link budget) is
+``RSS(d) = A - 10·n·log10(d)`` [dBm, d in m], read from the record's intercept ``A`` and
+slope ``10·n`` (:func:`mean_rss`, inverted by :func:`rss_distance`); a compiled model
+(``dual_slope``, or a user's) has a ``mean_rss(params, d)`` of its own over the record's
+``model_params``, which ``hotcold.policies.codegen.radio_sample`` binds into a copy of
+:func:`sample` (through :func:`model_mean_rss`) for the blocks that use it. :func:`sample`
+itself, the stage of every log-distance block, evaluates :func:`log_distance_rss`.
 
 A reading is ``RSS(d) + σ·N(0, 1)``; readings below the receiver sensitivity are lost
 (represented as NaN) when ``drop_below_sensitivity`` is set. With ``interference.enabled``,
@@ -27,7 +30,8 @@ reading is decided; :func:`sample_at` is :func:`sample` with that σ.
 
 The engine's radio stage is :func:`sample` (compiled), on the per-run record
 ``RADIO_DTYPE`` that :func:`pack_radio` fills; :func:`rss_distance` is the inverse link
-budget that range-based policies (trilateration) use. The model is evaluated at no less than
+budget that range-based policies (trilateration) use (always the log-distance line: under a
+compiled model, its log-distance approximation). The model is evaluated at no less than
 ``MIN_DISTANCE_M`` so that a robot on top of its target gets a finite reading.
 """
 
@@ -48,7 +52,7 @@ from hotcold.radio_config import (
     ShadowZone,
     SigmaSegment,
 )
-from hotcold.radio_models import RADIO_MODELS, SPEED_OF_LIGHT
+from hotcold.radio_models import MAX_MODEL_PARAMS, RADIO_MODELS, SPEED_OF_LIGHT
 from hotcold.rng import uniform
 
 __all__ = [
@@ -57,8 +61,11 @@ __all__ = [
     "RADIO_MODELS",
     "SPEED_OF_LIGHT",
     "LinkBudget",
+    "MAX_MODEL_PARAMS",
     "RadioConfig",
+    "log_distance_rss",
     "mean_rss",
+    "model_mean_rss",
     "pack_radio",
     "MAX_SCHEDULE",
     "MAX_ZONES",
@@ -88,6 +95,9 @@ RADIO_DTYPE = np.dtype(
         ("schedule_sigma", np.float64, (MAX_SCHEDULE,)),  # σ of each segment [dB]
         ("zones_n", np.int64),  # shadowing zones (0: none)
         ("zones", np.float64, (MAX_ZONES, 5)),  # x0, y0, x1, y1 [m], σ [dB] of each zone
+        # a compiled radio model's parameters (its pack's values, then zeros; all zero for
+        # a log-distance model)
+        ("model_params", np.float64, (MAX_MODEL_PARAMS,)),
     ]
 )
 
@@ -119,6 +129,7 @@ def pack_radio(cfg: RadioConfig, link: LinkBudget | None = None) -> np.ndarray:
     rec["zones_n"] = len(cfg.shadow_zones)
     for i, z in enumerate(cfg.shadow_zones):
         rec["zones"][i] = (z.x0, z.y0, z.x1, z.y1, z.sigma_db)
+    rec["model_params"] = link.model_params()
     return rec
 
 
@@ -132,6 +143,25 @@ def mean_rss(intercept_dbm: float, slope_db: float, distance_m: float) -> float:
 def rss_distance(intercept_dbm: float, slope_db: float, rss_dbm: float) -> float:
     """Inverse of :func:`mean_rss`: ``d = 10^((A - RSS) / (10·n))`` [m]."""
     return 10.0 ** ((intercept_dbm - rss_dbm) / slope_db)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def log_distance_rss(radio, distance_m: float) -> float:
+    """The mean RSS [dBm] of a log-distance model's record (:func:`mean_rss`)."""
+    return mean_rss(radio.intercept_dbm, radio.slope_db, distance_m)
+
+
+#: the mean RSS :func:`sample` evaluates (``radio_sample`` binds a compiled model's copy)
+radio_mean_rss = log_distance_rss
+#: a compiled model's ``mean_rss(params, d)``: bound in :func:`model_mean_rss`'s copies only
+model_rss = None
+
+
+def model_mean_rss(radio, distance_m: float) -> float:
+    """A compiled model's mean RSS [dBm] of a record: ``model_rss(model_params, d)`` with d
+    at least ``MIN_DISTANCE_M`` (a template: ``hotcold.policies.codegen.radio_sample``
+    binds ``model_rss`` to the model's function)."""
+    return model_rss(radio.model_params, max(distance_m, MIN_DISTANCE_M))
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -159,7 +189,9 @@ def sample(
     """One reading at ``distance_m`` with standard-normal fading draw ``z``, through
     ``walls`` walls, received at ``(x, y)``: ``(dBm, valid)``.
 
-    ``radio`` is a ``RADIO_DTYPE`` record; a reading below the sensitivity is not valid
+    ``radio`` is a ``RADIO_DTYPE`` record; the mean RSS is ``radio_mean_rss``'s (a
+    log-distance model's here; a compiled model's in the copies that
+    ``hotcold.policies.codegen.radio_sample`` binds). A reading below the sensitivity is not valid
     (lost) when the record says so. The signal loses ``wall_loss_db`` per wall
     (:func:`through_walls`). With its interference model on, draws ``3·counter``,
     ``3·counter + 1`` and ``3·counter + 2`` of the stream ``key`` (the run's
@@ -167,7 +199,7 @@ def sample(
     and whether the packet is lost; a packet received under interference reports signal
     plus interference (``hotcold.interference``).
     """
-    reading = mean_rss(radio.intercept_dbm, radio.slope_db, distance_m)
+    reading = radio_mean_rss(radio, distance_m)
     reading += sigma_at(radio, counter, x, y) * z
     valid = not (radio.drop_below_sensitivity == 1 and reading < radio.sensitivity_dbm)
     reading, valid = through_walls(radio, reading, valid, walls)

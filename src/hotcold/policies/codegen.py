@@ -4,7 +4,8 @@ The engine's loop (``hotcold.sim.kernel.run_cycles``) and the controller's batch
 (``hotcold.policies.core.decide_batch``) are templates: plain functions that call a global
 ``follower_step``. For each follower a run uses, this module writes a small module in which
 the loop's text is compiled with ``follower_step`` resolved to that follower's step (and
-``GENERAL``: the open field's loop or the general one), and numba caches it there
+``GENERAL``: the open field's loop or the general one; and, for a block of a compiled radio
+model, ``sample`` to that model's radio stage, :func:`radio_sample`), and numba caches it there
 (:func:`loop_module`); for a block of the follower's runs (the engine runs each follower's
 configurations in blocks of their own), a module of entry points (``simulate_block`` /
 ``simulate_block_serial``) that take each run through the loop its path needs, the open
@@ -14,7 +15,8 @@ each loop once, and every follower's step is compiled into its own loop (inlined
 asks for it, as Hot-Cold's does).
 
 A generated module's file name is a hash of its text and of every source it compiles: the
-template modules, each follower's module and whatever package modules those import (the
+template modules, each follower's module (and a compiled radio model's) and whatever package
+modules those import (the
 ``hotcold._jit_cache`` digest of the shared compiled modules names the cache folder
 itself). Numba caches the entry points beside that file, so an edit to one follower's module
 gives the modules that use it new files and leaves every other one cached.
@@ -37,11 +39,19 @@ from typing import Any
 
 from hotcold.policies.follower import Follower, get_follower
 
-__all__ = ["batch_module", "bind", "kernel_module", "registered_step", "source_digest"]
+__all__ = [
+    "batch_module",
+    "bind",
+    "kernel_module",
+    "radio_sample",
+    "registered_step",
+    "source_digest",
+]
 
 _LOCK = threading.RLock()
 _COPIES = itertools.count(1)
 _MODULES: dict[str, types.ModuleType] = {}
+_SAMPLES: dict[str, tuple[Any, Any]] = {}  # model name -> (its mean_rss, the bound stage)
 _TMP: Path | None = None
 
 _KERNEL_ARGS = (
@@ -86,6 +96,36 @@ def registered_step(name: str) -> Any:
     return get_follower(name).step
 
 
+def radio_sample(name: str) -> Any:
+    """The radio stage (``hotcold.radio.sample``) bound to the compiled mean RSS of the radio
+    model registered as ``name`` (``hotcold.radio_models``): generated loops of blocks of
+    that model call it, inlined, where the template calls ``sample``."""
+    from numba import njit
+
+    from hotcold import radio
+    from hotcold.radio_models import get_radio_model
+
+    mean, _ = get_radio_model(name).kernels()
+    with _LOCK:
+        known = _SAMPLES.get(name)
+        if known is not None and known[0] is mean:
+            return known[1]
+        opts = {"nogil": True, "error_model": "numpy", "inline": "always"}
+        # the copies are named by the model (model_mean_rss__radio_<name>), as bind says
+        owner = f"radio_{name}"
+        rss = njit(**opts)(bind(radio.model_mean_rss, owner, model_rss=mean))
+        stage = njit(**opts)(bind(radio.sample.py_func, owner, radio_mean_rss=rss))
+        _SAMPLES[name] = (mean, stage)
+        return stage
+
+
+def _model_modules(model: Any) -> tuple[set[Path], list[str]]:
+    # the files and module names of a compiled radio model's functions
+    fns = [getattr(f, "py_func", f) for f in model.kernels()]
+    files = {f for f in map(_module_file, fns) if f is not None}
+    return files, [f.__module__ for f in fns]
+
+
 def _module_file(obj: Any) -> Path | None:
     target = getattr(obj, "py_func", obj)
     try:
@@ -121,7 +161,9 @@ def _folder() -> Path:
     return _TMP
 
 
-def _load(kind: str, text: str, spec: Follower) -> types.ModuleType:
+def _load(
+    kind: str, text: str, spec: Follower, radio_model: str | None = None
+) -> types.ModuleType:
     h = hashlib.sha256(text.encode())
     h.update(spec.name.encode())
     h.update(source_digest(spec).encode())
@@ -129,6 +171,15 @@ def _load(kind: str, text: str, spec: Follower) -> types.ModuleType:
     # same file loaded by --policy-module are two modules to the cache)
     h.update(getattr(spec.step, "py_func", spec.step).__module__.encode())
     h.update(spec.options.__module__.encode())
+    if radio_model is not None:  # a compiled radio model's sources and modules, likewise
+        from hotcold._jit_cache import closure_digest
+        from hotcold.radio_models import get_radio_model
+
+        files, names = _model_modules(get_radio_model(radio_model))
+        h.update(radio_model.encode())
+        h.update(closure_digest(files).encode())
+        for n in names:
+            h.update(n.encode())
     key = f"{kind}_{h.hexdigest()[:20]}"
     with _LOCK:
         mod = _MODULES.get(key)
@@ -172,10 +223,14 @@ WHAT = {what_repr}
 '''
 
 
-def kernel_module(spec: Follower, paths: set[bool]) -> types.ModuleType:
+def kernel_module(
+    spec: Follower, paths: set[bool], radio_model: str | None = None
+) -> types.ModuleType:
     """The engine's entry points for a block of the follower ``spec``, compiling its loop in
     the open field (``True`` in ``paths``: no world, one antenna, no trajectory) and/or in
-    general (``False``)."""
+    general (``False``); with ``radio_model`` (a compiled radio model's name: ``None`` for
+    log-distance models, whose blocks get the same module as ever), its radio stage is that
+    model's (:func:`radio_sample`)."""
     from hotcold.sim import kernel as K
 
     # the records, one by one, in the order of run_cycles' arguments
@@ -199,12 +254,18 @@ def kernel_module(spec: Follower, paths: set[bool]) -> types.ModuleType:
         ]
     )
     what = f"the simulator for {spec.name}"
+    model_arg = ""
+    if radio_model is not None:
+        what += f" with the radio model {radio_model}"
+        model_arg = f", {radio_model!r}"
     lines = [_HEADER.format(what=what, what_repr=repr(what))]
     lines.append("from hotcold.policies.codegen import loop_function")
     lines.append("from hotcold.sim import kernel as _k\n")
     for open_field in sorted(paths, reverse=True):
         tag = "open" if open_field else "general"
-        lines.append(f"_cycles_{tag} = loop_function({spec.name!r}, {not open_field})")
+        lines.append(
+            f"_cycles_{tag} = loop_function({spec.name!r}, {not open_field}{model_arg})"
+        )
     lines.append("\n\n@njit(nogil=True, error_model='numpy')")
     lines.append(f"def _advance_run({_KERNEL_ARGS}):")
     # literal positions: a tuple of records of several types is indexed by constants only
@@ -242,7 +303,7 @@ def simulate_block_serial({_BLOCK_ARGS}):
               work)
 """
     )
-    return _load("kernel", "\n".join(lines) + "\n", spec)
+    return _load("kernel", "\n".join(lines) + "\n", spec, radio_model)
 
 
 def _last_line(code: types.CodeType) -> int:
@@ -272,32 +333,45 @@ def _function_source(fn: Any) -> str:
     return "".join(lines[start:end])
 
 
-def loop_module(spec: Follower, general: bool) -> types.ModuleType:
+def loop_module(
+    spec: Follower, general: bool, radio_model: str | None = None
+) -> types.ModuleType:
     """The engine's loop (``hotcold.sim.kernel.run_cycles``) for one follower, in the open
     field or in general: the template's text, its names resolved to the follower's step and
-    ``GENERAL``, compiled and cached on its own, so that every engine entry point that uses
-    it (whatever the other followers of its block) reuses it."""
+    ``GENERAL`` (and ``sample`` to a compiled radio model's stage, with ``radio_model``),
+    compiled and cached on its own, so that every engine entry point that uses it (whatever
+    the other followers of its block) reuses it."""
     from hotcold.sim import kernel
 
     template = _function_source(kernel.run_cycles)
     what = f"{spec.name}'s loop ({'general' if general else 'open field'})"
+    radio_line = ""
+    if radio_model is not None:
+        what += f" with the radio model {radio_model}"
+        radio_line = (
+            "from hotcold.policies.codegen import radio_sample\n"
+            f"sample = radio_sample({radio_model!r})\n"
+        )
     text = (
         _HEADER.format(what=what, what_repr=repr(what))
         + "from hotcold.sim import kernel as _k\n\n"
         + "# the template's names (the stages it calls), then the ones bound here\n"
         + "globals().update({k: v for k, v in vars(_k).items() if not k.startswith('__')})\n"
         + f"follower_step = registered_step({spec.name!r})\n"
+        + radio_line
         + f"GENERAL = {general}\n\n\n"
         + '@njit(cache=True, nogil=True, error_model="numpy")\n'
         + template
     )
     tag = "general" if general else "open"
-    return _load(f"loop_{spec.name}_{tag}", text, spec)
+    if radio_model is not None:
+        tag += f"_{radio_model}"
+    return _load(f"loop_{spec.name}_{tag}", text, spec, radio_model)
 
 
-def loop_function(name: str, general: bool) -> Any:
+def loop_function(name: str, general: bool, radio_model: str | None = None) -> Any:
     """The compiled loop of the follower registered as ``name`` (:func:`loop_module`)."""
-    return loop_module(get_follower(name), general).run_cycles
+    return loop_module(get_follower(name), general, radio_model).run_cycles
 
 
 def batch_module(spec: Follower) -> types.ModuleType:

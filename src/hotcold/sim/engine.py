@@ -7,8 +7,9 @@ and the same fading sequence whatever the policy or parameters (common random nu
 policies are compared under identical conditions), and a run's result never depends on the
 batch, the other runs, the block or chunk sizes, or the number of threads.
 
-Configurations that share a world (cycles, cycle length, arena, target mobility) and a
-follower run together: the target positions and fading draws of each seed are prepared once
+Configurations that share a world (cycles, cycle length, arena, target mobility), a
+follower and a radio stage (that of a compiled radio model, or the log-distance one that
+every log-distance model shares) run together: the target positions and fading draws of each seed are prepared once
 (compiled, in parallel over seeds) and read by all the runs of that seed
 (``hotcold.sim.kernel``). Each follower runs apart from the others, through entry points
 compiled for it alone (``hotcold.policies.codegen``): a run of Hot-Cold beside any other
@@ -46,6 +47,7 @@ from hotcold.mobility import (
 from hotcold.policies.codegen import kernel_module
 from hotcold.policies.follower import pack_policy, state_dtype
 from hotcold.radio import RADIO_DTYPE, pack_radio
+from hotcold.radio_models import get_radio_model
 from hotcold.registry import CYCLE_ORDERS
 from hotcold.rng import (
     STREAM_FADING,
@@ -65,6 +67,7 @@ __all__ = [
     "RUN_COLUMNS",
     "PackedWorld",
     "SimResult",
+    "kernel_radio_model",
     "pack_drive",
     "prepare",
     "prepare_batches",
@@ -146,9 +149,25 @@ def _validate_seeds(seeds: Iterable[int]) -> np.ndarray:
     return np.array(out, dtype=np.int64)
 
 
+def kernel_radio_model(cfg: SimConfig) -> str | None:
+    """The radio model compiled into the kernel of ``cfg``'s block: its name for a compiled
+    model (``hotcold.radio_models``), ``None`` for a log-distance one (every log-distance
+    model runs the one radio stage, on its record's intercept and slope)."""
+    return cfg.radio.model if get_radio_model(cfg.radio.model).compiled else None
+
+
 def _block_key(cfg: SimConfig) -> tuple:
-    """Configurations with equal keys run in one block: a world and a follower."""
-    return (cfg.cycles, cfg.cycle_s, cfg.arena, cfg.mobility, cfg.world, cfg.policy.name)
+    """Configurations with equal keys run in one block: a world, a follower and the radio
+    stage (a compiled radio model's, or the log-distance one)."""
+    return (
+        cfg.cycles,
+        cfg.cycle_s,
+        cfg.arena,
+        cfg.mobility,
+        cfg.world,
+        cfg.policy.name,
+        kernel_radio_model(cfg),
+    )
 
 
 def simulate(
@@ -293,6 +312,10 @@ class PackedWorld:
         self.follower = cfgs[0].policy.spec()
         if any(cfg.policy.spec() is not self.follower for cfg in cfgs):
             raise ValueError("a block's configurations share one follower (see _block_key)")
+        #: the compiled radio model of the block's radio stage (None: log-distance)
+        self.radio_model = kernel_radio_model(cfgs[0])
+        if any(kernel_radio_model(cfg) != self.radio_model for cfg in cfgs):
+            raise ValueError("a block's configurations share one radio stage (see _block_key)")
         self.policy = np.zeros(n, dtype=self.follower.params_dtype())
         self.drive = np.zeros(n, dtype=DRIVE_DTYPE)
         self.safety = np.zeros(n, dtype=SAFETY_DTYPE)
@@ -367,6 +390,7 @@ class PackedWorld:
             self.follower.name,
             tuple(sorted(paths)),
             self._parallel(seeds.shape[0]),
+            self.radio_model,
         )
 
     def _paths(self, traj_rows: np.ndarray, ns: int) -> set[bool]:
@@ -422,7 +446,7 @@ class PackedWorld:
             chunk_cycles = DEFAULT_CHUNK_CYCLES
         chunk = min(chunk_cycles, w.cycles)
         traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
-        kernel = kernel_module(self.follower, self._paths(traj_rows, ns))
+        kernel = kernel_module(self.follower, self._paths(traj_rows, ns), self.radio_model)
         if self._parallel(ns):
             block, threads = kernel.simulate_block, numba.get_num_threads()
         else:
