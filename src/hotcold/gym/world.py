@@ -126,6 +126,13 @@ class EnvWorld:
             raise ConfigError(f"halt_bonus: expected a finite number, got {halt_bonus!r}")
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"num_envs: expected an integer >= 1, got {n!r}")
+        from hotcold.radio_models import get_radio_model
+
+        if get_radio_model(cfg.radio.model).compiled:
+            raise ConfigError(
+                f"radio.model {cfg.radio.model!r}: the Gymnasium environment takes "
+                "log-distance radio models only (its compiled step has the one radio stage)"
+            )
         self.cfg = cfg
         self.n = int(n)
         self.window = int(window)

@@ -225,6 +225,29 @@ def _sample_reading(radio, walls, rx: float, ry: float, tx: float, ty: float, ke
     return sample(rad, math.hypot(rx - tx, ry - ty), normal(key, j), nw, rx, ry, ikey, j)
 
 
+_READINGS: dict[str, tuple[object, object]] = {}
+
+
+def _reading_function(model_name: str):
+    """:func:`_sample_reading`, or for a compiled radio model its copy on that model's
+    radio stage (``hotcold.policies.codegen.radio_sample``; compiled once per process)."""
+    from hotcold.radio_models import get_radio_model
+
+    if not get_radio_model(model_name).compiled:
+        return _sample_reading
+    from hotcold.policies.codegen import bind, radio_sample
+
+    stage = radio_sample(model_name)
+    known = _READINGS.get(model_name)
+    if known is None or known[0] is not stage:
+        owner = f"radio_{model_name}"
+        fn = njit(nogil=True, error_model="numpy")(
+            bind(_sample_reading.py_func, owner, sample=stage)
+        )
+        known = _READINGS[model_name] = (stage, fn)
+    return known[1]
+
+
 class SimWorld:
     """The simulated world of a follow: a ``SimConfig``'s target, radio and robot start for
     one ``seed``, on a clock whose start is cycle 0.
@@ -270,6 +293,7 @@ class SimWorld:
         self._targets: list[np.ndarray] = []
         self.link = config.radio.link_budget()
         self.radio = pack_radio(config.radio, self.link)[None]
+        self._sample = _reading_function(config.radio.model)
         r = config.robot
         rx, ry = config.robot_start()
         heading = math.radians(r.start_heading_deg) % TWO_PI
@@ -329,7 +353,7 @@ class SimWorld:
         """Broadcast ``j``'s reading where the robot is now: ``(dBm, received)``."""
         tx, ty = self.target_at_cycle(j + 1 if self.target_first else j)
         p = self.drive.pose()
-        value, valid = _sample_reading(
+        value, valid = self._sample(
             self.radio, self.walls, p.x, p.y, tx, ty, self._fkey, self._ikey, j
         )
         return float(value), bool(valid)
