@@ -63,6 +63,11 @@ def simulate(
             "clear the window, a stop at -50 dBm, 10 km/h, 2.5 s turns)."
         ),
     ] = Radio.paper,
+    radio_model: str | None = field_option(
+        "radio-model",
+        default=None,
+        extra="(default: --radio's), or one that --policy-module registers.",
+    ),
     estimator: Estimator = field_option("estimator"),
     kalman_r: float = field_option("kalman-r"),
     variant: Variant | None = field_option("variant", default=None, extra="(default: --radio's)"),
