@@ -10,6 +10,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,7 +187,7 @@ def test_a_compiled_models_readings_are_its_mean_rss_at_the_true_distance(table_
         lambda d: dual_slope_reference(d, friis_1m(), 2.0, 5.0, 2.8),
         lambda d: table_reference(d, 3.0),
     ]
-    for cfg, ref in zip(cfgs, refs):
+    for cfg, ref in zip(cfgs, refs, strict=True):
         res = simulate([cfg], [1, 2], trajectories=[(0, 1), (0, 2)], trajectory_tables=False)
         for seed in (1, 2):
             tr = res.trajectories[(0, seed)]
@@ -243,10 +244,11 @@ def test_log_distance_blocks_keep_their_generated_kernel() -> None:
 
     spec = get_follower("hotcold")
     plain = codegen.loop_module(spec, False)
-    assert "radio_sample" not in open(plain.__file__).read()
+    assert "radio_sample" not in Path(plain.__file__).read_text()
     assert codegen.kernel_module(spec, {True}) is codegen.kernel_module(spec, {True}, None)
     dual = codegen.loop_module(spec, False, "dual_slope")
-    assert dual is not plain and "radio_sample('dual_slope')" in open(dual.__file__).read()
+    assert dual is not plain
+    assert "radio_sample('dual_slope')" in Path(dual.__file__).read_text()
     # each model's bound copy of the stage has a name of its own (codegen.bind's owner)
     assert codegen.radio_sample("dual_slope").py_func.__qualname__ == "sample__radio_dual_slope"
     assert codegen.radio_sample("dual_slope") is codegen.radio_sample("dual_slope")
@@ -408,8 +410,10 @@ def test_a_model_registered_by_a_policy_module_runs_from_the_command_line(tmp_pa
         " breakpoint_m=10.0))\n"
     )
     env = {k: v for k, v in os.environ.items() if k != "HOTCOLD_POLICY_MODULES"}
-    args = [sys.executable, "-m", "hotcold", "simulate", "--policy-module", str(module),
-            "--radio-model", "dual_slope_10m", "--cycles", "200", "--runs", "2", "--json"]  # fmt: skip
+    args = [
+        *(sys.executable, "-m", "hotcold", "simulate", "--policy-module", str(module)),
+        *("--radio-model", "dual_slope_10m", "--cycles", "200", "--runs", "2", "--json"),
+    ]
     out = subprocess.run(args, capture_output=True, text=True, env=env, timeout=900)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)

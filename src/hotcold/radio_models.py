@@ -167,7 +167,7 @@ def _check(model: RadioModel) -> None:
             raise ConfigError(f"radio model {name!r}: n_params without mean_rss/distance/pack")
         return
     if not all(given):
-        missing = [w for w, g in zip(("mean_rss", "distance", "pack"), given) if not g]
+        missing = [w for w, g in zip(("mean_rss", "distance", "pack"), given, strict=True) if not g]
         raise ConfigError(
             f"radio model {name!r}: a compiled model needs mean_rss, distance and pack "
             f"(missing: {', '.join(missing)})"
@@ -292,7 +292,8 @@ register_radio_model(
 def _friis_1m(cfg: Any, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float) -> float:
     # the paper's eq. 2 at d = 1 m: gains - 20·log10(f) - 20·log10(4π/c)
     gains = tx_power_dbm + tx_gain_dbi + cfg.rx_gain_dbi
-    return gains - 20.0 * math.log10(frequency_hz) - 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
+    pl_1m = 20.0 * math.log10(frequency_hz) + 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
+    return gains - pl_1m
 
 
 def dual_slope_model(

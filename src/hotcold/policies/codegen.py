@@ -161,9 +161,7 @@ def _folder() -> Path:
     return _TMP
 
 
-def _load(
-    kind: str, text: str, spec: Follower, radio_model: str | None = None
-) -> types.ModuleType:
+def _load(kind: str, text: str, spec: Follower, radio_model: str | None = None) -> types.ModuleType:
     h = hashlib.sha256(text.encode())
     h.update(spec.name.encode())
     h.update(source_digest(spec).encode())
@@ -263,9 +261,7 @@ def kernel_module(
     lines.append("from hotcold.sim import kernel as _k\n")
     for open_field in sorted(paths, reverse=True):
         tag = "open" if open_field else "general"
-        lines.append(
-            f"_cycles_{tag} = loop_function({spec.name!r}, {not open_field}{model_arg})"
-        )
+        lines.append(f"_cycles_{tag} = loop_function({spec.name!r}, {not open_field}{model_arg})")
     lines.append("\n\n@njit(nogil=True, error_model='numpy')")
     lines.append(f"def _advance_run({_KERNEL_ARGS}):")
     # literal positions: a tuple of records of several types is indexed by constants only
@@ -333,9 +329,7 @@ def _function_source(fn: Any) -> str:
     return "".join(lines[start:end])
 
 
-def loop_module(
-    spec: Follower, general: bool, radio_model: str | None = None
-) -> types.ModuleType:
+def loop_module(spec: Follower, general: bool, radio_model: str | None = None) -> types.ModuleType:
     """The engine's loop (``hotcold.sim.kernel.run_cycles``) for one follower, in the open
     field or in general: the template's text, its names resolved to the follower's step and
     ``GENERAL`` (and ``sample`` to a compiled radio model's stage, with ``radio_model``),

@@ -8,8 +8,8 @@ policies are compared under identical conditions), and a run's result never depe
 batch, the other runs, the block or chunk sizes, or the number of threads.
 
 Configurations that share a world (cycles, cycle length, arena, target mobility), a
-follower and a radio stage (that of a compiled radio model, or the log-distance one that
-every log-distance model shares) run together: the target positions and fading draws of each seed are prepared once
+follower and a radio stage (a compiled radio model's, or the one that every log-distance
+model shares) run together: the target positions and fading draws of each seed are prepared once
 (compiled, in parallel over seeds) and read by all the runs of that seed
 (``hotcold.sim.kernel``). Each follower runs apart from the others, through entry points
 compiled for it alone (``hotcold.policies.codegen``): a run of Hot-Cold beside any other
