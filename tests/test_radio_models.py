@@ -292,7 +292,12 @@ def test_models_are_chosen_by_name_and_listed(table_model) -> None:
     )
     with pytest.raises(ValidationError, match="did you mean 'dual_slope'"):
         RadioConfig(model="dual_slop")
-    assert RadioConfig(model=table_model.name).link_budget().model is table_model
+    link = RadioConfig(model=table_model.name).link_budget()
+    assert link.model is table_model
+    import pickle
+
+    back = pickle.loads(pickle.dumps(link))
+    assert back.range_m == link.range_m and back.params == link.params
 
 
 def test_unregistering_forgets_the_model() -> None:

@@ -135,10 +135,11 @@ class LinkBudget:
     ``intercept_dbm`` and ``slope_db`` are the log-distance line ``intercept - slope·log10(d)``:
     the model itself for a log-distance model; for a compiled model, the log-distance
     approximation that followers invert. ``model`` and ``params`` are a compiled model and
-    its packed parameters (``None`` and ``()`` for a log-distance one); :meth:`rss_dbm`,
+    its packed parameters (``None`` and ``()`` for a log-distance one; the model is kept by
+    name, so that a link budget pickles as plain values); :meth:`rss_dbm`,
     :meth:`distance_m`, :attr:`range_m` and :meth:`halt_threshold_dbm` read the model."""
 
-    __slots__ = ("intercept_dbm", "slope_db", "sensitivity_dbm", "model", "params")
+    __slots__ = ("intercept_dbm", "slope_db", "sensitivity_dbm", "model_name", "params")
 
     def __init__(
         self,
@@ -151,8 +152,14 @@ class LinkBudget:
         self.intercept_dbm = float(intercept_dbm)  # RSS at 1 m [dBm] (log-distance line)
         self.slope_db = float(slope_db)  # dB per decade of distance (10·n)
         self.sensitivity_dbm = float(sensitivity_dbm)
-        self.model = model if model is not None and model.compiled else None
-        self.params = tuple(params) if self.model is not None else ()
+        compiled = model is not None and model.compiled
+        self.model_name = model.name if compiled else None
+        self.params = tuple(float(v) for v in params) if compiled else ()
+
+    @property
+    def model(self) -> RadioModel | None:
+        """The compiled radio model (``None``: the log-distance line is the model)."""
+        return None if self.model_name is None else get_radio_model(self.model_name)
 
     @classmethod
     def from_config(cls, cfg: RadioConfig) -> LinkBudget:
@@ -211,7 +218,7 @@ class LinkBudget:
         return float(self.rss_dbm(halt_distance_m))
 
     def __repr__(self) -> str:
-        model = f", model={self.model.name!r}" if self.model is not None else ""
+        model = f", model={self.model_name!r}" if self.model_name is not None else ""
         return (
             f"LinkBudget(intercept_dbm={self.intercept_dbm:.3f}, slope_db={self.slope_db:.3f}, "
             f"range_m={self.range_m:.2f}{model})"
