@@ -261,7 +261,8 @@ def field_table(model: type[BaseModel] | None = None) -> dict[str, FieldOption]:
 def field_at(option: str, model: type[BaseModel] | None = None) -> FieldOption:
     """The field the option ``option`` (``sigma`` or ``--sigma``) sets: the configuration's,
     or ``model``'s."""
-    return field_table(model)[option.removeprefix("--")]
+    table = field_table() if model is None else field_table(model)  # one cache entry
+    return table[option.removeprefix("--")]
 
 
 def option_of_key(key: str) -> FieldOption | None:

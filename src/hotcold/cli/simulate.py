@@ -172,9 +172,13 @@ def _write_json(cfg, table, summary, link, seed: int, runs: int, seconds: float)
             table["cycles_in_halt"][start : start + 10_000].tolist(),
             strict=True,
         )
-        for i, (s, d, r, h) in enumerate(cols, start):
-            row = {"seed": s, "avg_distance_m": d, "cycles_in_range": r, "cycles_in_halt": h}
-            out.write(("" if i == 0 else ", ") + json.dumps(row, allow_nan=False))
+        rows = [
+            {"seed": s, "avg_distance_m": d, "cycles_in_range": r, "cycles_in_halt": h}
+            for s, d, r, h in cols
+        ]
+        # the block's rows encoded in one call, without the list's brackets: the text of
+        # each row as json.dumps writes it, separated by ", " (as the list is)
+        out.write(("" if start == 0 else ", ") + json.dumps(rows, allow_nan=False)[1:-1])
     out.write("]}\n")
     out.flush()
 
