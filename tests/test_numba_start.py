@@ -5,6 +5,7 @@
 - A cached function that hashes (it links against the hash secret's symbols) loads and runs.
 - After such a load, compiling new code still works (the refresh happens then).
 - Every module of the installed numba that registers C symbols is one the shortcut handles.
+- The runtime's own functions are loaded as kept object code; a damaged file is remade.
 - The simulator runs without importing ``scipy.linalg``, and compiled BLAS still works.
 """
 
@@ -126,6 +127,44 @@ def test_a_cached_function_that_hashes_loads_and_new_code_still_compiles(tmp_pat
     assert first[0] == second[0] == "3"
     assert first[1] == second[1]  # the same hash secret: the symbols were registered
     assert second[-2:] == ["compiled", "4"]
+
+
+RUNTIME = """
+import sys
+import numpy as np
+import hotcold
+from numba import njit
+from numba.core.registry import cpu_target
+from hotcold._numba_start import _runtime_file, start_runtime
+
+ctx = cpu_target.target_context
+start_runtime(ctx)
+
+@njit
+def made(n):  # compiled after the runtime started: arrays counted by its functions
+    out = []
+    for i in range(n):
+        out.append(np.arange(i))
+    return sum([len(x) for x in out])
+
+print(made(5), _runtime_file(ctx.codegen()).stat().st_size)
+"""
+
+
+@pytest.mark.skipif(not CHECKED, reason=f"numba {numba.__version__} loads as numba does")
+def test_the_runtimes_functions_are_kept_as_object_code_and_a_damaged_file_is_remade(tmp_path):
+    env = {**os.environ, "HOTCOLD_CACHE_DIR": str(tmp_path)}
+    first = _python(RUNTIME, env=env).split()  # compiles the runtime's functions, keeps them
+    (kept,) = tmp_path.glob("numba-*/nrt-*.bin")
+    second = _python(RUNTIME, env=env).split()  # loads them
+    assert first == second and first[0] == "10" and int(first[1]) > 1000
+    good = kept.read_bytes()
+    flipped = bytearray(good)
+    flipped[len(good) // 2] ^= 0x10  # one bit of the machine code
+    for damaged in (b"", b"\x01" * 12, good[:100], bytes(flipped)):
+        kept.write_bytes(damaged)
+        assert _python(RUNTIME, env=env).split() == first  # compiled again, and kept again
+        assert kept.read_bytes() == good
 
 
 def _symbol_modules() -> set[str]:

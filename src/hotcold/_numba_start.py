@@ -1,6 +1,6 @@
 """Numba's start-up, trimmed to what loading cached machine code needs.
 
-Three costs of numba's start are spent on what a run that only loads cached code does not
+Four costs of numba's start are spent on what a run that only loads cached code does not
 need, and it skips them:
 
 - **The registry refresh.** Before it loads the first cached function, numba refreshes its
@@ -35,6 +35,11 @@ need, and it skips them:
   typing module is given a view of numpy that answers with a class of which nothing is an
   instance until then, and with numpy's own afterwards (a test checks that a masked array
   is still refused).
+- **The runtime's functions.** Starting numba's runtime compiles its own few functions
+  (reference counting, the unresolved-symbol abort) with LLVM in every process, 40 ms here.
+  They are kept as object code in the cache folder, keyed by numba's and llvmlite's
+  versions and the CPU, checked by a hash, and loaded as any cached function is
+  (:func:`start_runtime`); a missing or damaged file is compiled again.
 """
 
 from __future__ import annotations
@@ -42,11 +47,18 @@ from __future__ import annotations
 import importlib.abc
 import importlib.machinery
 import importlib.util
+import os
 import sys
 import types
 from typing import Any
 
-__all__ = ["CHECKED_RELEASES", "SYMBOL_MODULES", "defer_blas_probe", "start"]
+__all__ = [
+    "CHECKED_RELEASES",
+    "SYMBOL_MODULES",
+    "defer_blas_probe",
+    "start",
+    "start_runtime",
+]
 
 _PROBED = ("scipy.linalg", "scipy.linalg.cython_blas")
 
@@ -55,7 +67,7 @@ CHECKED_RELEASES = ((0, 68),)  # numba releases whose symbol registrations were 
 SYMBOL_MODULES = {
     "numba.core.base": "imported with numba",
     "numba.core.externals": "when the CPU context is made",
-    "numba.core.runtime.nrt": "rtsys.initialize, called before every cached load",
+    "numba.core.runtime.nrt": "start_runtime (as rtsys.initialize), before every cached load",
     "numba.cpython.hashing": "imported before every cached load",
     "numba.np.ufunc.parallel": "a parallel function's re-initialiser, run by its load",
 }
@@ -135,6 +147,96 @@ class _NumpyBeforeMa:
         return getattr(self._numpy, name)
 
 
+def _runtime_file(codegen: Any) -> Any:
+    """Where the runtime's compiled functions are kept for this numba, llvmlite and CPU
+    (``None``: no writable cache)."""
+    import hashlib
+
+    import llvmlite
+    import numba
+
+    from hotcold import _jit_cache
+
+    folder = _jit_cache.folder()
+    if folder is None:
+        return None
+    key = repr((numba.__version__, llvmlite.__version__, codegen.magic_tuple()))
+    return folder / f"nrt-{hashlib.sha256(key.encode()).hexdigest()[:16]}.bin"
+
+
+def _read_runtime(path: Any) -> tuple | None:
+    # the file: sha256 of the rest, the object code's length (8 bytes), object code, bitcode
+    import hashlib
+
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None
+    if len(raw) < 40 or hashlib.sha256(raw[32:]).digest() != raw[:32]:
+        return None  # missing, cut short or damaged: compiled again
+    n = int.from_bytes(raw[32:40], "little")
+    if not 0 < n < len(raw) - 40:
+        return None
+    return ("nrt", "object", (raw[40 : 40 + n], raw[40 + n :]))
+
+
+def _write_runtime(path: Any, library: Any) -> None:
+    import hashlib
+
+    try:
+        _, _, (objcode, bitcode) = library.serialize_using_object_code()
+    except Exception:  # noqa: BLE001 - then it is compiled again next time, as numba does
+        return
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        body = len(objcode).to_bytes(8, "little") + objcode + bitcode
+        tmp.write_bytes(hashlib.sha256(body).digest() + body)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # a read-only cache: compiled again next time
+
+
+def start_runtime(ctx: Any) -> None:
+    """``rtsys.initialize(ctx)``, numba's runtime started as numba 0.68 starts it (its C
+    helpers registered as symbols, then its own compiled functions: reference counting and
+    the unresolved-symbol abort), except that those functions are loaded as object code
+    kept in the cache folder, as any cached function is, instead of being compiled by LLVM
+    in every process (40 ms of a start here). They are compiled and kept on first use."""
+    from llvmlite import binding as ll
+    from numba.core import config
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.runtime import _nrt_python as _nrt
+    from numba.core.runtime import nrtdynmod, rtsys
+
+    if rtsys._init:
+        return
+    with global_compiler_lock:
+        if rtsys._init:
+            return
+        if config.NRT_STATS:
+            _nrt.memsys_enable_stats()
+        for py_name, address in _nrt.c_helpers.items():
+            ll.add_symbol(py_name if py_name.startswith("_") else "NRT_" + py_name, address)
+        codegen = ctx.codegen()
+        path = _runtime_file(codegen)
+        library = None
+        state = None if path is None else _read_runtime(path)
+        if state is not None:
+            try:
+                library = codegen.unserialize_library(state)
+            except Exception:  # noqa: BLE001 - a damaged file: compiled again, never trusted
+                library = None
+        if library is None:  # nrtdynmod.compile_nrt_functions, keeping the object code
+            ir_module, library = nrtdynmod.create_nrt_module(ctx)
+            library.enable_object_caching()
+            library.add_ir_module(ir_module)
+            library.finalize()
+            if path is not None:
+                _write_runtime(path, library)
+        rtsys._library = library
+        rtsys._init = True
+
+
 def _checked_release() -> bool:
     import numba
 
@@ -160,12 +262,11 @@ def start() -> None:
     if isinstance(typeof.np, types.ModuleType):
         typeof.np = _NumpyBeforeMa(typeof.np)
     from numba.core import caching
-    from numba.core.runtime import rtsys
 
     numbas_load = caching.Cache.load_overload
 
     def load_overload(self, sig, target_context):
-        rtsys.initialize(target_context)  # the runtime's symbols (idempotent)
+        start_runtime(target_context)  # the runtime's symbols and functions (idempotent)
         with self._guard_against_spurious_io_errors():
             data = self._load_overload(sig, target_context)
         if data is not None:
