@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
@@ -48,12 +49,14 @@ OutOpt = Annotated[
 P = TypeVar("P", bound=AnalysisParams)
 
 
-def _checked(model: type[P], **values: Any) -> P:
-    """The command's parameters, or its usage error naming the options that are wrong."""
+def _checked(model: type[P], values: Mapping[str, Any]) -> P:
+    """The command's parameters, the fields of ``model`` taken from ``values`` (the command's
+    ``locals()``: its options are named as the fields), or its usage error naming the
+    options that are wrong."""
     from pydantic import ValidationError
 
     try:
-        return model(**values)
+        return model(**{name: values[name] for name in model.model_fields})
     except ValidationError as exc:
         raise bad_parameter(exc, model) from None
 
@@ -136,7 +139,7 @@ def geometric(
     """Section 4.1: the three-step construction and the interval of phi."""
     from hotcold.analysis.geometric import geometric_json, run_geometric, write_geometric_outputs
 
-    params = _checked(GeometricParams, phis=phis, step=step)
+    params = _checked(GeometricParams, locals())
     where = _prepare(out, as_json, "geometric")
     res = run_geometric(params.phis, params.step)
     files = write_geometric_outputs(res, where) if where is not None else []
@@ -172,15 +175,7 @@ def numerical(
     """Section 4.2: rotations required to reach every target angle within +/- epsilon."""
     from hotcold.analysis.numerical import numerical_json, run_numerical, write_numerical_outputs
 
-    params = _checked(
-        NumericalParams,
-        phi_min=phi_min,
-        phi_max=phi_max,
-        eps_min=eps_min,
-        eps_max=eps_max,
-        theta_min=theta_min,
-        theta_max=theta_max,
-    )
+    params = _checked(NumericalParams, locals())
     where = _prepare(out, as_json, "numerical")
     t0 = time.perf_counter()
     res = run_numerical(
@@ -231,18 +226,7 @@ def exhaustive(
         write_exhaustive_outputs,
     )
 
-    params = _checked(
-        ExhaustiveParams,
-        phi_min=phi_min,
-        phi_max=phi_max,
-        beta_min=beta_min,
-        beta_max=beta_max,
-        rho_min=rho_min,
-        rho_max=rho_max,
-        tau_min=tau_min,
-        tau_max=tau_max,
-        max_steps=max_steps,
-    )
+    params = _checked(ExhaustiveParams, locals())
     where = _prepare(out, as_json, "exhaustive")
     t0 = time.perf_counter()
     res = run_exhaustive(
@@ -302,15 +286,7 @@ def convergence(
         write_convergence_outputs,
     )
 
-    params = _checked(
-        ConvergenceParams,
-        phi=phi,
-        cases=cases,
-        walks=walks,
-        walk_steps=walk_steps,
-        target_step=target_step,
-        seed=seed,
-    )
+    params = _checked(ConvergenceParams, locals())
     phi = params.phi
     where = _prepare(out, as_json, "convergence")
     thr = thresholds_at(phi)
