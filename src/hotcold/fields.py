@@ -315,7 +315,12 @@ def field_errors(exc: ValidationError, model: type[BaseModel]) -> list[tuple[tup
             msg = err["msg"]
         else:
             msg = err["msg"][:1].lower() + err["msg"][1:]
-            if "input" in err and not isinstance(err["input"], (dict, list, tuple)):
-                msg += f" (got {err['input']!r})"
+            given = err.get("input")
+            if (
+                "input" in err
+                and not isinstance(given, (dict, list, tuple))
+                and repr(given) not in msg  # a message that quotes the value says it once
+            ):
+                msg += f" (got {given!r})"
         out.append((names, msg))
     return out

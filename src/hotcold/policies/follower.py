@@ -434,7 +434,11 @@ def explain_options(exc: ValidationError, model: type[BaseModel], prefix: str) -
             )
         elif err["type"] == "literal_error" and err["loc"] == ("name",):
             msg = "the options given belong to another follower"
-        elif not isinstance(err.get("input"), (dict, list)) and "input" in err:
+        elif (
+            "input" in err
+            and not isinstance(err["input"], (dict, list))
+            and repr(err["input"]) not in msg  # a message that quotes the value says it once
+        ):
             msg += f" (got {err['input']!r})"
         lines.append(f"{loc}: {msg}")
     return "; ".join(lines)

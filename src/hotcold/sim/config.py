@@ -350,7 +350,11 @@ def _explain(exc: ValidationError, model: type[BaseModel] | None) -> str:
             known = _field_names(model, err["loc"][:-1]) if model is not None else []
             close = difflib.get_close_matches(str(err["loc"][-1]), known, n=1)
             msg = "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
-        elif not isinstance(err.get("input"), (dict, list)) and "input" in err:
+        elif (
+            "input" in err
+            and not isinstance(err["input"], (dict, list))
+            and repr(err["input"]) not in msg  # a message that quotes the value says it once
+        ):
             msg += f" (got {err['input']!r})"
         lines.append(f"{loc}: {msg}")
     return "; ".join(lines)
