@@ -26,11 +26,13 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q --durations=20 -n 2 --dist loadgroup
 
 # the unit tests, without the subprocess, Dask, browser, fuzz, reproduce and slow ones
-# (markers: tests/conftest.py). Measured with a warm compile cache on 2 cores shared with other
-# jobs (load average about 6): 1 min 45 s wall, 66 s CPU (720 tests, src of 919d77a)
+# (markers: tests/conftest.py), on two pytest-xdist workers as make test. Measured on
+# 2026-12-22 with a warm compile cache on the 2-core development machine (load average 1.0-1.7):
+# 45 s and 48 s wall, ruff included, 1,227 tests (on one worker: 1 min 50 s)
 test-fast: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
-	$(BIN)/python -m pytest -q -m "not (subprocess or dask or browser or fuzz or reproduce or slow)"
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup \
+		-m "not (subprocess or dask or browser or fuzz or reproduce or slow)"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py

@@ -69,6 +69,8 @@ HEAVY: dict[str, tuple[str, ...]] = {
     "test_experiments_phi_study.py::test_section_and_figures_exist": (REPRODUCE,),
     "test_experiments_phi_study.py::test_csv_has_the_right_series": (REPRODUCE,),
     "test_experiments_phi_study.py::test_dynamic_optimum_is_what_the_data_says": (REPRODUCE,),
+    "test_experiments_phi_study.py::"
+    "test_the_marked_set_is_the_phi_indistinguishable_from_the_best": (REPRODUCE,),
     "test_experiments_sweep.py::test_dask_one_worker_via_scheduler_and_two_workers_agree": (DASK,),
     "test_experiments_sweep.py::test_killed_sweep_resumes_to_the_identical_table": (SUBPROCESS,),
     "test_iot_global.py::test_killing_a_biospace_leaves_the_other_serving_its_own_biobots": (
@@ -117,6 +119,13 @@ HEAVY: dict[str, tuple[str, ...]] = {
     "test_iot_global_parts.py::"
     "test_dns_sd_on_loopback_finds_its_own_realm_only_and_hears_the_goodbye": (SLOW,),
     "test_iot_node.py::test_every_endpoint_wants_a_token_and_says_nothing": (SLOW,),
+    "test_iot_discovery_trust.py::"
+    "test_fake_nodes_announced_in_the_realm_are_refused_and_never_get_a_token": (SLOW,),
+    "test_iot_revocation.py::test_an_expired_token_ends_its_streams_and_is_refused": (SLOW,),
+    # each compiles a function of its own from an empty cache
+    "test_compilation.py::test_on_a_terminal_the_line_is_redrawn_and_cleared": (SLOW,),
+    "test_compilation.py::"
+    "test_each_compilation_is_shown_once_with_its_time_and_nothing_when_cached": (SLOW,),
     "test_iot_node.py::test_ingest_is_served_while_packets_stream_in": (SLOW,),
     "test_iot_relay.py::test_relay_chain_survives_a_cut_link": (SLOW,),
     "test_particle.py::test_systematic_resampling_matches_a_plain_reference": (SLOW,),
