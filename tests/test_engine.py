@@ -82,6 +82,25 @@ def test_trajectories_agree_with_kpis(configs: list[SimConfig]) -> None:
         assert not (tr.halted & tr.moved).any()
 
 
+def test_trajectory_records_are_the_tables_by_field_name(configs: list[SimConfig]) -> None:
+    from hotcold.sim.kernel import TRAJ_DTYPE, TRAJ_FIELDS
+
+    assert TRAJ_DTYPE.names == TRAJ_FIELDS and len(TRAJ_FIELDS) == 12
+    cfg = configs[0].with_(cycles=120)
+    tables = simulate(cfg, [4, 9], trajectories=True).trajectories
+    records = simulate(cfg, [4, 9], trajectories=True, trajectory_tables=False).trajectories
+    for key, table in tables.items():
+        rec = records[key]
+        assert rec.dtype == TRAJ_DTYPE and rec.shape == (120,)
+        assert list(table.columns) == ["cycle", *TRAJ_FIELDS]
+        for name in TRAJ_FIELDS:
+            want = table[name].to_numpy(dtype=np.float64)
+            assert np.array_equal(rec[name], want, equal_nan=True), name
+        # the recorded distance is the robot's from the target, field by field
+        d = np.hypot(rec["robot_x"] - rec["target_x"], rec["robot_y"] - rec["target_y"])
+        np.testing.assert_allclose(rec["distance_m"], d, rtol=0, atol=1e-9)
+
+
 def test_readings_below_sensitivity_are_lost_and_the_signal_loss_rule_applies() -> None:
     # the robot starts 400 m away: far below the sensitivity, every reading is lost
     cfg = SimConfig.paper(cycles=50, robot={"start": (450.0, 50.0)})

@@ -124,7 +124,10 @@ def test_the_registry_names_the_choices_everywhere() -> None:
 
     from hotcold.cli import app
 
-    shown = CliRunner().invoke(app, ["simulate", "--help"], terminal_width=200).output
+    # words only: a follower another test registered first lengthens the list, which then wraps
+    shown = " ".join(
+        CliRunner().invoke(app, ["simulate", "--help"], terminal_width=200).output.split()
+    )
     # the help lists every follower of the package (one registered later in this process, by
     # another test or a --policy-module, comes after the help was made: "or one that ...")
     from hotcold.policies.follower import get_follower

@@ -21,7 +21,6 @@ from hotcold.errors import ConfigError
 from hotcold.radio import RadioConfig, pack_radio
 from hotcold.radio_models import MAX_MODEL_PARAMS, RadioModel
 from hotcold.sim import SimConfig, simulate
-from hotcold.sim.kernel import TRAJ_FIELDS
 
 C = 299_792_458.0
 GRID = np.geomspace(1e-3, 2000.0, 500)
@@ -191,8 +190,8 @@ def test_a_compiled_models_readings_are_its_mean_rss_at_the_true_distance(table_
         res = simulate([cfg], [1, 2], trajectories=[(0, 1), (0, 2)], trajectory_tables=False)
         for seed in (1, 2):
             tr = res.trajectories[(0, seed)]
-            d = tr[:, TRAJ_FIELDS.index("distance_m")]
-            rss = tr[:, TRAJ_FIELDS.index("rssi_dbm")]
+            d = tr["distance_m"]
+            rss = tr["rssi_dbm"]
             mean = ref(d)
             lost = mean < cfg.radio.sensitivity_dbm
             assert np.array_equal(np.isnan(rss), lost)

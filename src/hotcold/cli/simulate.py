@@ -66,7 +66,7 @@ def simulate(
     radio_model: str | None = field_option(
         "radio-model",
         default=None,
-        extra="(default: --radio's), or one that --policy-module registers.",
+        extra="Or one that --policy-module registers (default: --radio's).",
     ),
     estimator: Estimator = field_option("estimator"),
     kalman_r: float = field_option("kalman-r"),

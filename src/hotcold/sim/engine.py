@@ -185,7 +185,8 @@ def simulate(
     ``DEFAULT_CHUNK_CYCLES``); ``block_runs``: runs per block. Neither changes a result.
     ``trajectories``: ``True`` for all runs, or ``(config_index, seed)`` pairs; each is a
     pandas table of ``TRAJ_FIELDS`` per cycle, or with ``trajectory_tables=False`` a numpy
-    array ``[cycle, field]`` of the ``TRAJ_FIELDS`` (no per-run table to build). The
+    array of ``kernel.TRAJ_DTYPE`` records, one per cycle (``a["distance_m"]``; no per-run
+    table to build). The
     result's columns are ``config``, ``seed``, ``avg_distance_m``, ``cycles_in_range``,
     ``cycles_in_halt``, and for Hot-Cold
     ``decisions`` (window-pair comparisons) and ``correct_decisions`` (those whose Hot/Cold
@@ -445,7 +446,7 @@ class PackedWorld:
         if chunk_cycles is None:
             chunk_cycles = DEFAULT_CHUNK_CYCLES
         chunk = min(chunk_cycles, w.cycles)
-        traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0, len(K.TRAJ_FIELDS)))
+        traj = np.empty((len(traj_keys), w.cycles if traj_keys else 0), dtype=K.TRAJ_DTYPE)
         kernel = kernel_module(self.follower, self._paths(traj_rows, ns), self.radio_model)
         if self._parallel(ns):
             block, threads = kernel.simulate_block, numba.get_num_threads()
@@ -494,7 +495,7 @@ class PackedWorld:
 
             t = np.arange(w.cycles)
             for row, key in enumerate(traj_keys):
-                df = pd.DataFrame(traj[row], columns=list(K.TRAJ_FIELDS))
+                df = pd.DataFrame(traj[row])
                 df.insert(0, "cycle", t)
                 df["halted"] = df["halted"].astype(bool)
                 df["moved"] = df["moved"].astype(bool)

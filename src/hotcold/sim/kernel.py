@@ -57,6 +57,7 @@ from hotcold.world.geometry import ultrasonic_ranges, walls_crossed
 __all__ = [
     "PARALLEL_MIN_WORK",
     "SETTING_DTYPE",
+    "TRAJ_DTYPE",
     "TRAJ_FIELDS",
     "in_open_field",
     "run_cycles",
@@ -78,35 +79,26 @@ SETTING_DTYPE = np.dtype(
         ("world", np.int64),  # 1: drive_world among the segments (0: the open field's drive)
     ]
 )
-TRAJ_FIELDS = (
-    "target_x",
-    "target_y",
-    "robot_x",
-    "robot_y",
-    "distance_m",
-    "rssi_dbm",
-    "halted",
-    "moved",
-    "robot_heading",  # [rad] at the start of the cycle
-    "left_m",  # ultrasonic ranges at the start of the cycle (NaN: no echo, or no world)
-    "right_m",
-    "avoidances",  # avoidance manoeuvres started in the cycle
+#: one cycle of a recorded trajectory (``simulate(..., trajectories=...)``): a record per
+#: cycle, every field a float64 (``halted``, ``moved``: 1.0 or 0.0), written by name
+TRAJ_DTYPE = np.dtype(
+    [
+        ("target_x", np.float64),
+        ("target_y", np.float64),
+        ("robot_x", np.float64),
+        ("robot_y", np.float64),
+        ("distance_m", np.float64),
+        ("rssi_dbm", np.float64),  # NaN: the reading was lost
+        ("halted", np.float64),
+        ("moved", np.float64),
+        ("robot_heading", np.float64),  # [rad] at the start of the cycle
+        ("left_m", np.float64),  # ultrasonic ranges at the start of the cycle (NaN: no echo,
+        ("right_m", np.float64),  # or no world)
+        ("avoidances", np.float64),  # avoidance manoeuvres started in the cycle
+    ]
 )
-#: the column of each of ``TRAJ_FIELDS`` in a trajectory row, by name
-(
-    T_TARGET_X,
-    T_TARGET_Y,
-    T_ROBOT_X,
-    T_ROBOT_Y,
-    T_DISTANCE,
-    T_RSSI,
-    T_HALTED,
-    T_MOVED,
-    T_HEADING,
-    T_LEFT,
-    T_RIGHT,
-    T_AVOIDANCES,
-) = range(len(TRAJ_FIELDS))
+#: the trajectory's columns, in order
+TRAJ_FIELDS = TRAJ_DTYPE.names
 
 
 #: the records of ``setting_records`` (one entry per setting), by position, the block's
@@ -276,18 +268,18 @@ def run_cycles(
             after_step(m, d_read, halted, win, ind)
             if row >= 0:
                 out = traj[row, k0 + j]
-                out[T_TARGET_X] = tx
-                out[T_TARGET_Y] = ty
-                out[T_ROBOT_X] = rx
-                out[T_ROBOT_Y] = ry
-                out[T_DISTANCE] = d
-                out[T_RSSI] = reading if valid else np.nan
-                out[T_HALTED] = 1.0 if halted else 0.0
-                out[T_MOVED] = 1.0 if moved else 0.0
-                out[T_HEADING] = rh
-                out[T_LEFT] = left
-                out[T_RIGHT] = right
-                out[T_AVOIDANCES] = events
+                out.target_x = tx
+                out.target_y = ty
+                out.robot_x = rx
+                out.robot_y = ry
+                out.distance_m = d
+                out.rssi_dbm = reading if valid else np.nan
+                out.halted = 1.0 if halted else 0.0
+                out.moved = 1.0 if moved else 0.0
+                out.robot_heading = rh
+                out.left_m = left
+                out.right_m = right
+                out.avoidances = events
         else:
             drive(rob, drv, move, heading)
             after_step(m, d_read, halted, win, ind)

@@ -83,7 +83,6 @@ def run_scenario(
     import pandas as pd
 
     from hotcold.sim import simulate
-    from hotcold.sim.kernel import TRAJ_FIELDS
 
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise ConfigError(f"iterations: must be an integer >= 1, got {iterations!r}")
@@ -99,11 +98,10 @@ def run_scenario(
     halt = cfg.policy.halt_distance_m
     seeds = list(range(seed, seed + max(iterations, statistics_iterations)))
     res = simulate(cfg, seeds, trajectories=True, trajectory_tables=False)
-    col = {name: i for i, name in enumerate(TRAJ_FIELDS)}
     metrics = [
         iteration_metrics(
-            res.trajectories[(0, s)][:, col["distance_m"]],
-            res.trajectories[(0, s)][:, col["rssi_dbm"]],
+            res.trajectories[(0, s)]["distance_m"],
+            res.trajectories[(0, s)]["rssi_dbm"],
             cfg.cycle_s,
             halt,
         )
@@ -114,7 +112,7 @@ def run_scenario(
     frames = []
     for i, s in enumerate(kept):
         a = res.trajectories[(0, s)]
-        df = pd.DataFrame(a, columns=list(TRAJ_FIELDS))
+        df = pd.DataFrame(a)
         cycle = np.arange(a.shape[0])
         df.insert(0, "t_s", cycle * cfg.cycle_s)
         df.insert(0, "cycle", cycle)
@@ -152,7 +150,6 @@ def iteration_table(
     import pandas as pd
 
     from hotcold.sim import simulate
-    from hotcold.sim.kernel import TRAJ_FIELDS
 
     if not seeds:
         raise ConfigError("seeds: at least one seed is needed")
@@ -161,11 +158,10 @@ def iteration_table(
         raise ConfigError(f"reach_m: distances must be positive and finite, got {bad!r}")
     cfg = scenario_config(number, noise, preset=preset, **overrides)
     res = simulate(cfg, list(seeds), trajectories=True, trajectory_tables=False)
-    col = TRAJ_FIELDS.index
     rows = []
     for s in seeds:
         a = res.trajectories[(0, s)]
-        d = a[:, col("distance_m")]
+        d = a["distance_m"]
         row: dict[str, Any] = {"seed": int(s)}
         for r in reach_m:
             within = np.flatnonzero(d <= r)
@@ -175,7 +171,7 @@ def iteration_table(
             min_distance_m=float(d[closest]),
             min_distance_t_s=closest * cfg.cycle_s,
             final_distance_m=float(d[-1]),
-            packets_lost=int(np.count_nonzero(np.isnan(a[:, col("rssi_dbm")]))),
+            packets_lost=int(np.count_nonzero(np.isnan(a["rssi_dbm"]))),
         )
         rows.append(row)
     return pd.DataFrame(rows)
