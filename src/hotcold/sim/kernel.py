@@ -314,7 +314,7 @@ def simulate_seed(
     mobility, script, segments = world
     mobility_keys, fading_keys, interference_keys, target_state = seed_records
     ns = mobility_keys.shape[0]
-    nc = setting_records[0].shape[0]
+    nc = setting_records[SETTING_SETTINGS].shape[0]
     targets = scratch[SCRATCH_TARGETS]
     fading = scratch[SCRATCH_FADING]
     aux = scratch[SCRATCH_AUX]
