@@ -14,8 +14,14 @@ from pydantic import ValidationError
 
 from hotcold.safety import ROTATE, SAFETY_DTYPE, avoidance, pack_safety, pack_safety_state
 from hotcold.sim import SimConfig, simulate
-from hotcold.sim.engine import pack_drive
-from hotcold.sim.motion import DRIVE_DTYPE, PHASE_ROTATE, ROBOT_DTYPE, drive_world, set_heading
+from hotcold.sim.motion import (
+    DRIVE_DTYPE,
+    PHASE_ROTATE,
+    ROBOT_DTYPE,
+    drive_world,
+    pack_drive,
+    set_heading,
+)
 from hotcold.world import WorldConfig, clearance, ultrasonic_ranges
 
 DEG = math.pi / 180.0

@@ -15,7 +15,13 @@ from hotcold.policies.decision import (
     WINDOW_UNUSED,
 )
 from hotcold.sim import SimConfig, simulate
-from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE, after_step, book_cycle
+from hotcold.sim.metrics import (
+    METRICS_DTYPE,
+    METRICS_PARAMS_DTYPE,
+    after_step,
+    book_cycle,
+    pack_metrics,
+)
 
 
 def test_an_indication_is_correct_when_it_agrees_with_the_true_change() -> None:
@@ -74,3 +80,13 @@ def test_reference_bookkeeping_skips_cycle_0_and_lags_in_range_by_two() -> None:
         book_cycle(m2[0], p[0], k, d0)
     assert m2["sum_distance_m"][0] == sum(starts)
     assert m2["cycles_in_range"][0] == 2  # 1 m and 5 m
+
+
+def test_pack_metrics_fills_the_record_by_field() -> None:
+    ref = SimConfig.reference().metrics  # the published simulator's bookkeeping
+    rec = pack_metrics(ref, 31.5)
+    assert rec.dtype == METRICS_PARAMS_DTYPE and rec.shape == ()
+    assert rec["range_m"] == 31.5
+    assert rec["skip_first_distance"] == 1 and rec["in_range_lag"] == 2
+    plain = pack_metrics(SimConfig.paper().metrics, 40.0)
+    assert (plain["skip_first_distance"], plain["in_range_lag"]) == (0, 0)

@@ -87,3 +87,22 @@ def test_the_heading_wraps_exactly_as_the_modulo_does() -> None:
         want = float(v) % two_pi
         assert robot["heading"][0] == want and math.copysign(1, robot["heading"][0]) == 1
         assert robot["cos_h"][0] == math.cos(want) and robot["sin_h"][0] == math.sin(want)
+
+
+def test_pack_drive_and_pack_robots_fill_their_records_by_field() -> None:
+    from hotcold.sim.motion import pack_drive, pack_robots
+
+    cfg = SimConfig.paper(robot={"speed_kmh": 10.0, "turn_cycles": 3, "free_turn_deg": 20.0})
+    d = pack_drive(cfg)
+    assert d.dtype == DRIVE_DTYPE and d.shape == ()
+    assert d["step_m"] == pytest.approx(10.0 / 3.6 * 0.5) and d["turn_cycles"] == 3
+    assert d["free_turn_rad"] == pytest.approx(math.radians(20.0))
+    assert d["substeps"] == 1  # the open field: one step a cycle
+    world = cfg.with_(world={"substep_s": 0.1})
+    assert pack_drive(world)["substeps"] == 5
+    h = np.array([0.0, math.pi / 2, 4.0])
+    r = pack_robots([1.0, 2.0, 3.0], [4.0, 5.0, 6.0], h)
+    assert r.dtype == ROBOT_DTYPE and list(r["x"]) == [1.0, 2.0, 3.0]
+    assert list(r["y"]) == [4.0, 5.0, 6.0] and list(r["heading"]) == list(h)
+    assert np.array_equal(r["cos_h"], np.cos(h)) and np.array_equal(r["sin_h"], np.sin(h))
+    assert not r["turn_left"].any() and not r["phase"].any() and not r["back_left"].any()

@@ -31,8 +31,7 @@ from hotcold.safety_rules import (
     safety_rule_names,
 )
 from hotcold.sim import SimConfig
-from hotcold.sim.engine import pack_drive
-from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE, drive_world, set_heading
+from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE, drive_world, pack_drive, set_heading
 from hotcold.world import WorldConfig, clearance
 
 DEG = math.pi / 180.0

@@ -59,8 +59,8 @@ from hotcold.rng import (
 from hotcold.safety import SAFETY_DTYPE, pack_safety, pack_safety_state
 from hotcold.sim import kernel as K
 from hotcold.sim.config import SimConfig
-from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE
-from hotcold.sim.motion import DRIVE_DTYPE, ROBOT_DTYPE
+from hotcold.sim.metrics import METRICS_DTYPE, METRICS_PARAMS_DTYPE, pack_metrics
+from hotcold.sim.motion import DRIVE_DTYPE, pack_drive, pack_robots
 
 __all__ = [
     "KPI_COLUMNS",
@@ -68,7 +68,6 @@ __all__ = [
     "PackedWorld",
     "SimResult",
     "kernel_radio_model",
-    "pack_drive",
     "prepare",
     "prepare_batches",
     "simulate",
@@ -278,27 +277,6 @@ def _blocks(configs: list[SimConfig], seed_arr: np.ndarray, block_runs: int):
             yield world, seed_arr[b0 : b0 + nb]
 
 
-def pack_drive(cfg: SimConfig) -> np.ndarray:
-    """The ``DRIVE_DTYPE`` record of a configuration (``hotcold.sim.motion``)."""
-    rec = np.zeros((), dtype=DRIVE_DTYPE)
-    robot = cfg.robot
-    g = robot.geometry
-    rec["step_m"] = cfg.robot_step_m
-    rec["turn_cycles"] = robot.turn_cycles
-    rec["free_turn_rad"] = math.radians(robot.free_turn_deg)
-    rec["cycle_s"] = cfg.cycle_s
-    substep_s = cfg.world.substep_s if cfg.world is not None else cfg.cycle_s
-    rec["substeps"] = max(1, math.ceil(cfg.cycle_s / substep_s - 1e-9))
-    rec["speed_m_s"] = robot.speed_kmh / 3.6
-    rec["rotation_rad_s"] = math.radians(robot.rotation_deg_s)
-    rec["radius_m"] = g.radius_m
-    rec["sensor_forward_m"] = g.sensor_forward_m
-    rec["sensor_lateral_m"] = g.sensor_lateral_m
-    rec["sensor_half_angle_rad"] = math.radians(g.sensor_half_angle_deg)
-    rec["sensor_range_m"] = g.sensor_range_m
-    return rec
-
-
 class PackedWorld:
     """The configurations of one block (a world and a follower, :func:`_block_key`), packed
     once into their stages' records: what the engine's entry points read, and what the
@@ -346,11 +324,7 @@ class PackedWorld:
             self.policy[c] = pack_policy(cfg.policy, link)
             self.drive[c] = pack_drive(cfg)
             self.safety[c] = pack_safety(cfg.robot.safety)
-            self.metrics[c] = (
-                range_m,
-                int(cfg.metrics.skip_first_distance),
-                cfg.metrics.in_range_lag,
-            )
+            self.metrics[c] = pack_metrics(cfg.metrics, range_m)
             self.order[c] = CYCLE_ORDERS[cfg.cycle_order]
             self.start[c] = cfg.robot_start()
             self.heading[c] = math.radians(cfg.robot.start_heading_deg) % (2 * math.pi)
@@ -429,13 +403,11 @@ class PackedWorld:
         interference_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_INTERFERENCE, interference_keys)
         traj_rows, traj_keys = self._traj_rows(seeds, wanted)
-        robot = np.zeros(n, dtype=ROBOT_DTYPE)
-        robot["x"] = np.repeat(self.start[:, 0], ns)
-        robot["y"] = np.repeat(self.start[:, 1], ns)
-        h = np.repeat(self.heading, ns)
-        robot["heading"] = h
-        robot["cos_h"] = np.cos(h)
-        robot["sin_h"] = np.sin(h)
+        robot = pack_robots(
+            np.repeat(self.start[:, 0], ns),
+            np.repeat(self.start[:, 1], ns),
+            np.repeat(self.heading, ns),
+        )
         stage = pack_safety_state(n)
         policy_keys = np.empty(ns, dtype=np.uint64)
         stream_keys(seeds, STREAM_POLICY, policy_keys)

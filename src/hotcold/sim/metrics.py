@@ -21,6 +21,8 @@ simulator's stored distance starts inside the range).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -33,7 +35,13 @@ from hotcold.policies.decision import (
     WINDOW_UNUSED,
 )
 
-__all__ = ["METRICS_DTYPE", "METRICS_PARAMS_DTYPE", "after_step", "book_cycle"]
+__all__ = [
+    "METRICS_DTYPE",
+    "METRICS_PARAMS_DTYPE",
+    "after_step",
+    "book_cycle",
+    "pack_metrics",
+]
 
 METRICS_PARAMS_DTYPE = np.dtype(
     [
@@ -42,6 +50,18 @@ METRICS_PARAMS_DTYPE = np.dtype(
         ("in_range_lag", np.int64),  # 0, 1 or 2
     ]
 )
+
+
+def pack_metrics(metrics: Any, range_m: float) -> np.ndarray:
+    """The ``METRICS_PARAMS_DTYPE`` record of a configuration's bookkeeping
+    (``SimConfig.metrics``) at a communication range of ``range_m``."""
+    rec = np.zeros((), dtype=METRICS_PARAMS_DTYPE)
+    rec["range_m"] = range_m
+    rec["skip_first_distance"] = int(metrics.skip_first_distance)
+    rec["in_range_lag"] = metrics.in_range_lag
+    return rec
+
+
 METRICS_DTYPE = np.dtype(
     [
         ("sum_distance_m", np.float64),

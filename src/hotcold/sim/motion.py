@@ -29,6 +29,7 @@ made while driving, at no time cost. Two drives:
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -43,6 +44,8 @@ __all__ = [
     "antenna_position",
     "drive",
     "drive_world",
+    "pack_drive",
+    "pack_robots",
     "set_heading",
     "wrap_angle",
 ]
@@ -80,6 +83,42 @@ DRIVE_DTYPE = np.dtype(
         ("sensor_range_m", np.float64),  # their maximum range
     ]
 )
+
+
+def pack_drive(cfg: Any) -> np.ndarray:
+    """The ``DRIVE_DTYPE`` record of a configuration (a ``hotcold.sim.SimConfig``: its
+    robot's speed, turns and geometry, the cycle length, and a world's sub-step)."""
+    rec = np.zeros((), dtype=DRIVE_DTYPE)
+    robot = cfg.robot
+    g = robot.geometry
+    rec["step_m"] = cfg.robot_step_m
+    rec["turn_cycles"] = robot.turn_cycles
+    rec["free_turn_rad"] = math.radians(robot.free_turn_deg)
+    rec["cycle_s"] = cfg.cycle_s
+    substep_s = cfg.world.substep_s if cfg.world is not None else cfg.cycle_s
+    rec["substeps"] = max(1, math.ceil(cfg.cycle_s / substep_s - 1e-9))
+    rec["speed_m_s"] = robot.speed_kmh / 3.6
+    rec["rotation_rad_s"] = math.radians(robot.rotation_deg_s)
+    rec["radius_m"] = g.radius_m
+    rec["sensor_forward_m"] = g.sensor_forward_m
+    rec["sensor_lateral_m"] = g.sensor_lateral_m
+    rec["sensor_half_angle_rad"] = math.radians(g.sensor_half_angle_deg)
+    rec["sensor_range_m"] = g.sensor_range_m
+    return rec
+
+
+def pack_robots(x, y, heading) -> np.ndarray:
+    """``ROBOT_DTYPE`` records of robots standing at ``(x, y)`` [m] facing ``heading``
+    [rad, in [0, 2π)] (arrays of one length), no turn or manoeuvre in progress."""
+    heading = np.asarray(heading, dtype=np.float64)
+    robot = np.zeros(heading.shape[0], dtype=ROBOT_DTYPE)
+    robot["x"] = x
+    robot["y"] = y
+    robot["heading"] = heading
+    robot["cos_h"] = np.cos(heading)
+    robot["sin_h"] = np.sin(heading)
+    return robot
+
 
 #: a bound on the motion pieces of one step (each manoeuvre takes time, so it is never met)
 MAX_PIECES = 64
