@@ -147,3 +147,25 @@ def test_a_templates_text_is_what_inspect_reads() -> None:
                 assert codegen._function_source(fn) == inspect.getsource(fn), fn.__qualname__
                 checked += 1
     assert checked >= 30  # (40 when written)
+
+
+def test_a_source_digest_is_read_once_a_process_for_each_state_of_its_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    mine = tmp_path / "mine.py"
+    mine.write_text("from hotcold.policies import mechanics\n\nX = 1\n")
+    plain = _jit_cache.closure_digest
+    calls: list[list[Path]] = []
+
+    def counting(files, *args, **kwargs):
+        calls.append(sorted(files))
+        return plain(files, *args, **kwargs)
+
+    monkeypatch.setattr(_jit_cache, "closure_digest", counting)
+    first = codegen._digest({mine})
+    assert first == plain({mine})
+    # the second call reads nothing of the package: the file is as it was
+    assert codegen._digest({mine}) == first and len(calls) == 1
+    mine.write_text("from hotcold.policies import mechanics\n\nX = 2  # edited\n")
+    second = codegen._digest({mine})  # the file changed: its digest is made again
+    assert len(calls) == 2 and second != first and second == plain({mine})

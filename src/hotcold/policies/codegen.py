@@ -51,6 +51,8 @@ __all__ = [
 _LOCK = threading.RLock()
 _COPIES = itertools.count(1)
 _MODULES: dict[str, types.ModuleType] = {}
+#: the source digests of this process (see _digest)
+_DIGESTS: dict[tuple, str] = {}
 _SAMPLES: dict[str, tuple[Any, Any]] = {}  # model name -> (its mean_rss, the bound stage)
 _TMP: Path | None = None
 
@@ -138,10 +140,30 @@ def _module_file(obj: Any) -> Path | None:
 def source_digest(spec: Follower) -> str:
     """A hash of the sources a follower's compiled code depends on: the files of its step
     and of its options, and every package module they import (transitively)."""
+    files = {f for f in (_module_file(spec.step), _module_file(spec.options)) if f is not None}
+    return _digest(files)
+
+
+def _digest(files: set[Path]) -> str:
+    # closure_digest of ``files``, once a process for each state (time, size) of the files
+    # themselves. The package's modules this process imported do not change under it, so
+    # their digest stands as long as it runs (an edit made since is not the code that runs),
+    # while a follower's file loaded again after an edit gets a new one. Before, every
+    # simulate() call read the state of all the package's modules: about 1 ms a call.
     from hotcold._jit_cache import closure_digest
 
-    files = {f for f in (_module_file(spec.step), _module_file(spec.options)) if f is not None}
-    return closure_digest(files)
+    state = []
+    for f in sorted(files):
+        try:
+            st = f.stat()
+            state.append((str(f), st.st_mtime_ns, st.st_size))
+        except OSError:
+            state.append((str(f), -1, -1))
+    key = tuple(state)
+    digest = _DIGESTS.get(key)
+    if digest is None:
+        digest = _DIGESTS[key] = closure_digest(files)
+    return digest
 
 
 def _folder() -> Path:
@@ -170,12 +192,11 @@ def _load(kind: str, text: str, spec: Follower, radio_model: str | None = None) 
     h.update(getattr(spec.step, "py_func", spec.step).__module__.encode())
     h.update(spec.options.__module__.encode())
     if radio_model is not None:  # a compiled radio model's sources and modules, likewise
-        from hotcold._jit_cache import closure_digest
         from hotcold.radio_models import get_radio_model
 
         files, names = _model_modules(get_radio_model(radio_model))
         h.update(radio_model.encode())
-        h.update(closure_digest(files).encode())
+        h.update(_digest(files).encode())
         for n in names:
             h.update(n.encode())
     key = f"{kind}_{h.hexdigest()[:20]}"
