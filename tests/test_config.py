@@ -46,3 +46,29 @@ def test_load_config_names_bad_keys_and_values(tmp_path) -> None:
     p.write_text("not toml [")
     with pytest.raises(ConfigError, match="c.toml"):
         load_config(p)
+
+
+def test_a_config_error_says_the_value_given_once(tmp_path) -> None:
+    p = tmp_path / "c.json"
+    p.write_text('{"radio": {"model": "dual_slop"}, "policy": {"sws": 0}}')
+    with pytest.raises(ConfigError) as info:
+        load_config(p)
+    text = str(info.value)
+    # the radio model's message quotes the value: not repeated; the bound's does not: added
+    assert text.count("'dual_slop'") == 1 and "did you mean 'dual_slope'" in text
+    assert "policy.sws: Input should be greater than or equal to 1 (got 0)" in text
+    p.write_text('{"robot": {"start": [1, 2, 3]}}')  # a list: not repeated
+    with pytest.raises(ConfigError) as info:
+        load_config(p)
+    assert "robot.start" in str(info.value) and "got" not in str(info.value)
+
+
+def test_with_given_adds_the_value_unless_quoted_or_a_container() -> None:
+    from hotcold.errors import with_given
+
+    assert with_given("too small", {"input": 0}) == "too small (got 0)"
+    assert with_given("unknown 'x'", {"input": "x"}) == "unknown 'x'"
+    assert with_given("bad", {}) == "bad"
+    assert with_given("bad", {"input": [1, 2]}) == "bad"
+    assert with_given("bad", {"input": (1, 2)}) == "bad (got (1, 2))"
+    assert with_given("bad", {"input": (1, 2)}, containers=(list, tuple)) == "bad"

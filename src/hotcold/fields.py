@@ -36,6 +36,8 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 from pydantic_core.core_schema import ErrorType
 
+from hotcold.errors import with_given
+
 __all__ = [
     "ChoicesFrom",
     "FieldOption",
@@ -315,12 +317,6 @@ def field_errors(exc: ValidationError, model: type[BaseModel]) -> list[tuple[tup
             msg = err["msg"]
         else:
             msg = err["msg"][:1].lower() + err["msg"][1:]
-            given = err.get("input")
-            if (
-                "input" in err
-                and not isinstance(given, (dict, list, tuple))
-                and repr(given) not in msg  # a message that quotes the value says it once
-            ):
-                msg += f" (got {given!r})"
+            msg = with_given(msg, err, containers=(dict, list, tuple))
         out.append((names, msg))
     return out

@@ -53,7 +53,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic._internal._model_construction import ModelMetaclass
 
-from hotcold.errors import ConfigError
+from hotcold.errors import ConfigError, with_given
 from hotcold.registry import SIGNAL_LOSS_RULES
 
 __all__ = [
@@ -434,11 +434,7 @@ def explain_options(exc: ValidationError, model: type[BaseModel], prefix: str) -
             )
         elif err["type"] == "literal_error" and err["loc"] == ("name",):
             msg = "the options given belong to another follower"
-        elif (
-            "input" in err
-            and not isinstance(err["input"], (dict, list))
-            and repr(err["input"]) not in msg  # a message that quotes the value says it once
-        ):
-            msg += f" (got {err['input']!r})"
+        else:
+            msg = with_given(msg, err)
         lines.append(f"{loc}: {msg}")
     return "; ".join(lines)

@@ -24,7 +24,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from hotcold.errors import ConfigError
+from hotcold.errors import ConfigError, with_given
 from hotcold.mobility_config import Coordinate, MobilityConfig, start_position
 from hotcold.policies.follower import PolicyConfig, explain_options, get_follower
 from hotcold.radio_config import RadioConfig
@@ -350,12 +350,8 @@ def _explain(exc: ValidationError, model: type[BaseModel] | None) -> str:
             known = _field_names(model, err["loc"][:-1]) if model is not None else []
             close = difflib.get_close_matches(str(err["loc"][-1]), known, n=1)
             msg = "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
-        elif (
-            "input" in err
-            and not isinstance(err["input"], (dict, list))
-            and repr(err["input"]) not in msg  # a message that quotes the value says it once
-        ):
-            msg += f" (got {err['input']!r})"
+        else:
+            msg = with_given(msg, err)
         lines.append(f"{loc}: {msg}")
     return "; ".join(lines)
 
