@@ -251,18 +251,20 @@ def get_radio_model(name: str) -> RadioModel:
         raise ConfigError(f"radio.model: {exc}") from None
 
 
+def _friis_1m(cfg: Any, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float) -> float:
+    # the paper's eq. 2 at d = 1 m: gains - 20·log10(f) - 20·log10(4π/c)
+    gains = tx_power_dbm + tx_gain_dbi + cfg.rx_gain_dbi
+    pl_1m = 20.0 * math.log10(frequency_hz) + 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
+    return gains - pl_1m
+
+
 def _paper(cfg: Any, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float):
     """The paper's equation (eq. 2), Friis reference at 1 m::
 
     PL(d) = 10·n·log10(d) + 20·log10(f) + 20·log10(4π/c)          [dB]
     RSS(d) = P_tx + G_tx + G_rx - PL(d)                           [dBm]
     """
-    n = cfg.path_loss_exponent
-    gains = tx_power_dbm + tx_gain_dbi + cfg.rx_gain_dbi
-    log_f = math.log10(frequency_hz)
-    # eq. 2 at d = 1 m: PL(1) = 20·log10(f) + 20·log10(4π/c)
-    pl_1m = 20.0 * log_f + 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
-    return gains - pl_1m, 10.0 * n
+    return _friis_1m(cfg, tx_power_dbm, tx_gain_dbi, frequency_hz), 10.0 * cfg.path_loss_exponent
 
 
 def _reference(cfg: Any, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float):
@@ -287,13 +289,6 @@ register_radio_model(
         _reference,
     )
 )
-
-
-def _friis_1m(cfg: Any, tx_power_dbm: float, tx_gain_dbi: float, frequency_hz: float) -> float:
-    # the paper's eq. 2 at d = 1 m: gains - 20·log10(f) - 20·log10(4π/c)
-    gains = tx_power_dbm + tx_gain_dbi + cfg.rx_gain_dbi
-    pl_1m = 20.0 * math.log10(frequency_hz) + 20.0 * math.log10(4.0 * math.pi / SPEED_OF_LIGHT)
-    return gains - pl_1m
 
 
 def dual_slope_model(
