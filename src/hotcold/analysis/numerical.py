@@ -108,8 +108,8 @@ def run_numerical(
     eps = np.arange(p.eps_min, p.eps_max + 1)
     thetas = np.arange(p.theta_min, p.theta_max + 1)
     rows = []
-    for i, p in enumerate(phis):
-        rows.append(rotations_required(int(p), thetas[None, :], eps[:, None]))
+    for i, phi in enumerate(phis):
+        rows.append(rotations_required(int(phi), thetas[None, :], eps[:, None]))
         if progress is not None:
             progress(i + 1, phis.shape[0])
     omega = np.stack(rows)

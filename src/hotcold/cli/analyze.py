@@ -87,6 +87,14 @@ def _progress(label: str, total: int):
     return update
 
 
+def _timed(run, params: AnalysisParams, label: str) -> tuple[Any, float]:
+    """``run`` (a static analysis over a φ range) on ``params``, with a progress bar per φ:
+    its result and the seconds it took."""
+    t0 = time.perf_counter()
+    res = run(**params.model_dump(), progress=_progress(label, params.phi_max - params.phi_min + 1))
+    return res, time.perf_counter() - t0
+
+
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
 
 
@@ -177,15 +185,9 @@ def numerical(
 
     params = _checked(NumericalParams, locals())
     where = _prepare(out, as_json, "numerical")
-    t0 = time.perf_counter()
-    res = run_numerical(
-        **params.model_dump(),
-        progress=_progress("numerical", params.phi_max - params.phi_min + 1),
-    )
-    elapsed = time.perf_counter() - t0
+    res, elapsed = _timed(run_numerical, params, "numerical")
     files = write_numerical_outputs(res, where) if where is not None else []
     obj = numerical_json(res) | {"elapsed_s": round(elapsed, 3)}
-    seconds = elapsed
     table = _table("Numerical analysis (section 4.2): mean rotations over valid epsilon")
     for col in ("phi", "mean rotations", "valid trials %", "valid epsilon %"):
         table.add_column(col, justify="right")
@@ -201,7 +203,7 @@ def numerical(
         f"* best phi with no invalid trial: {res.best_phi} ({_fmt(res.best_mean)}); "
         "paper: 139 (16.78)"
     )
-    _emit(obj, as_json, table, files, seconds)
+    _emit(obj, as_json, table, files, elapsed)
 
 
 @app.command("exhaustive", short_help="4.3: exhaustive fading-free walks, mean steps per φ.")
@@ -228,15 +230,9 @@ def exhaustive(
 
     params = _checked(ExhaustiveParams, locals())
     where = _prepare(out, as_json, "exhaustive")
-    t0 = time.perf_counter()
-    res = run_exhaustive(
-        **params.model_dump(),
-        progress=_progress("exhaustive", params.phi_max - params.phi_min + 1),
-    )
-    elapsed = time.perf_counter() - t0
+    res, elapsed = _timed(run_exhaustive, params, "exhaustive")
     files = write_exhaustive_outputs(res, where) if where is not None else []
     obj = exhaustive_json(res) | {"elapsed_s": round(elapsed, 3)}
-    seconds = elapsed
     table = _table(f"Exhaustive analysis (section 4.3): {res.runs:,} walks")
     table.add_column("phi", justify="right")
     for t in res.taus:
@@ -262,7 +258,7 @@ def exhaustive(
         f"{res.max_steps:,} steps: {capped:,}, at phi {angle_ranges(res.phis[res.capped > 0])}. "
         f"Elapsed: {elapsed:.2f} s"
     )
-    _emit(obj, as_json, table, files, seconds)
+    _emit(obj, as_json, table, files, elapsed)
 
 
 @app.command(
