@@ -55,8 +55,8 @@ class Construction:
 def construct(phi: float, step: float = _DEFAULT.step) -> Construction:
     """The three steps A->B, B->C, C->D with counter-clockwise rotations by ``phi`` degrees
     (checked by :class:`~hotcold.analysis.params.GeometricParams`)."""
-    p = GeometricParams.checked(phis=(phi,), step=step)
-    (phi,), step = p.phis, p.step
+    params = GeometricParams.checked(phis=(phi,), step=step)
+    (phi,), step = params.phis, params.step
     p = math.radians(phi)
     a = (-step / 2, 0.0)
     b = (step / 2, 0.0)
