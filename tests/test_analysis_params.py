@@ -13,6 +13,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+from field_helpers import values_beyond
 from hotcold.analysis.params import (
     MAX_CASES,
     ConvergenceParams,
@@ -128,17 +129,6 @@ def test_the_python_functions_defaults_are_the_fields(function: str, model) -> N
         assert signature.parameters[p].default == getattr(fields, p), (function, p)
 
 
-def _beyond(entry) -> list:
-    """Values the field refuses just past each bound (an open bound itself)."""
-    lo, hi, lo_open, hi_open = entry.bounds()
-    out = []
-    if lo is not None:
-        out.append(lo if lo_open else (lo - 1 if entry.kind is int else lo - 0.5))
-    if hi is not None:
-        out.append(hi if hi_open else (hi + 1 if entry.kind is int else hi * 1.5 + 1))
-    return out
-
-
 #: (command, {field: value}) the parameters refuse: each value past its field's bounds, each
 #: range given the wrong way round, and the cross-field rules
 BAD = (
@@ -146,7 +136,7 @@ BAD = (
         (command, {entry.path[-1]: (value,) if entry.is_list else value})
         for command, model in MODELS.items()
         for entry in field_table(model).values()
-        for value in _beyond(entry)
+        for value in values_beyond(entry)
     ]
     + [
         (command, {lo: model.model_fields[hi].default, hi: model.model_fields[hi].default - 1})

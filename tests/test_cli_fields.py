@@ -15,6 +15,7 @@ import typer
 from pydantic import TypeAdapter, ValidationError
 from typer.testing import CliRunner
 
+from field_helpers import values_beyond
 from hotcold.cli import app
 from hotcold.fields import field_table, format_number
 
@@ -106,22 +107,11 @@ def test_the_field_table_says_where_each_option_goes() -> None:
     assert t["sws"].int_bounds() == (1, 1000)
 
 
-def _beyond(entry):
-    """Values the field refuses just past each bound (an open bound itself)."""
-    lo, hi, lo_open, hi_open = entry.bounds()
-    out = []
-    if lo is not None:
-        out.append(lo if lo_open else (lo - 1 if entry.kind is int else lo - 0.5))
-    if hi is not None:
-        out.append(hi if hi_open else (hi + 1 if entry.kind is int else hi * 1.5 + 1))
-    return out
-
-
 SIMULATE_NUMERIC = [
     (name, value)
     for name, entry in field_table().items()
     if entry.kind in (int, float)
-    for value in _beyond(entry)
+    for value in values_beyond(entry)
 ]
 
 
