@@ -28,8 +28,8 @@ test: $(STAMP)
 # the unit tests, without the subprocess, Dask, browser, fuzz, reproduce and slow ones
 # (markers: tests/conftest.py), on two pytest-xdist workers as make test. Measured on
 # 2026-12-22 with a warm compile cache on the 2-core development machine: 36 s and 38 s wall,
-# ruff included, 1,231 tests (55 s in the first run after an edit to the shared compiled code;
-# on one worker, the day before: 1 min 50 s)
+# ruff included, 1,233 tests (55 s to 2.5 min in the first run after an edit to the shared
+# compiled code, which compiles it again; on one worker, the day before: 1 min 50 s)
 test-fast: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup \
